@@ -1,0 +1,151 @@
+//! The command line as the user typed it (clap derive). Validation into
+//! typed values happens in the command functions.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand, ValueEnum};
+
+/// metrograph: ontology, RDF store and SPARQL for multisensor coordinate metrology.
+///
+/// Exit codes: 0 success; 1 the data do not conform to the shapes; 2 usage
+/// error; 3 bad input (a file that does not parse or violates the shapes, an
+/// unknown parameter, graph or IRI; nothing was written); 4 store unavailable
+/// (missing directory, database error, remote endpoint unreachable or
+/// refusing); 5 output could not be written.
+#[derive(Debug, Parser)]
+#[command(name = "metrograph", version, about, long_about)]
+pub struct Cli {
+    #[command(flatten)]
+    pub store: StoreArgs,
+    /// Print machine-readable JSON on stdout instead of text.
+    #[arg(long, global = true)]
+    pub json: bool,
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Args)]
+pub struct StoreArgs {
+    /// Directory of the embedded store (RocksDB).
+    #[arg(long, global = true, value_name = "DIR", env = "METROGRAPH_STORE")]
+    pub store: Option<PathBuf>,
+    /// Use a remote SPARQL 1.1 endpoint instead of the embedded store
+    /// (Oxigraph layout: BASE/query and BASE/update). It must query the union
+    /// of its graphs by default (`oxigraph serve --union-default-graph`).
+    #[arg(long, global = true, value_name = "URL", env = "METROGRAPH_ENDPOINT", conflicts_with = "store")]
+    pub endpoint: Option<String>,
+    /// Update URL of the remote endpoint, when not BASE/update.
+    #[arg(long, global = true, value_name = "URL", requires = "endpoint")]
+    pub update_endpoint: Option<String>,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Create the store (if needed) and load the ontology, shapes and catalogue.
+    Init,
+    /// Load RDF files as one transaction: all parse and conform, or nothing is written.
+    ///
+    /// Each Turtle file goes to the graph of the model root it describes
+    /// (`<root>/graph` for its mg:Workpiece, mg:MeasurementPlan, mg:Execution
+    /// or mg:AnalysisRun), or to --graph. TriG and N-Quads keep their graphs.
+    Load {
+        /// Files to load (.ttl, .trig, .nt, .nq, .rdf, .jsonld).
+        #[arg(required = true)]
+        files: Vec<PathBuf>,
+        /// Load every file's default-graph triples into this graph.
+        #[arg(long, value_name = "IRI")]
+        graph: Option<String>,
+        /// Replace graphs that exist already (never execution graphs).
+        #[arg(long)]
+        replace: bool,
+    },
+    /// Run a SPARQL query: a library query by file or name, or a query text.
+    Query {
+        /// A .rq file, or the name of a library query (see `metrograph queries`).
+        #[arg(value_name = "FILE.rq|NAME", required_unless_present = "sparql", conflicts_with = "sparql")]
+        query: Option<String>,
+        /// The query text itself.
+        #[arg(long, value_name = "TEXT")]
+        sparql: Option<String>,
+        /// Bind a declared parameter, as an RDF term (repeatable).
+        #[arg(long = "param", value_name = "NAME=VALUE")]
+        params: Vec<String>,
+        /// Output format (json = W3C SPARQL 1.1 results JSON).
+        #[arg(long, value_enum, default_value_t = QueryFormat::Table)]
+        format: QueryFormat,
+    },
+    /// List the query library with parameters and example calls.
+    Queries,
+    /// Validate the whole store against its SHACL shapes.
+    Validate,
+    /// Serialise one named graph.
+    Export {
+        /// The graph IRI (see `metrograph graphs`).
+        graph: String,
+        #[arg(long, value_enum, default_value_t = ExportFormatArg::Turtle)]
+        format: ExportFormatArg,
+        /// Write to this file instead of stdout.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
+    /// List the named graphs with their kind, source file and hash.
+    Graphs,
+    /// Delete one named graph whole (never an execution graph).
+    Drop {
+        graph: String,
+    },
+    /// The main job on an example directory: build the store from the
+    /// ontology and the directory's models, validate it and answer the query library.
+    Inspect {
+        /// A directory holding the part's product model (*.ttl, *.trig).
+        dir: PathBuf,
+    },
+    /// Product models.
+    #[command(subcommand)]
+    Product(ProductCommand),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum ProductCommand {
+    /// Derive a product model (Turtle) from a CAD export's feature and face lists.
+    Import {
+        /// `<part>.features.json`: features, datums, tolerances.
+        #[arg(long, value_name = "FILE")]
+        features: PathBuf,
+        /// `<part>.faces.json`: B-rep faces, adjacency, edges.
+        #[arg(long, value_name = "FILE")]
+        faces: PathBuf,
+        /// `part.json`: workpiece IRI, administrative data, material, surface conditions.
+        #[arg(long, value_name = "FILE")]
+        overlay: PathBuf,
+        /// The CAD file, to pin by SHA-256.
+        #[arg(long, value_name = "FILE")]
+        cad: Option<PathBuf>,
+        /// Write here instead of stdout.
+        #[arg(long, value_name = "FILE")]
+        out: Option<PathBuf>,
+    },
+    /// Write a synthetic product model with N features (for benchmarks).
+    Synthetic {
+        #[arg(long, default_value_t = 1000)]
+        features: usize,
+        #[arg(long, default_value = "https://w3id.org/metrograph/example/synthetic")]
+        iri: String,
+    },
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum QueryFormat {
+    Table,
+    Csv,
+    Tsv,
+    Json,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum ExportFormatArg {
+    Turtle,
+    Trig,
+    Nquads,
+    Jsonld,
+}

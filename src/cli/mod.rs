@@ -1,0 +1,275 @@
+//! The command-line front end: parses arguments, opens the store, calls the
+//! library, prints results on stdout and diagnostics on stderr, and maps
+//! errors to the documented exit codes. No domain logic lives here.
+
+mod args;
+mod inspect;
+
+use std::io::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+use clap::Parser as _;
+use oxigraph::model::NamedNode;
+
+pub use args::{Cli, Command, ProductCommand};
+
+use crate::error::{exit, Error};
+use crate::query::{self, OutputFormat};
+use crate::store::{self, ExportFormat, LoadOptions, RemoteEndpoint, Store};
+
+/// Entry point of the binary.
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(if e.use_stderr() { exit::USAGE } else { exit::OK });
+        }
+    };
+    match run(cli) {
+        Ok(code) => ExitCode::from(code),
+        Err(e) => {
+            eprintln!("metrograph: error: {e}");
+            ExitCode::from(e.exit_code())
+        }
+    }
+}
+
+/// Runs one command; returns the exit code for a command that ran.
+pub fn run(cli: Cli) -> Result<u8, Error> {
+    let json = cli.json;
+    match cli.command {
+        Command::Init => {
+            let store = open_store(&cli.store, true)?;
+            let graphs = store.init()?;
+            if json {
+                print_json(&serde_json::json!({ "store": store.location(), "graphs": graphs }))?;
+            } else {
+                for g in &graphs {
+                    let what = if g.unchanged { "unchanged" } else { "loaded" };
+                    println!("{what} <{}>: {} triples from {}", g.graph, g.triples, g.source);
+                }
+                println!("store ready at {}", store.location());
+            }
+            Ok(exit::OK)
+        }
+        Command::Load { files, graph, replace } => {
+            let store = open_store(&cli.store, false)?;
+            require_initialised(&store)?;
+            let graph = graph
+                .map(|g| query::parse_iri(&g).map_err(|m| Error::Input(format!("--graph: {m}"))))
+                .transpose()?;
+            let docs = files.iter().map(|f| store::parse_file(f)).collect::<Result<Vec<_>, _>>()?;
+            let report = store.load(&docs, &LoadOptions { graph, replace, skip_unchanged: false })?;
+            if json {
+                print_json(&serde_json::to_value(&report).map_err(|e| Error::Output(e.to_string()))?)?;
+            } else {
+                for g in &report.graphs {
+                    let verb = if g.replaced { "replaced" } else { "loaded" };
+                    println!("{verb} <{}> ({}): {} triples from {}", g.graph, g.kind, g.triples, g.source);
+                }
+            }
+            Ok(exit::OK)
+        }
+        Command::Query { query, sparql, params, format } => {
+            let store = open_store(&cli.store, false)?;
+            let (name, text) = match (query, sparql) {
+                (_, Some(text)) => ("--sparql".to_owned(), text),
+                (Some(q), None) => resolve_query(&q)?,
+                (None, None) => return Err(Error::Input("give a query file, a library query name or --sparql".into())),
+            };
+            let doc = if name == "--sparql" { query::QueryDoc { title: "ad-hoc".into(), ..Default::default() } } else { query::parse_doc(&name, &text)? };
+            let params = query::split_params(&name, &params)?;
+            let bound = query::bind(&name, &text, &doc, &params)?;
+            let outcome = store.query_algebra(bound)?;
+            let format = if json { OutputFormat::Json } else {
+                match format {
+                    args::QueryFormat::Table => OutputFormat::Table,
+                    args::QueryFormat::Csv => OutputFormat::Csv,
+                    args::QueryFormat::Tsv => OutputFormat::Tsv,
+                    args::QueryFormat::Json => OutputFormat::Json,
+                }
+            };
+            let bytes = query::format_outcome(&outcome, format).map_err(Error::Output)?;
+            write_stdout(&bytes)?;
+            Ok(exit::OK)
+        }
+        Command::Queries => {
+            let mut list = Vec::new();
+            for q in query::library() {
+                let doc = q.doc()?;
+                if !json {
+                    println!("{}\n  {}\n  {}", q.name, doc.title, q.path());
+                    for p in &doc.params {
+                        println!("  --param {}=<{:?}>{} {}", p.name, p.kind, if p.optional { " (optional)" } else { "" }, p.description);
+                    }
+                }
+                list.push(serde_json::json!({ "name": q.name, "file": q.path(), "doc": doc }));
+            }
+            if json {
+                print_json(&serde_json::Value::Array(list))?;
+            }
+            Ok(exit::OK)
+        }
+        Command::Validate => {
+            let store = open_store(&cli.store, false)?;
+            let report = store.validate()?;
+            if json {
+                print_json(&serde_json::json!({ "conforms": report.conforms(), "checks": report.checks, "results": report.results }))?;
+            } else if report.conforms() && report.results.is_empty() {
+                println!("conforms: {} checks of {} against the SHACL shapes", report.checks, store.location());
+            } else {
+                println!("{}", report.describe());
+            }
+            Ok(if report.conforms() { exit::OK } else { exit::NONCONFORMING })
+        }
+        Command::Export { graph, format, out } => {
+            let store = open_store(&cli.store, false)?;
+            let g = query::parse_iri(&graph).map_err(|m| Error::Input(format!("graph: {m}")))?;
+            let format = match format {
+                args::ExportFormatArg::Turtle => ExportFormat::Turtle,
+                args::ExportFormatArg::Trig => ExportFormat::TriG,
+                args::ExportFormatArg::Nquads => ExportFormat::NQuads,
+                args::ExportFormatArg::Jsonld => ExportFormat::JsonLd,
+            };
+            let bytes = store.export_graph(g.as_ref(), format)?;
+            match out {
+                Some(path) => std::fs::write(&path, bytes).map_err(|e| Error::Output(format!("{}: {e}", path.display())))?,
+                None => write_stdout(&bytes)?,
+            }
+            Ok(exit::OK)
+        }
+        Command::Graphs => {
+            let store = open_store(&cli.store, false)?;
+            let graphs = store.graphs()?;
+            if json {
+                print_json(&serde_json::to_value(&graphs).map_err(|e| Error::Output(e.to_string()))?)?;
+            } else {
+                for g in &graphs {
+                    println!("<{}>  {}  {} triples  {}", g.graph, g.kind.as_deref().unwrap_or("?"), g.triples, g.source.as_deref().unwrap_or("-"));
+                }
+            }
+            Ok(exit::OK)
+        }
+        Command::Drop { graph } => {
+            let store = open_store(&cli.store, false)?;
+            let g = query::parse_iri(&graph).map_err(|m| Error::Input(format!("graph: {m}")))?;
+            store.drop_graph(g.as_ref())?;
+            if !json {
+                println!("dropped <{}>", g.as_str());
+            }
+            Ok(exit::OK)
+        }
+        Command::Inspect { dir } => {
+            let store_dir = cli.store.store.clone().unwrap_or_else(Store::default_dir);
+            let store = if cli.store.endpoint.is_some() { open_store(&cli.store, false)? } else { Store::open(&store_dir, true)? };
+            inspect::inspect(&store, &dir, json)
+        }
+        Command::Product(ProductCommand::Import { features, faces, overlay, cad, out }) => {
+            let text = import_product(&features, &faces, &overlay, cad.as_deref())?;
+            match out {
+                Some(path) => std::fs::write(&path, text).map_err(|e| Error::Output(format!("{}: {e}", path.display())))?,
+                None => write_stdout(text.as_bytes())?,
+            }
+            Ok(exit::OK)
+        }
+        Command::Product(ProductCommand::Synthetic { features, iri }) => {
+            NamedNode::new(&iri).map_err(|e| Error::Input(format!("--iri: {e}")))?;
+            write_stdout(crate::product::synthetic_product_turtle(&iri, features).as_bytes())?;
+            Ok(exit::OK)
+        }
+    }
+}
+
+fn open_store(args: &args::StoreArgs, create: bool) -> Result<Store, Error> {
+    if let Some(url) = &args.endpoint {
+        return Ok(Store::remote(RemoteEndpoint::new(url, args.update_endpoint.as_deref())));
+    }
+    let dir = args.store.clone().unwrap_or_else(Store::default_dir);
+    Ok(Store::open(&dir, create)?)
+}
+
+fn require_initialised(store: &Store) -> Result<(), Error> {
+    let ontology = NamedNode::new_unchecked(crate::vocab::GRAPH_ONTOLOGY);
+    if !store.contains_graph(ontology.as_ref())? {
+        return Err(Error::Input(format!("{} holds no ontology: run `metrograph init` first", store.location())));
+    }
+    Ok(())
+}
+
+/// A `.rq` path, or the name of a library query.
+fn resolve_query(q: &str) -> Result<(String, String), Error> {
+    let path = Path::new(q);
+    if q.ends_with(".rq") || path.exists() {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Input(format!("{q}: cannot read: {e}")))?;
+        return Ok((q.to_owned(), text));
+    }
+    match query::library().iter().find(|l| l.name == q) {
+        Some(l) => Ok((l.path(), l.text.to_owned())),
+        None => Err(Error::Input(format!("`{q}` is neither a .rq file nor a library query (see `metrograph queries`)"))),
+    }
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Error> {
+    let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
+    serde_json::from_slice(&bytes).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
+}
+
+/// `metrograph product import`, as a function for tests.
+pub fn import_product(features: &Path, faces: &Path, overlay: &Path, cad: Option<&Path>) -> Result<String, Error> {
+    let feature_list: crate::product::FeatureList = read_json(features)?;
+    let face_list: crate::product::FaceList = read_json(faces)?;
+    let overlay_data: crate::product::Overlay = read_json(overlay)?;
+    let cad_ref = match cad {
+        Some(p) => {
+            let bytes = std::fs::read(p).map_err(|e| Error::Input(format!("{}: cannot read: {e}", p.display())))?;
+            let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+            Some(crate::product::CadReference {
+                file_name: file_name(p),
+                sha256: store::sha256_hex(&bytes),
+                format: if ext == "step" || ext == "stp" { "model/step".into() } else { format!("application/{ext}") },
+            })
+        }
+        None => None,
+    };
+    crate::product::product_model_turtle(&feature_list, &face_list, &overlay_data, cad_ref.as_ref(), &file_name(features))
+        .map_err(|m| Error::Input(format!("{}: {m}", features.display())))
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name().map(|f| f.to_string_lossy().into_owned()).unwrap_or_else(|| p.display().to_string())
+}
+
+fn write_stdout(bytes: &[u8]) -> Result<(), Error> {
+    let mut out = std::io::stdout().lock();
+    match out.write_all(bytes).and_then(|_| out.flush()) {
+        Ok(()) => Ok(()),
+        // A closed pipe (`| head`) is not an error of ours.
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Ok(()),
+        Err(e) => Err(Error::Output(format!("stdout: {e}"))),
+    }
+}
+
+fn print_json(v: &serde_json::Value) -> Result<(), Error> {
+    let mut s = serde_json::to_string_pretty(v).map_err(|e| Error::Output(e.to_string()))?;
+    s.push('\n');
+    write_stdout(s.as_bytes())
+}
+
+/// Files of a model directory that `inspect` loads, sorted.
+pub fn model_files(dir: &Path) -> Result<Vec<PathBuf>, Error> {
+    let entries = std::fs::read_dir(dir).map_err(|e| Error::Input(format!("{}: cannot read directory: {e}", dir.display())))?;
+    let mut files = Vec::new();
+    for e in entries {
+        let p = e.map_err(|e| Error::Input(format!("{}: {e}", dir.display())))?.path();
+        if matches!(p.extension().and_then(|x| x.to_str()), Some("ttl" | "trig")) {
+            files.push(p);
+        }
+    }
+    files.sort();
+    if files.is_empty() {
+        return Err(Error::Input(format!("{}: no .ttl or .trig model files", dir.display())));
+    }
+    Ok(files)
+}

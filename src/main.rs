@@ -1,0 +1,5 @@
+//! The `metrograph` binary: everything happens in [`metrograph::cli`].
+
+fn main() -> std::process::ExitCode {
+    metrograph::cli::main()
+}
