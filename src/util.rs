@@ -32,6 +32,6 @@ mod tests {
     fn rfc3339_from_unix_known_dates() {
         assert_eq!(super::rfc3339_from_unix(0), "1970-01-01T00:00:00Z");
         assert_eq!(super::rfc3339_from_unix(951_782_400), "2000-02-29T00:00:00Z");
-        assert_eq!(super::rfc3339_from_unix(1_796_979_600), "2026-12-12T09:00:00Z");
+        assert_eq!(super::rfc3339_from_unix(1_797_066_000), "2026-12-12T09:00:00Z");
     }
 }

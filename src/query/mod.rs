@@ -270,7 +270,7 @@ mod tests {
     fn bind_puts_values_under_the_projection() {
         let doc = parse_doc("t", Q).unwrap();
         let text = bind("t", Q, &doc, &[("kind".into(), "mg:Workpiece".into())]).unwrap().to_string();
-        assert!(text.contains("VALUES ?kind { <https://w3id.org/metrograph#Workpiece> }"), "{text}");
+        assert!(text.contains("WHERE { VALUES ( ?kind ) { ( <https://w3id.org/metrograph#Workpiece> )"), "{text}");
     }
 
     #[test]

@@ -216,7 +216,7 @@ impl Store {
         for g in self.graph_names()? {
             let triples = self.graph_triples(g.as_ref())?;
             let quads = triples.into_iter().map(|t| t.in_graph(g.clone()));
-            scratch.bulk_loader().load_quads(quads).map_err(|e| StoreError::storage("memory", e))?;
+            scratch.extend(quads).map_err(|e| StoreError::storage("memory", e))?;
         }
         Ok(scratch)
     }

@@ -1,0 +1,104 @@
+//! The binary as a user meets it: commands, output, diagnostics on stderr
+//! and the documented exit codes.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn run(store: &Path, args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_metrograph"))
+        .current_dir(common::repo())
+        .arg("--store")
+        .arg(store)
+        .args(args)
+        .env_remove("METROGRAPH_STORE")
+        .env_remove("METROGRAPH_ENDPOINT")
+        .output()
+        .expect("run metrograph")
+}
+
+/// Runs and checks the exit code and that stdout/stderr contain the fragments.
+fn check(store: &Path, args: &[&str], code: i32, stdout_has: &[&str], stderr_has: &[&str]) -> String {
+    let out = run(store, args);
+    let (so, se) = (String::from_utf8_lossy(&out.stdout).into_owned(), String::from_utf8_lossy(&out.stderr).into_owned());
+    assert_eq!(out.status.code(), Some(code), "{args:?}\nstdout:\n{so}\nstderr:\n{se}");
+    for s in stdout_has {
+        assert!(so.contains(s), "{args:?}: stdout lacks `{s}`:\n{so}");
+    }
+    for s in stderr_has {
+        assert!(se.contains(s), "{args:?}: stderr lacks `{s}`:\n{se}");
+    }
+    so
+}
+
+#[test]
+fn readme_main_job_inspect_builds_validates_and_answers_the_library() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("store");
+    let out = check(&store, &["inspect", "examples/pump-cover"], 0, &["validation: conforms", "pin hole", "Renishaw TP2"], &["loading 1 model file"]);
+    for q in metrograph::query::library() {
+        assert!(out.contains(&q.path()), "inspect did not answer {}", q.name);
+    }
+    // Running it again changes nothing and still succeeds.
+    check(&store, &["inspect", "examples/pump-cover"], 0, &["unchanged"], &[]);
+    let json = check(&store, &["--json", "inspect", "examples/pump-cover"], 0, &[], &[]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["validation"]["conforms"], true);
+    assert_eq!(v["queries"].as_array().unwrap().len(), metrograph::query::library().len());
+}
+
+#[test]
+fn init_load_query_export_graphs_drop() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("store");
+    check(&store, &["init"], 0, &["store ready"], &[]);
+    check(&store, &["load", "examples/pump-cover/product.ttl"], 0, &["ProductGraph"], &[]);
+    let wp = "https://w3id.org/metrograph/example/pump-cover";
+    let csv = check(&store, &["query", "select_tightest_tolerance_per_feature", "--param", &format!("workpiece={wp}"), "--format", "csv"], 0, &["pin hole,0.012,3"], &[]);
+    assert!(csv.starts_with("feature,featureLabel,tightestToleranceMm,characteristics"), "{csv}");
+    let json = check(&store, &["query", "queries/select_datums_of_workpiece.rq", "--param", &format!("workpiece={wp}"), "--format", "json"], 0, &[], &[]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["results"]["bindings"].as_array().unwrap().len(), 4, "W3C SPARQL JSON with four datums");
+    check(&store, &["query", "--sparql", "ASK { ?s a <https://w3id.org/metrograph#Workpiece> }"], 0, &["true"], &[]);
+    check(&store, &["graphs"], 0, &["ProductGraph", "examples/pump-cover/product.ttl"], &[]);
+    check(&store, &["export", &format!("{wp}/graph"), "--format", "nquads"], 0, &[&format!("<{wp}/graph> .")], &[]);
+    check(&store, &["validate"], 0, &["conforms"], &[]);
+    check(&store, &["drop", &format!("{wp}/graph")], 0, &["dropped"], &[]);
+    check(&store, &["export", &format!("{wp}/graph")], 3, &[], &["no graph"]);
+}
+
+#[test]
+fn bad_input_exit_codes_and_messages() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("store");
+    // A missing store: exit 4, and nothing is created.
+    check(&store, &["graphs"], 4, &[], &["no store at", "metrograph init"]);
+    assert!(!store.exists());
+    check(&store, &["init"], 0, &[], &[]);
+    // Usage error: exit 2.
+    check(&store, &["query"], 2, &[], &["Usage"]);
+    // Unknown parameter: exit 3, names the declared ones.
+    check(&store, &["query", "select_datums_of_workpiece", "--param", "part=x"], 3, &[], &["unknown parameter `part`", "`workpiece`"]);
+    check(&store, &["query", "select_datums_of_workpiece"], 3, &[], &["parameter `workpiece` is required"]);
+    check(&store, &["query", "select_datums_of_workpiece", "--param", "workpiece=not an iri"], 3, &[], &["not an absolute IRI"]);
+    check(&store, &["query", "no_such_query"], 3, &[], &["neither a .rq file nor a library query"]);
+    // A malformed file: exit 3, the file and position named, nothing written.
+    let bad = dir.path().join("bad.ttl");
+    std::fs::write(&bad, "@prefix mg: <https://w3id.org/metrograph#> .\n<https://ex.org/w> a mg:Workpiece ;;; \"oops\n").unwrap();
+    let before = check(&store, &["graphs"], 0, &[], &[]);
+    check(&store, &["load", bad.to_str().unwrap()], 3, &[], &["bad.ttl", "line"]);
+    assert_eq!(before, check(&store, &["graphs"], 0, &[], &[]));
+    // A file violating the shapes: exit 3 with focus node and message.
+    let thin = dir.path().join("thin.ttl");
+    std::fs::write(&thin, "@prefix mg: <https://w3id.org/metrograph#> .\n<https://ex.org/w> a mg:Workpiece .\n").unwrap();
+    check(&store, &["load", thin.to_str().unwrap()], 3, &[], &["thin.ttl", "focus node <https://ex.org/w>", "dcterms:identifier"]);
+    assert_eq!(before, check(&store, &["graphs"], 0, &[], &[]));
+}
+
+#[test]
+fn help_lists_commands_and_exit_codes() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = check(&dir.path().join("s"), &["--help"], 0, &["inspect", "query", "validate", "export", "Exit codes"], &[]);
+    assert!(out.contains("--json"));
+}
