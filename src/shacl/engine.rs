@@ -457,8 +457,8 @@ impl Ctx<'_> {
                 seen.into_iter().collect()
             }
         };
-        out.sort_by_key(|t| t.to_string());
-        out.dedup();
+        let mut seen = HashSet::with_capacity(out.len());
+        out.retain(|t| seen.insert(t.clone()));
         Ok(out)
     }
 
@@ -694,29 +694,59 @@ fn node_kind_ok(v: &Term, kind: &NamedNode) -> bool {
     }
 }
 
-/// Validates every target of every shape (restricted to `focus` if given).
+/// Validates every target of every shape; with `focus`, only those focus
+/// nodes, found from their own types and triples rather than by enumerating
+/// every instance in the store (how a load stays proportional to its size).
 pub(crate) fn validate(view: &dyn View, focus: Option<&HashSet<Term>>) -> Result<ValidationReport, StoreError> {
     let shapes = Shapes::parse(view)?;
     let ctx = Ctx { view, shapes: &shapes, superclasses: RefCell::new(HashMap::new()) };
     let mut report = ValidationReport::default();
-    for (idx, shape) in shapes.shapes.iter().enumerate() {
-        let mut targets: Vec<Term> = Vec::new();
-        for t in &shape.targets {
-            match t {
-                Target::Class(c) => targets.extend(ctx.instances(c)?),
-                Target::Node(n) => targets.push(n.clone()),
-                Target::SubjectsOf(p) => targets.extend(view.with_predicate(p)?.into_iter().map(|(s, _)| s)),
-                Target::ObjectsOf(p) => targets.extend(view.with_predicate(p)?.into_iter().map(|(_, o)| o)),
+    match focus {
+        None => {
+            for (idx, shape) in shapes.shapes.iter().enumerate() {
+                let mut targets: Vec<Term> = Vec::new();
+                for t in &shape.targets {
+                    match t {
+                        Target::Class(c) => targets.extend(ctx.instances(c)?),
+                        Target::Node(n) => targets.push(n.clone()),
+                        Target::SubjectsOf(p) => targets.extend(view.with_predicate(p)?.into_iter().map(|(s, _)| s)),
+                        Target::ObjectsOf(p) => targets.extend(view.with_predicate(p)?.into_iter().map(|(_, o)| o)),
+                    }
+                }
+                let mut seen = HashSet::new();
+                targets.retain(|t| seen.insert(t.clone()));
+                for t in targets {
+                    report.checks += 1;
+                    ctx.check(idx, &t, &mut report.results)?;
+                }
             }
         }
-        targets.sort_by_key(|t| t.to_string());
-        targets.dedup();
-        for t in targets {
-            if focus.is_some_and(|f| !f.contains(&t)) {
-                continue;
+        Some(focus) => {
+            let targeted: Vec<usize> = (0..shapes.shapes.len()).filter(|&i| !shapes.shapes[i].targets.is_empty()).collect();
+            let rdf_type = iri(vocab::RDF_TYPE);
+            let mut nodes: Vec<&Term> = focus.iter().collect();
+            nodes.sort_by_key(|t| t.to_string());
+            for node in nodes {
+                let mut classes: HashSet<Term> = HashSet::new();
+                for t in view.objects(node, &rdf_type)? {
+                    classes.extend(ctx.super_closure(&t)?);
+                }
+                for &idx in &targeted {
+                    let mut applies = false;
+                    for t in &shapes.shapes[idx].targets {
+                        applies |= match t {
+                            Target::Class(c) => classes.contains(c),
+                            Target::Node(n) => n == node,
+                            Target::SubjectsOf(p) => !view.objects(node, p)?.is_empty(),
+                            Target::ObjectsOf(p) => !view.subjects(p, node)?.is_empty(),
+                        };
+                    }
+                    if applies {
+                        report.checks += 1;
+                        ctx.check(idx, node, &mut report.results)?;
+                    }
+                }
             }
-            report.checks += 1;
-            ctx.check(idx, &t, &mut report.results)?;
         }
     }
     report.results.sort_by(|a, b| (&a.focus, &a.path, &a.component).cmp(&(&b.focus, &b.path, &b.component)));

@@ -12,7 +12,8 @@
 //! silently. CI checks the same data with pySHACL.
 //!
 //! The engine depends on the store layer only through [`View`]; it knows
-//! nothing of files, the CLI or geometry.
+//! nothing of files, the CLI or geometry. Data are read into hash indexes
+//! first: validating is then memory lookups, not database seeks.
 
 mod engine;
 mod report;
@@ -22,23 +23,34 @@ pub use report::{Severity, ValidationReport, ValidationResult};
 
 use std::collections::HashSet;
 
-use oxigraph::model::Term;
+use oxigraph::model::{NamedNode, Quad, Term};
 
 use crate::store::StoreError;
 
-/// Validates every focus node of every shape found in `store` (restricted to
-/// `focus` when given: how a load checks only what it adds).
+/// Validates every focus node of every shape found in `store` (restricted
+/// to `focus` when given). The store is read once into memory.
 pub fn validate_store(
     store: &oxigraph::store::Store,
     focus: Option<&HashSet<Term>>,
 ) -> Result<ValidationReport, StoreError> {
-    engine::validate(&view::StoreView(store), focus)
+    engine::validate(&view::IndexedView::of_store(store)?, focus)
 }
 
-/// The same, over the pending state of an open transaction.
-pub fn validate_transaction(
-    tx: &oxigraph::store::Transaction<'_>,
-    focus: Option<&HashSet<Term>>,
+/// Validates `focus` (the subjects of `new`) in the store as it would be
+/// after adding `new` to `base` with the graphs `hidden` removed. Nothing
+/// is written. SPARQL-based constraints see `new` plus `sparql_context`.
+pub fn validate_load(
+    new: &[Quad],
+    base: &oxigraph::store::Store,
+    hidden: HashSet<NamedNode>,
+    sparql_context: Vec<Quad>,
+    focus: &HashSet<Term>,
 ) -> Result<ValidationReport, StoreError> {
-    engine::validate(&view::TxView(tx), focus)
+    let view = view::IndexedView::layered(new, view::Base { store: base, hidden }, sparql_context);
+    engine::validate(&view, Some(focus))
+}
+
+/// The quads of one graph, for [`validate_load`]'s SPARQL context.
+pub fn graph_quads(store: &oxigraph::store::Store, graph: &NamedNode) -> Result<Vec<Quad>, StoreError> {
+    view::graph_quads(store, graph)
 }

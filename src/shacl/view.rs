@@ -1,7 +1,16 @@
-//! Read access to RDF data for the engine: the union of all graphs of a
-//! store or of an open transaction.
+//! Read access to RDF data for the engine.
+//!
+//! [`IndexedView`] holds quads in hash indexes (by subject, object and
+//! predicate), optionally layered over a committed Oxigraph store: what a
+//! load validates is "the store as it would be after the load" without
+//! writing anything. The base store is consulted only for IRIs it actually
+//! mentions (one seek each, cached); blank nodes of new data are fresh and
+//! never looked up there.
 
-use oxigraph::model::{NamedNode, NamedOrBlankNode, NamedOrBlankNodeRef, Term, TermRef};
+use std::cell::RefCell;
+use std::collections::{HashMap, HashSet};
+
+use oxigraph::model::{GraphNameRef, NamedNode, NamedOrBlankNodeRef, Quad, Term, TermRef};
 use oxigraph::sparql::{SparqlEvaluator, Variable};
 
 use crate::store::{collect_results, QueryOutcome, StoreError};
@@ -19,6 +28,10 @@ pub(crate) trait View {
     fn select_this(&self, query: &str, this: &Term) -> Result<QueryOutcome, StoreError>;
 }
 
+fn storage(e: oxigraph::store::StorageError) -> StoreError {
+    StoreError::storage("validation", e)
+}
+
 fn subject_ref(t: &Term) -> Option<NamedOrBlankNodeRef<'_>> {
     match t {
         Term::NamedNode(n) => Some(n.as_ref().into()),
@@ -27,73 +40,228 @@ fn subject_ref(t: &Term) -> Option<NamedOrBlankNodeRef<'_>> {
     }
 }
 
-fn dedup(mut v: Vec<Term>) -> Vec<Term> {
-    v.sort_by(|a, b| a.to_string().cmp(&b.to_string()));
-    v.dedup();
-    v
+fn push_unique<T: PartialEq>(v: &mut Vec<T>, x: T) {
+    if !v.contains(&x) {
+        v.push(x);
+    }
 }
 
-fn storage(e: oxigraph::store::StorageError) -> StoreError {
-    StoreError::storage("validation", e)
+fn select_on(store: &oxigraph::store::Store, query: &str, this: &Term) -> Result<QueryOutcome, StoreError> {
+    let mut prepared = SparqlEvaluator::new()
+        .parse_query(query)
+        .map_err(|e| StoreError::Shapes(format!("SPARQL constraint does not parse: {e}")))?
+        .substitute_variable(Variable::new_unchecked("this"), this.clone());
+    prepared.dataset_mut().set_default_graph_as_union();
+    let results = prepared.on_store(store).execute().map_err(|e| StoreError::Sparql(e.to_string()))?;
+    collect_results(results)
 }
 
-fn subject_term(s: NamedOrBlankNode) -> Term {
-    s.into()
+/// A committed store seen without some of its graphs (those a load replaces).
+pub(crate) struct Base<'a> {
+    pub store: &'a oxigraph::store::Store,
+    pub hidden: HashSet<NamedNode>,
 }
 
-macro_rules! impl_view {
-    ($ty:ty, $bind:ident) => {
-        impl View for $ty {
-            fn objects(&self, s: &Term, p: &NamedNode) -> Result<Vec<Term>, StoreError> {
-                let Some(s) = subject_ref(s) else { return Ok(Vec::new()) };
-                let mut out = Vec::new();
-                for q in self.0.quads_for_pattern(Some(s), Some(p.as_ref()), None, None) {
-                    out.push(q.map_err(storage)?.object);
-                }
-                Ok(dedup(out))
+impl Base<'_> {
+    fn visible(&self, q: &Quad) -> bool {
+        match &q.graph_name {
+            oxigraph::model::GraphName::NamedNode(g) => !self.hidden.contains(g),
+            _ => true,
+        }
+    }
+}
+
+/// Quads in memory, optionally over a committed base store.
+pub(crate) struct IndexedView<'a> {
+    by_subject: HashMap<Term, Vec<(NamedNode, Term)>>,
+    by_object: HashMap<Term, Vec<(NamedNode, Term)>>,
+    by_predicate: HashMap<NamedNode, Vec<(Term, Term)>>,
+    base: Option<Base<'a>>,
+    /// For SPARQL constraints: the store to run them on, or the quads to
+    /// build a scratch store from (lazily) when there is a base.
+    sparql_store: Option<&'a oxigraph::store::Store>,
+    scratch_quads: Vec<Quad>,
+    scratch: RefCell<Option<oxigraph::store::Store>>,
+    in_base_as_subject: RefCell<HashMap<Term, bool>>,
+    in_base_as_object: RefCell<HashMap<Term, bool>>,
+}
+
+impl<'a> IndexedView<'a> {
+    fn index(quads: impl IntoIterator<Item = Quad>) -> (HashMap<Term, Vec<(NamedNode, Term)>>, HashMap<Term, Vec<(NamedNode, Term)>>, HashMap<NamedNode, Vec<(Term, Term)>>) {
+        let mut by_subject: HashMap<Term, Vec<(NamedNode, Term)>> = HashMap::new();
+        let mut by_object: HashMap<Term, Vec<(NamedNode, Term)>> = HashMap::new();
+        let mut by_predicate: HashMap<NamedNode, Vec<(Term, Term)>> = HashMap::new();
+        for q in quads {
+            let s: Term = q.subject.into();
+            by_subject.entry(s.clone()).or_default().push((q.predicate.clone(), q.object.clone()));
+            by_object.entry(q.object.clone()).or_default().push((q.predicate.clone(), s.clone()));
+            by_predicate.entry(q.predicate).or_default().push((s, q.object));
+        }
+        (by_subject, by_object, by_predicate)
+    }
+
+    /// Every quad of `store`, indexed in memory (whole-store validation).
+    pub fn of_store(store: &'a oxigraph::store::Store) -> Result<Self, StoreError> {
+        let quads = store.iter().collect::<Result<Vec<_>, _>>().map_err(storage)?;
+        let (by_subject, by_object, by_predicate) = Self::index(quads);
+        Ok(IndexedView {
+            by_subject,
+            by_object,
+            by_predicate,
+            base: None,
+            sparql_store: Some(store),
+            scratch_quads: Vec::new(),
+            scratch: RefCell::new(None),
+            in_base_as_subject: RefCell::new(HashMap::new()),
+            in_base_as_object: RefCell::new(HashMap::new()),
+        })
+    }
+
+    /// New quads over a committed base (load validation). SPARQL
+    /// constraints see the new quads plus `sparql_context` (the ontology).
+    pub fn layered(new: &[Quad], base: Base<'a>, sparql_context: Vec<Quad>) -> Self {
+        let (by_subject, by_object, by_predicate) = Self::index(new.iter().cloned());
+        let mut scratch_quads = sparql_context;
+        scratch_quads.extend(new.iter().cloned());
+        IndexedView {
+            by_subject,
+            by_object,
+            by_predicate,
+            base: Some(base),
+            sparql_store: None,
+            scratch_quads,
+            scratch: RefCell::new(None),
+            in_base_as_subject: RefCell::new(HashMap::new()),
+            in_base_as_object: RefCell::new(HashMap::new()),
+        }
+    }
+
+    fn base_has(&self, t: &Term, as_subject: bool) -> Result<bool, StoreError> {
+        let Some(base) = &self.base else { return Ok(false) };
+        if matches!(t, Term::BlankNode(_)) && self.by_subject.contains_key(t) {
+            return Ok(false); // parser-minted, fresh
+        }
+        let cache = if as_subject { &self.in_base_as_subject } else { &self.in_base_as_object };
+        if let Some(&b) = cache.borrow().get(t) {
+            return Ok(b);
+        }
+        let mut found = false;
+        let iter = if as_subject {
+            match subject_ref(t) {
+                Some(s) => Some(base.store.quads_for_pattern(Some(s), None, None, None)),
+                None => None,
             }
-            fn subjects(&self, p: &NamedNode, o: &Term) -> Result<Vec<Term>, StoreError> {
-                let o: TermRef<'_> = o.as_ref();
-                let mut out = Vec::new();
-                for q in self.0.quads_for_pattern(None, Some(p.as_ref()), Some(o), None) {
-                    out.push(subject_term(q.map_err(storage)?.subject));
+        } else {
+            Some(base.store.quads_for_pattern(None, None, Some(t.as_ref()), None))
+        };
+        if let Some(iter) = iter {
+            for q in iter {
+                if base.visible(&q.map_err(storage)?) {
+                    found = true;
+                    break;
                 }
-                Ok(dedup(out))
-            }
-            fn predicate_objects(&self, s: &Term) -> Result<Vec<(NamedNode, Term)>, StoreError> {
-                let Some(s) = subject_ref(s) else { return Ok(Vec::new()) };
-                let mut out = Vec::new();
-                for q in self.0.quads_for_pattern(Some(s), None, None, None) {
-                    let q = q.map_err(storage)?;
-                    out.push((q.predicate, q.object));
-                }
-                out.sort_by(|a, b| (a.0.as_str(), a.1.to_string()).cmp(&(b.0.as_str(), b.1.to_string())));
-                out.dedup();
-                Ok(out)
-            }
-            fn with_predicate(&self, p: &NamedNode) -> Result<Vec<(Term, Term)>, StoreError> {
-                let mut out = Vec::new();
-                for q in self.0.quads_for_pattern(None, Some(p.as_ref()), None, None) {
-                    let q = q.map_err(storage)?;
-                    out.push((subject_term(q.subject), q.object));
-                }
-                Ok(out)
-            }
-            fn select_this(&self, query: &str, this: &Term) -> Result<QueryOutcome, StoreError> {
-                let mut prepared = SparqlEvaluator::new()
-                    .parse_query(query)
-                    .map_err(|e| StoreError::Shapes(format!("SPARQL constraint does not parse: {e}")))?
-                    .substitute_variable(Variable::new_unchecked("this"), this.clone());
-                prepared.dataset_mut().set_default_graph_as_union();
-                let results = prepared.$bind(self.0).execute().map_err(|e| StoreError::Sparql(e.to_string()))?;
-                collect_results(results)
             }
         }
-    };
+        cache.borrow_mut().insert(t.clone(), found);
+        Ok(found)
+    }
 }
 
-pub(crate) struct StoreView<'a>(pub &'a oxigraph::store::Store);
-pub(crate) struct TxView<'a, 'b>(pub &'a oxigraph::store::Transaction<'b>);
+impl View for IndexedView<'_> {
+    fn objects(&self, s: &Term, p: &NamedNode) -> Result<Vec<Term>, StoreError> {
+        let mut out = Vec::new();
+        if let Some(v) = self.by_subject.get(s) {
+            for (pp, o) in v {
+                if pp == p {
+                    push_unique(&mut out, o.clone());
+                }
+            }
+        }
+        if self.base_has(s, true)? {
+            let base = self.base.as_ref().expect("base_has implies a base");
+            if let Some(sr) = subject_ref(s) {
+                for q in base.store.quads_for_pattern(Some(sr), Some(p.as_ref()), None, None) {
+                    let q = q.map_err(storage)?;
+                    if base.visible(&q) {
+                        push_unique(&mut out, q.object);
+                    }
+                }
+            }
+        }
+        Ok(out)
+    }
 
-impl_view!(StoreView<'_>, on_store);
-impl_view!(TxView<'_, '_>, on_transaction);
+    fn subjects(&self, p: &NamedNode, o: &Term) -> Result<Vec<Term>, StoreError> {
+        let mut out = Vec::new();
+        if let Some(v) = self.by_object.get(o) {
+            for (pp, s) in v {
+                if pp == p {
+                    push_unique(&mut out, s.clone());
+                }
+            }
+        }
+        if self.base_has(o, false)? {
+            let base = self.base.as_ref().expect("base_has implies a base");
+            let or: TermRef<'_> = o.as_ref();
+            for q in base.store.quads_for_pattern(None, Some(p.as_ref()), Some(or), None) {
+                let q = q.map_err(storage)?;
+                if base.visible(&q) {
+                    push_unique(&mut out, q.subject.into());
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    fn predicate_objects(&self, s: &Term) -> Result<Vec<(NamedNode, Term)>, StoreError> {
+        let mut out: Vec<(NamedNode, Term)> = self.by_subject.get(s).cloned().unwrap_or_default();
+        if self.base_has(s, true)? {
+            let base = self.base.as_ref().expect("base_has implies a base");
+            if let Some(sr) = subject_ref(s) {
+                for q in base.store.quads_for_pattern(Some(sr), None, None, None) {
+                    let q = q.map_err(storage)?;
+                    if base.visible(&q) {
+                        out.push((q.predicate, q.object));
+                    }
+                }
+            }
+        }
+        out.sort_by(|a, b| (a.0.as_str(), a.1.to_string()).cmp(&(b.0.as_str(), b.1.to_string())));
+        out.dedup();
+        Ok(out)
+    }
+
+    fn with_predicate(&self, p: &NamedNode) -> Result<Vec<(Term, Term)>, StoreError> {
+        let mut out: Vec<(Term, Term)> = self.by_predicate.get(p).cloned().unwrap_or_default();
+        if let Some(base) = &self.base {
+            for q in base.store.quads_for_pattern(None, Some(p.as_ref()), None, None) {
+                let q = q.map_err(storage)?;
+                if base.visible(&q) {
+                    out.push((q.subject.into(), q.object));
+                }
+            }
+        }
+        Ok(out)
+    }
+
+    fn select_this(&self, query: &str, this: &Term) -> Result<QueryOutcome, StoreError> {
+        if let Some(store) = self.sparql_store {
+            return select_on(store, query, this);
+        }
+        if self.scratch.borrow().is_none() {
+            let store = oxigraph::store::Store::new().map_err(storage)?;
+            store.extend(self.scratch_quads.iter().cloned()).map_err(storage)?;
+            *self.scratch.borrow_mut() = Some(store);
+        }
+        let guard = self.scratch.borrow();
+        select_on(guard.as_ref().expect("built above"), query, this)
+    }
+}
+
+/// The quads of one named graph of `store` (the ontology, for SPARQL constraints).
+pub(crate) fn graph_quads(store: &oxigraph::store::Store, graph: &NamedNode) -> Result<Vec<Quad>, StoreError> {
+    store
+        .quads_for_pattern(None, None, None, Some(GraphNameRef::NamedNode(graph.as_ref())))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(storage)
+}

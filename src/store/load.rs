@@ -195,28 +195,34 @@ impl Store {
             .flat_map(|p| p.triples.iter().map(|t| Term::from(t.subject.clone())))
             .collect();
         let checks_shapes = !reserved_ok;
+        let hidden: HashSet<NamedNode> = replaced.iter().cloned().collect();
         if let Some(local) = self.local() {
-            let mut tx = local.start_transaction().map_err(|e| StoreError::storage(self.location(), e))?;
-            for g in &replaced {
-                tx.clear_graph(g.as_ref()).map_err(|e| StoreError::storage(self.location(), e))?;
-                remove_registry_entry(&mut tx, g).map_err(|e| StoreError::storage(self.location(), e))?;
-            }
-            tx.extend(new_quads.iter());
             if checks_shapes {
-                let report = shacl::validate_transaction(&tx, Some(&focus))?;
+                let context = shacl::graph_quads(local, &nn(vocab::GRAPH_ONTOLOGY))?;
+                let report = shacl::validate_load(&new_quads, local, hidden, context, &focus)?;
                 if !report.conforms() {
                     return Err(StoreError::ShapesViolated(Box::new(report.with_sources(&to_write_sources(&to_write)))));
                 }
             }
-            tx.commit().map_err(|e| StoreError::storage(self.location(), e))?;
+            if replaced.is_empty() {
+                // New graphs only: Oxigraph's bulk loader, atomic until commit.
+                let mut loader = local.bulk_loader();
+                loader.load_quads(new_quads).map_err(|e| StoreError::storage(self.location(), e))?;
+                loader.commit().map_err(|e| StoreError::storage(self.location(), e))?;
+            } else {
+                let mut tx = local.start_transaction().map_err(|e| StoreError::storage(self.location(), e))?;
+                for g in &replaced {
+                    tx.clear_graph(g.as_ref()).map_err(|e| StoreError::storage(self.location(), e))?;
+                    remove_registry_entry(&mut tx, g).map_err(|e| StoreError::storage(self.location(), e))?;
+                }
+                tx.extend(new_quads.iter());
+                tx.commit().map_err(|e| StoreError::storage(self.location(), e))?;
+            }
         } else if let Some(endpoint) = self.remote_endpoint() {
             if checks_shapes {
-                let scratch = self.snapshot()?;
-                for g in &replaced {
-                    scratch.clear_graph(g.as_ref()).map_err(|e| StoreError::storage("memory", e))?;
-                }
-                scratch.extend(new_quads.iter().cloned()).map_err(|e| StoreError::storage("memory", e))?;
-                let report = shacl::validate_store(&scratch, Some(&focus))?;
+                let snapshot = self.snapshot()?;
+                let context = shacl::graph_quads(&snapshot, &nn(vocab::GRAPH_ONTOLOGY))?;
+                let report = shacl::validate_load(&new_quads, &snapshot, hidden, context, &focus)?;
                 if !report.conforms() {
                     return Err(StoreError::ShapesViolated(Box::new(report.with_sources(&to_write_sources(&to_write)))));
                 }
