@@ -29,7 +29,7 @@ fn load(c: &mut Criterion) {
     let triples = doc.quads.len() as u64;
     eprintln!("synthetic model: {N_FEATURES} features, {triples} triples, {} bytes", text.len());
     let mut g = c.benchmark_group("load");
-    g.sample_size(10).measurement_time(Duration::from_secs(40)).throughput(Throughput::Elements(triples));
+    g.sample_size(10).measurement_time(Duration::from_secs(20)).throughput(Throughput::Elements(triples));
     g.bench_function("parse_turtle", |b| {
         b.iter(|| parse_bytes("synthetic.ttl", text.as_bytes(), RdfFormat::Turtle).unwrap())
     });
@@ -74,7 +74,7 @@ fn queries(c: &mut Criterion) {
         store.load(&[parse_file(std::path::Path::new(f)).unwrap()], &LoadOptions::default()).unwrap();
     }
     let mut g = c.benchmark_group("query");
-    g.sample_size(20).measurement_time(Duration::from_secs(4));
+    g.sample_size(10).measurement_time(Duration::from_secs(3));
     let baseline = "SELECT (COUNT(?f) AS ?n) WHERE { <https://w3id.org/metrograph/example/synthetic> <https://w3id.org/metrograph#hasFeature> ?f }";
     g.bench_function("baseline_count_features", |b| b.iter(|| store.query(baseline).unwrap()));
     for q in query::library() {

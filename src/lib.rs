@@ -12,6 +12,7 @@
 pub mod cli;
 pub mod crosscheck_sophia;
 pub mod error;
+pub mod geom;
 pub mod ontology_files;
 pub mod product;
 pub mod query;

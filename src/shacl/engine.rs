@@ -1,7 +1,10 @@
 //! Shape parsing and evaluation.
 
 use std::cell::RefCell;
-use std::collections::{HashMap, HashSet, VecDeque};
+use std::rc::Rc;
+use std::collections::VecDeque;
+
+use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
 use oxigraph::model::{Literal, NamedNode, Term};
 use regex::Regex;
@@ -80,6 +83,8 @@ enum Constraint {
 struct Shape {
     node: Term,
     path: Option<Path>,
+    /// `path` in SPARQL syntax, rendered once for reports.
+    path_text: Option<String>,
     targets: Vec<Target>,
     constraints: Vec<Constraint>,
     message: Option<String>,
@@ -102,7 +107,7 @@ fn list_items(view: &dyn View, head: &Term) -> Result<Vec<Term>, StoreError> {
     let (first, rest, nil) = (iri(vocab::RDF_FIRST), iri(vocab::RDF_REST), Term::from(iri(vocab::RDF_NIL)));
     let mut out = Vec::new();
     let mut cur = head.clone();
-    let mut seen = HashSet::new();
+    let mut seen = HashSet::default();
     while cur != nil {
         if !seen.insert(cur.clone()) {
             return Err(StoreError::Shapes(format!("RDF list {head} is cyclic")));
@@ -136,7 +141,7 @@ fn one_count(values: &[Term], what: &str, shape: &Term) -> Result<u64, StoreErro
 
 impl Shapes {
     fn parse(view: &dyn View) -> Result<Self, StoreError> {
-        let mut shapes = Shapes { shapes: Vec::new(), index: HashMap::new() };
+        let mut shapes = Shapes { shapes: Vec::new(), index: HashMap::default() };
         let rdf_type = iri(vocab::RDF_TYPE);
         let mut roots: Vec<Term> = Vec::new();
         for kind in ["NodeShape", "PropertyShape"] {
@@ -162,6 +167,7 @@ impl Shapes {
         self.shapes.push(Shape {
             node: node.clone(),
             path: None,
+            path_text: None,
             targets: Vec::new(),
             constraints: Vec::new(),
             message: None,
@@ -197,7 +203,9 @@ impl Shapes {
                     let [p] = values.as_slice() else {
                         return Err(StoreError::Shapes(format!("shape {node} has several sh:path")));
                     };
-                    self.shapes[idx].path = Some(parse_path(view, p)?);
+                    let path = parse_path(view, p)?;
+                    self.shapes[idx].path_text = Some(path.sparql());
+                    self.shapes[idx].path = Some(path);
                 }
                 "message" => {
                     if let Some(Term::Literal(l)) = values.first() {
@@ -362,16 +370,19 @@ fn parse_sparql_constraint(view: &dyn View, node: &Term) -> Result<Constraint, S
 struct Ctx<'a> {
     view: &'a dyn View,
     shapes: &'a Shapes,
-    superclasses: RefCell<HashMap<Term, HashSet<Term>>>,
+    superclasses: RefCell<HashMap<Term, Rc<HashSet<Term>>>>,
+    /// Per SPARQL constraint (by query text): the `?value`s selected for each `$this`.
+    sparql_results: RefCell<HashMap<String, Rc<HashMap<Term, Vec<Option<Term>>>>>>,
 }
 
 impl Ctx<'_> {
-    fn super_closure(&self, class: &Term) -> Result<HashSet<Term>, StoreError> {
+    fn super_closure(&self, class: &Term) -> Result<Rc<HashSet<Term>>, StoreError> {
         if let Some(s) = self.superclasses.borrow().get(class) {
-            return Ok(s.clone());
+            return Ok(Rc::clone(s));
         }
         let sub = iri(vocab::RDFS_SUBCLASS_OF);
-        let mut seen = HashSet::from([class.clone()]);
+        let mut seen = HashSet::default();
+        seen.insert(class.clone());
         let mut queue = VecDeque::from([class.clone()]);
         while let Some(c) = queue.pop_front() {
             for s in self.view.objects(&c, &sub)? {
@@ -380,7 +391,8 @@ impl Ctx<'_> {
                 }
             }
         }
-        self.superclasses.borrow_mut().insert(class.clone(), seen.clone());
+        let seen = Rc::new(seen);
+        self.superclasses.borrow_mut().insert(class.clone(), Rc::clone(&seen));
         Ok(seen)
     }
 
@@ -395,7 +407,8 @@ impl Ctx<'_> {
 
     fn instances(&self, class: &Term) -> Result<Vec<Term>, StoreError> {
         let sub = iri(vocab::RDFS_SUBCLASS_OF);
-        let mut classes = HashSet::from([class.clone()]);
+        let mut classes = HashSet::default();
+        classes.insert(class.clone());
         let mut queue = VecDeque::from([class.clone()]);
         while let Some(c) = queue.pop_front() {
             for s in self.view.subjects(&sub, &c)? {
@@ -442,7 +455,7 @@ impl Ctx<'_> {
                 v
             }
             Path::ZeroOrMore(inner) | Path::OneOrMore(inner) => {
-                let mut seen = HashSet::new();
+                let mut seen = HashSet::default();
                 if matches!(path, Path::ZeroOrMore(_)) {
                     seen.insert(focus.clone());
                 }
@@ -457,9 +470,37 @@ impl Ctx<'_> {
                 seen.into_iter().collect()
             }
         };
-        let mut seen = HashSet::with_capacity(out.len());
-        out.retain(|t| seen.insert(t.clone()));
+        if !matches!(path, Path::Predicate(_) | Path::Inverse(_)) && out.len() > 1 {
+            let mut seen = HashSet::with_capacity_and_hasher(out.len(), Default::default());
+            out.retain(|t| seen.insert(t.clone()));
+        }
         Ok(out)
+    }
+
+    /// Runs a SPARQL constraint once with `$this` free (instead of once per
+    /// focus node with `$this` pre-bound) and indexes its solutions by `$this`.
+    /// Equivalent for constraints whose `$this` occurs in the top-level
+    /// pattern, as SHACL's pre-binding requires in practice; ours do.
+    fn sparql_selected(&self, query: &str) -> Result<Rc<HashMap<Term, Vec<Option<Term>>>>, StoreError> {
+        if let Some(r) = self.sparql_results.borrow().get(query) {
+            return Ok(Rc::clone(r));
+        }
+        let mut by_this: HashMap<Term, Vec<Option<Term>>> = HashMap::default();
+        if let QueryOutcome::Solutions { variables, rows } = self.view.select_all(query)? {
+            let this_idx = variables.iter().position(|x| x.as_str() == "this");
+            let value_idx = variables.iter().position(|x| x.as_str() == "value");
+            let Some(this_idx) = this_idx else {
+                return Err(StoreError::Shapes(format!("SPARQL constraint must select $this: {query}")));
+            };
+            for row in rows {
+                if let Some(this) = row[this_idx].clone() {
+                    by_this.entry(this).or_default().push(value_idx.and_then(|i| row[i].clone()));
+                }
+            }
+        }
+        let r = Rc::new(by_this);
+        self.sparql_results.borrow_mut().insert(query.to_owned(), Rc::clone(&r));
+        Ok(r)
     }
 
     fn conforms(&self, shape: usize, node: &Term) -> Result<bool, StoreError> {
@@ -478,7 +519,7 @@ impl Ctx<'_> {
             Some(p) => self.eval_path(p, focus)?,
             None => vec![focus.clone()],
         };
-        let path_text = shape.path.as_ref().map(Path::sparql);
+        let path_text = &shape.path_text;
         let mk = |component: &str, value: Option<&Term>, detail: String, message: Option<&str>| ValidationResult {
             focus: focus.to_string(),
             path: path_text.clone(),
@@ -629,11 +670,10 @@ impl Ctx<'_> {
                     }
                 }
                 Constraint::Sparql { query, message } => {
+                    let selected = self.sparql_selected(query)?;
                     for v in &values {
-                        if let QueryOutcome::Solutions { variables, rows } = self.view.select_this(query, v)? {
-                            let value_idx = variables.iter().position(|x| x.as_str() == "value");
-                            for row in rows {
-                                let value = value_idx.and_then(|i| row[i].clone());
+                        if let Some(hits) = selected.get(v) {
+                            for value in hits {
                                 report!("Sparql", value.as_ref(), "a SPARQL constraint selected this node".into(), message.as_deref());
                             }
                         }
@@ -697,9 +737,9 @@ fn node_kind_ok(v: &Term, kind: &NamedNode) -> bool {
 /// Validates every target of every shape; with `focus`, only those focus
 /// nodes, found from their own types and triples rather than by enumerating
 /// every instance in the store (how a load stays proportional to its size).
-pub(crate) fn validate(view: &dyn View, focus: Option<&HashSet<Term>>) -> Result<ValidationReport, StoreError> {
+pub(crate) fn validate(view: &dyn View, focus: Option<&std::collections::HashSet<Term>>) -> Result<ValidationReport, StoreError> {
     let shapes = Shapes::parse(view)?;
-    let ctx = Ctx { view, shapes: &shapes, superclasses: RefCell::new(HashMap::new()) };
+    let ctx = Ctx { view, shapes: &shapes, superclasses: RefCell::new(HashMap::default()), sparql_results: RefCell::new(HashMap::default()) };
     let mut report = ValidationReport::default();
     match focus {
         None => {
@@ -713,7 +753,7 @@ pub(crate) fn validate(view: &dyn View, focus: Option<&HashSet<Term>>) -> Result
                         Target::ObjectsOf(p) => targets.extend(view.with_predicate(p)?.into_iter().map(|(_, o)| o)),
                     }
                 }
-                let mut seen = HashSet::new();
+                let mut seen = HashSet::default();
                 targets.retain(|t| seen.insert(t.clone()));
                 for t in targets {
                     report.checks += 1;
@@ -724,12 +764,11 @@ pub(crate) fn validate(view: &dyn View, focus: Option<&HashSet<Term>>) -> Result
         Some(focus) => {
             let targeted: Vec<usize> = (0..shapes.shapes.len()).filter(|&i| !shapes.shapes[i].targets.is_empty()).collect();
             let rdf_type = iri(vocab::RDF_TYPE);
-            let mut nodes: Vec<&Term> = focus.iter().collect();
-            nodes.sort_by_key(|t| t.to_string());
-            for node in nodes {
-                let mut classes: HashSet<Term> = HashSet::new();
+            // Results are sorted at the end; the visiting order does not matter.
+            for node in focus.iter() {
+                let mut classes: HashSet<Term> = HashSet::default();
                 for t in view.objects(node, &rdf_type)? {
-                    classes.extend(ctx.super_closure(&t)?);
+                    classes.extend(ctx.super_closure(&t)?.iter().cloned());
                 }
                 for &idx in &targeted {
                     let mut applies = false;

@@ -8,10 +8,12 @@
 //! never looked up there.
 
 use std::cell::RefCell;
-use std::collections::{HashMap, HashSet};
+use std::collections::HashSet;
+
+use rustc_hash::FxHashMap as HashMap;
 
 use oxigraph::model::{GraphNameRef, NamedNode, NamedOrBlankNodeRef, Quad, Term, TermRef};
-use oxigraph::sparql::{SparqlEvaluator, Variable};
+use oxigraph::sparql::SparqlEvaluator;
 
 use crate::store::{collect_results, QueryOutcome, StoreError};
 
@@ -24,8 +26,8 @@ pub(crate) trait View {
     fn predicate_objects(&self, s: &Term) -> Result<Vec<(NamedNode, Term)>, StoreError>;
     /// All `(s, o)` with predicate `p`.
     fn with_predicate(&self, p: &NamedNode) -> Result<Vec<(Term, Term)>, StoreError>;
-    /// Runs a SELECT with `$this` bound to `this`.
-    fn select_this(&self, query: &str, this: &Term) -> Result<QueryOutcome, StoreError>;
+    /// Runs a SELECT over the view (SPARQL-based constraints, `$this` free).
+    fn select_all(&self, query: &str) -> Result<QueryOutcome, StoreError>;
 }
 
 fn storage(e: oxigraph::store::StorageError) -> StoreError {
@@ -46,11 +48,10 @@ fn push_unique<T: PartialEq>(v: &mut Vec<T>, x: T) {
     }
 }
 
-fn select_on(store: &oxigraph::store::Store, query: &str, this: &Term) -> Result<QueryOutcome, StoreError> {
+fn select_on(store: &oxigraph::store::Store, query: &str) -> Result<QueryOutcome, StoreError> {
     let mut prepared = SparqlEvaluator::new()
         .parse_query(query)
-        .map_err(|e| StoreError::Shapes(format!("SPARQL constraint does not parse: {e}")))?
-        .substitute_variable(Variable::new_unchecked("this"), this.clone());
+        .map_err(|e| StoreError::Shapes(format!("SPARQL constraint does not parse: {e}")))?;
     prepared.dataset_mut().set_default_graph_as_union();
     let results = prepared.on_store(store).execute().map_err(|e| StoreError::Sparql(e.to_string()))?;
     collect_results(results)
@@ -88,9 +89,9 @@ pub(crate) struct IndexedView<'a> {
 
 impl<'a> IndexedView<'a> {
     fn index(quads: impl IntoIterator<Item = Quad>) -> (HashMap<Term, Vec<(NamedNode, Term)>>, HashMap<Term, Vec<(NamedNode, Term)>>, HashMap<NamedNode, Vec<(Term, Term)>>) {
-        let mut by_subject: HashMap<Term, Vec<(NamedNode, Term)>> = HashMap::new();
-        let mut by_object: HashMap<Term, Vec<(NamedNode, Term)>> = HashMap::new();
-        let mut by_predicate: HashMap<NamedNode, Vec<(Term, Term)>> = HashMap::new();
+        let mut by_subject: HashMap<Term, Vec<(NamedNode, Term)>> = HashMap::default();
+        let mut by_object: HashMap<Term, Vec<(NamedNode, Term)>> = HashMap::default();
+        let mut by_predicate: HashMap<NamedNode, Vec<(Term, Term)>> = HashMap::default();
         for q in quads {
             let s: Term = q.subject.into();
             by_subject.entry(s.clone()).or_default().push((q.predicate.clone(), q.object.clone()));
@@ -112,8 +113,8 @@ impl<'a> IndexedView<'a> {
             sparql_store: Some(store),
             scratch_quads: Vec::new(),
             scratch: RefCell::new(None),
-            in_base_as_subject: RefCell::new(HashMap::new()),
-            in_base_as_object: RefCell::new(HashMap::new()),
+            in_base_as_subject: RefCell::new(HashMap::default()),
+            in_base_as_object: RefCell::new(HashMap::default()),
         })
     }
 
@@ -131,8 +132,8 @@ impl<'a> IndexedView<'a> {
             sparql_store: None,
             scratch_quads,
             scratch: RefCell::new(None),
-            in_base_as_subject: RefCell::new(HashMap::new()),
-            in_base_as_object: RefCell::new(HashMap::new()),
+            in_base_as_subject: RefCell::new(HashMap::default()),
+            in_base_as_object: RefCell::new(HashMap::default()),
         }
     }
 
@@ -244,9 +245,9 @@ impl View for IndexedView<'_> {
         Ok(out)
     }
 
-    fn select_this(&self, query: &str, this: &Term) -> Result<QueryOutcome, StoreError> {
+    fn select_all(&self, query: &str) -> Result<QueryOutcome, StoreError> {
         if let Some(store) = self.sparql_store {
-            return select_on(store, query, this);
+            return select_on(store, query);
         }
         if self.scratch.borrow().is_none() {
             let store = oxigraph::store::Store::new().map_err(storage)?;
@@ -254,7 +255,7 @@ impl View for IndexedView<'_> {
             *self.scratch.borrow_mut() = Some(store);
         }
         let guard = self.scratch.borrow();
-        select_on(guard.as_ref().expect("built above"), query, this)
+        select_on(guard.as_ref().expect("built above"), query)
     }
 }
 

@@ -145,7 +145,9 @@ impl Store {
     }
 
     fn load_inner(&self, docs: &[RdfDocument], opts: &LoadOptions, reserved_ok: bool) -> Result<LoadReport, StoreError> {
+        let timing = Timing::new();
         let planned = self.plan_graphs(docs, opts, reserved_ok)?;
+        timing.mark("plan graphs");
         let registry = self.registry_hashes()?;
         let mut report = LoadReport { graphs: Vec::new(), triples: 0 };
         let mut to_write = Vec::new();
@@ -199,7 +201,9 @@ impl Store {
         if let Some(local) = self.local() {
             if checks_shapes {
                 let context = shacl::graph_quads(local, &nn(vocab::GRAPH_ONTOLOGY))?;
+                timing.mark("prepare quads");
                 let report = shacl::validate_load(&new_quads, local, hidden, context, &focus)?;
+                timing.mark("validate");
                 if !report.conforms() {
                     return Err(StoreError::ShapesViolated(Box::new(report.with_sources(&to_write_sources(&to_write)))));
                 }
@@ -209,6 +213,7 @@ impl Store {
                 let mut loader = local.bulk_loader();
                 loader.load_quads(new_quads).map_err(|e| StoreError::storage(self.location(), e))?;
                 loader.commit().map_err(|e| StoreError::storage(self.location(), e))?;
+                timing.mark("bulk load and commit");
             } else {
                 let mut tx = local.start_transaction().map_err(|e| StoreError::storage(self.location(), e))?;
                 for g in &replaced {
@@ -217,6 +222,7 @@ impl Store {
                 }
                 tx.extend(new_quads.iter());
                 tx.commit().map_err(|e| StoreError::storage(self.location(), e))?;
+                timing.mark("transaction commit");
             }
         } else if let Some(endpoint) = self.remote_endpoint() {
             if checks_shapes {
@@ -477,4 +483,23 @@ fn remote_load_update(replaced: &[NamedNode], quads: &[Quad]) -> String {
     }
     u.push('}');
     u
+}
+
+/// Phase timing on stderr when METROGRAPH_TIMING=1 (for profiling loads).
+struct Timing {
+    on: bool,
+    last: std::cell::Cell<std::time::Instant>,
+}
+
+impl Timing {
+    fn new() -> Self {
+        Timing { on: std::env::var("METROGRAPH_TIMING").as_deref() == Ok("1"), last: std::cell::Cell::new(std::time::Instant::now()) }
+    }
+    fn mark(&self, what: &str) {
+        if self.on {
+            let now = std::time::Instant::now();
+            eprintln!("metrograph: load: {what}: {:.3} s", (now - self.last.get()).as_secs_f64());
+            self.last.set(now);
+        }
+    }
 }

@@ -1,0 +1,95 @@
+//! Discrete principal curvatures per vertex (thesis chapter 3).
+//!
+//! Every estimator returns κ1 ≥ κ2 and the principal directions, with the
+//! sign convention of the CAD ground truth: positive where the surface
+//! bends away from its outward normal (a sphere of radius R: 1/R, 1/R).
+//! Methods, one file each:
+//! - [`curvature_zhao`]: the thesis' weighted tensor over the mixed Voronoi region (eq. 3-33, 3-34);
+//! - [`curvature_csm`]: Cohen-Steiner–Morvan's normal-cycle tensor (eq. 3-32), with the region
+//!   measured consistently, so no correction factor (docs/curvature-csm-factor.md);
+//! - [`curvature_meyer`]: Meyer et al.'s cotangent mean curvature and angle-deficit Gaussian
+//!   curvature (eq. 3-28, 3-30);
+//! - [`curvature_quadric`]: a least-squares quadric over the two-ring in a frame refined by a
+//!   second fit.
+
+pub mod curvature_csm;
+pub mod curvature_meyer;
+pub mod curvature_quadric;
+pub mod curvature_zhao;
+pub mod shape_index;
+
+use super::vec3::*;
+
+/// Per-vertex principal curvatures and directions (#V each).
+#[derive(Debug, Clone, Default)]
+pub struct Curvatures {
+    /// κ1 ≥ κ2, in 1/(input length unit).
+    pub k1: Vec<f64>,
+    pub k2: Vec<f64>,
+    /// Unit principal directions (tangent), in the mesh frame.
+    pub d1: Vec<V3>,
+    pub d2: Vec<V3>,
+    /// The unit vertex normals the estimate used.
+    pub normals: Vec<V3>,
+}
+
+/// The estimators `geom curvature --method` accepts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    Zhao,
+    Csm,
+    Meyer,
+    Quadric,
+}
+
+impl Method {
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Zhao => "zhao",
+            Method::Csm => "csm",
+            Method::Meyer => "meyer",
+            Method::Quadric => "quadric",
+        }
+    }
+}
+
+/// Runs one estimator.
+pub fn estimate(mesh: &super::mesh::Mesh, method: Method) -> Curvatures {
+    match method {
+        Method::Zhao => curvature_zhao::curvature_zhao(mesh),
+        Method::Csm => curvature_csm::curvature_csm(mesh),
+        Method::Meyer => curvature_meyer::curvature_meyer(mesh),
+        Method::Quadric => curvature_quadric::curvature_quadric(mesh),
+    }
+}
+
+/// An orthonormal tangent frame (t1, t2) for unit normal `n`.
+pub(crate) fn tangent_frame(n: V3) -> (V3, V3) {
+    let a = if n[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+    let t1 = normalize(cross(n, a));
+    (t1, cross(n, t1))
+}
+
+/// Eigen-decomposition of the symmetric 2×2 [[a, b], [b, c]]: (λ1 ≥ λ2, unit eigenvector of λ1).
+pub(crate) fn sym2_eigen(a: f64, b: f64, c: f64) -> (f64, f64, [f64; 2]) {
+    let m = 0.5 * (a + c);
+    let d = (0.25 * (a - c) * (a - c) + b * b).sqrt();
+    let (l1, l2) = (m + d, m - d);
+    let v = if b.abs() > 1e-300 {
+        [l1 - c, b]
+    } else if a >= c {
+        [1.0, 0.0]
+    } else {
+        [0.0, 1.0]
+    };
+    let n = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    (l1, l2, [v[0] / n, v[1] / n])
+}
+
+/// Directions in 3D from a 2D eigenvector in frame (t1, t2): (along, across).
+pub(crate) fn lift(t1: V3, t2: V3, e: [f64; 2]) -> (V3, V3) {
+    let d = normalize(add(scale(t1, e[0]), scale(t2, e[1])));
+    let o = normalize(add(scale(t1, -e[1]), scale(t2, e[0])));
+    (d, o)
+}

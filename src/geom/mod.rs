@@ -1,0 +1,8 @@
+//! The geometry kernel: meshes, normals, curvature. It knows nothing about
+//! RDF, the store, Modbus or reports; it gets arrays and returns arrays.
+
+pub mod curvature;
+pub mod mesh;
+pub mod normals;
+pub mod vec3;
+pub mod voronoi_area;
