@@ -91,7 +91,7 @@ fn queries(c: &mut Criterion) {
             })
             .collect();
         let bound = query::bind(q.name, q.text, &doc, &params).unwrap();
-        g.bench_function(q.name, |b| b.iter(|| store.query_algebra(bound.clone()).unwrap()));
+        g.bench_function(q.name, |b| b.iter(|| store.query_bound(bound.clone()).unwrap()));
     }
     g.finish();
 }

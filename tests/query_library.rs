@@ -12,7 +12,7 @@ use metrograph::store::sparql_text;
 fn check(store: &metrograph::store::Store, q: &query::LibraryQuery) {
     let doc = q.doc().unwrap();
     let bound = query::bind(q.name, q.text, &doc, &doc.example).unwrap();
-    let outcome = store.query_algebra(bound).unwrap_or_else(|e| panic!("{}: {e}", q.name));
+    let outcome = store.query_bound(bound).unwrap_or_else(|e| panic!("{}: {e}", q.name));
     let tsv = String::from_utf8(format_outcome(&outcome, OutputFormat::Tsv).unwrap()).unwrap();
     common::check_file(&common::data(&format!("queries/{}.tsv", q.name)), &tsv);
 }
@@ -56,17 +56,17 @@ fn every_query_documents_itself_and_uses_its_parameters() {
     }
 }
 
-/// The remote backend sends text: for every library query, the text of the
-/// bound algebra gives the same answers as the algebra itself.
+/// The remote backend sends the bound algebra as text: for every library
+/// query the text gives the same answers as the algebra.
 #[test]
 fn bound_library_queries_survive_the_trip_through_text() {
     let store = common::example_store_with_fixture();
     for q in query::library() {
         let doc = q.doc().unwrap();
         let bound = query::bind(q.name, q.text, &doc, &doc.example).unwrap();
-        let text = sparql_text::to_sparql_text(&bound);
+        let text = sparql_text::to_sparql_text(&bound.algebra);
         let via_text = store.query(&text).unwrap_or_else(|e| panic!("{}: {e}\n{text}", q.name));
-        let direct = store.query_algebra(bound).unwrap();
+        let direct = store.query_bound(bound).unwrap();
         assert_eq!(via_text, direct, "{}: text changes the answers:\n{text}", q.name);
     }
 }
@@ -91,7 +91,7 @@ fn decision_rule_is_data_changing_it_changes_the_candidates() {
     let q = query::library().iter().find(|q| q.name == "select_candidate_sensors_for_feature").unwrap();
     let doc = q.doc().unwrap();
     let verdicts = |params: &[(String, String)]| {
-        let out = store.query_algebra(query::bind(q.name, q.text, &doc, params).unwrap()).unwrap();
+        let out = store.query_bound(query::bind(q.name, q.text, &doc, params).unwrap()).unwrap();
         let metrograph::store::QueryOutcome::Solutions { variables, rows } = out else { panic!() };
         let (l, v) = (variables.iter().position(|x| x.as_str() == "label").unwrap(), variables.iter().position(|x| x.as_str() == "verdict").unwrap());
         rows.iter().map(|r| format!("{}={}", lit(&r[l]), lit(&r[v]))).collect::<Vec<_>>()

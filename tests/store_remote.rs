@@ -37,7 +37,7 @@ fn remote_store_loads_refuses_and_answers_like_the_embedded_one() {
     for q in query::library() {
         let doc = q.doc().unwrap();
         let bound = query::bind(q.name, q.text, &doc, &doc.example).unwrap();
-        let outcome = store.query_algebra(bound).unwrap_or_else(|e| panic!("{}: {e}", q.name));
+        let outcome = store.query_bound(bound).unwrap_or_else(|e| panic!("{}: {e}", q.name));
         let tsv = String::from_utf8(format_outcome(&outcome, OutputFormat::Tsv).unwrap()).unwrap();
         let want = std::fs::read_to_string(common::data(&format!("queries/{}.tsv", q.name))).unwrap();
         assert_eq!(tsv, want, "{} differs on the remote store", q.name);

@@ -45,7 +45,7 @@ pub fn inspect(store: &Store, dir: &Path, json: bool) -> Result<u8, Error> {
             }
         }
         let bound = query::bind(&q.path(), q.text, &doc, &params)?;
-        let outcome = store.query_algebra(bound)?;
+        let outcome = store.query_bound(bound)?;
         let table = query::format_outcome(&outcome, OutputFormat::Table).map_err(Error::Output)?;
         let call: Vec<String> = params.iter().map(|(k, v)| format!("--param {k}={v}")).collect();
         text.push_str(&format!("\n== {} ({})\n   metrograph query {} {}\n", doc.title, q.path(), q.name, call.join(" ")));

@@ -82,7 +82,7 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
             let doc = if name == "--sparql" { query::QueryDoc { title: "ad-hoc".into(), ..Default::default() } } else { query::parse_doc(&name, &text)? };
             let params = query::split_params(&name, &params)?;
             let bound = query::bind(&name, &text, &doc, &params)?;
-            let outcome = store.query_algebra(bound)?;
+            let outcome = store.query_bound(bound)?;
             let format = if json { OutputFormat::Json } else {
                 match format {
                     args::QueryFormat::Table => OutputFormat::Table,

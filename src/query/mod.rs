@@ -11,16 +11,16 @@
 //! # example: --param workpiece=https://...               <- the call used in tests and `inspect`
 //! ```
 //!
-//! Parameters are bound as RDF terms in the parsed query algebra (a
-//! `VALUES` block joined under the projection), never spliced into the
-//! query text, so a value cannot change the query's shape.
+//! Parameters are bound as RDF terms in the parsed algebra, never spliced
+//! into the query text, so a value cannot change the query's shape: the
+//! term replaces the variable in every triple and path pattern (so an
+//! OPTIONAL about a bound feature stays cheap), and a `VALUES` block joined
+//! beneath the modifiers keeps it bound for projections and expressions.
 //! Kinds: `iri`, `string`, `decimal`, `integer`, `boolean`.
-//!
-//! Parameters bind at the outermost query level; a library query that uses
-//! a parameter inside a sub-select must repeat it there (none does).
 
 mod format;
 mod library;
+mod substitute;
 
 pub use format::{format_outcome, OutputFormat};
 pub use library::{library, LibraryQuery};
@@ -189,10 +189,19 @@ pub fn split_params(query: &str, args: &[String]) -> Result<Vec<(String, String)
         .collect()
 }
 
-/// Checks `params` against the query's declarations and returns the query
-/// algebra with them bound. Undeclared names and missing required parameters
-/// are errors.
-pub fn bind(name: &str, text: &str, doc: &QueryDoc, params: &[(String, String)]) -> Result<spargebra::Query, QueryError> {
+/// A library query with its parameters bound: the parameters' terms are
+/// substituted into every triple and path pattern (so an OPTIONAL about a
+/// bound feature is evaluated for that feature only), and a `VALUES` block
+/// joined beneath the query's modifiers keeps them bound for projections and
+/// expressions. Both backends run this one algebra.
+#[derive(Debug, Clone)]
+pub struct BoundQuery {
+    pub algebra: spargebra::Query,
+}
+
+/// Checks `params` against the query's declarations and binds them.
+/// Undeclared names and missing required parameters are errors.
+pub fn bind(name: &str, text: &str, doc: &QueryDoc, params: &[(String, String)]) -> Result<BoundQuery, QueryError> {
     let mut bound: Vec<(spargebra::term::Variable, GroundTerm)> = Vec::new();
     for (k, v) in params {
         let Some(decl) = doc.params.iter().find(|d| &d.name == k) else {
@@ -221,26 +230,22 @@ pub fn bind(name: &str, text: &str, doc: &QueryDoc, params: &[(String, String)])
     }
     let parsed = spargebra::SparqlParser::new().parse_query(text).map_err(|e| QueryError::Syntax { query: name.into(), message: e.to_string() })?;
     if bound.is_empty() {
-        return Ok(parsed);
+        return Ok(BoundQuery { algebra: parsed });
     }
+    let subst = bound.clone();
     let variables: Vec<_> = bound.iter().map(|(v, _)| v.clone()).collect();
     let row: Vec<Option<GroundTerm>> = bound.into_iter().map(|(_, t)| Some(t)).collect();
     let values = GraphPattern::Values { variables, bindings: vec![row] };
+    let f = |p: GraphPattern| inject(substitute::pattern(p, &subst), values.clone());
     let rebuilt = match parsed {
-        spargebra::Query::Select { dataset, pattern, base_iri } => {
-            spargebra::Query::Select { dataset, pattern: inject(pattern, values), base_iri }
-        }
+        spargebra::Query::Select { dataset, pattern, base_iri } => spargebra::Query::Select { dataset, pattern: f(pattern), base_iri },
         spargebra::Query::Construct { template, dataset, pattern, base_iri } => {
-            spargebra::Query::Construct { template, dataset, pattern: inject(pattern, values), base_iri }
+            spargebra::Query::Construct { template, dataset, pattern: f(pattern), base_iri }
         }
-        spargebra::Query::Describe { dataset, pattern, base_iri } => {
-            spargebra::Query::Describe { dataset, pattern: inject(pattern, values), base_iri }
-        }
-        spargebra::Query::Ask { dataset, pattern, base_iri } => {
-            spargebra::Query::Ask { dataset, pattern: inject(pattern, values), base_iri }
-        }
+        spargebra::Query::Describe { dataset, pattern, base_iri } => spargebra::Query::Describe { dataset, pattern: f(pattern), base_iri },
+        spargebra::Query::Ask { dataset, pattern, base_iri } => spargebra::Query::Ask { dataset, pattern: f(pattern), base_iri },
     };
-    Ok(rebuilt)
+    Ok(BoundQuery { algebra: rebuilt })
 }
 
 /// Joins `values` beneath the solution modifiers, projection, grouping and
@@ -269,8 +274,9 @@ mod tests {
     #[test]
     fn bind_puts_values_under_the_projection() {
         let doc = parse_doc("t", Q).unwrap();
-        let text = bind("t", Q, &doc, &[("kind".into(), "mg:Workpiece".into())]).unwrap().to_string();
+        let text = bind("t", Q, &doc, &[("kind".into(), "mg:Workpiece".into())]).unwrap().algebra.to_string();
         assert!(text.contains("WHERE { VALUES ( ?kind ) { ( <https://w3id.org/metrograph#Workpiece> )"), "{text}");
+        assert!(text.contains("?s <http://www.w3.org/1999/02/22-rdf-syntax-ns#type> <https://w3id.org/metrograph#Workpiece>"), "{text}");
     }
 
     #[test]
@@ -289,7 +295,7 @@ mod tests {
         let bound = bind("t", q, &doc, &[("label".into(), evil.into())]).unwrap();
         // The value stays one literal, also after a trip through text: the
         // query is still one SELECT whose only VALUES row holds exactly the string.
-        let text = crate::store::sparql_text::to_sparql_text(&bound);
+        let text = crate::store::sparql_text::to_sparql_text(&bound.algebra);
         let Ok(spargebra::Query::Select { pattern, .. }) = spargebra::SparqlParser::new().parse_query(&text) else {
             panic!("bound query is no longer a SELECT: {text}");
         };

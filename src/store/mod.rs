@@ -101,9 +101,12 @@ impl Store {
         }
     }
 
-    /// Runs a parsed (e.g. parameter-bound) query. A local store evaluates
-    /// the algebra itself; a remote one gets text from
-    /// [`sparql_text::to_sparql_text`], which keeps the meaning.
+    /// Runs a parameter-bound query (see [`crate::query::BoundQuery`]).
+    pub fn query_bound(&self, bound: crate::query::BoundQuery) -> Result<QueryOutcome, StoreError> {
+        self.query_algebra(bound.algebra)
+    }
+
+    /// Runs a parsed query (no parameters).
     pub fn query_algebra(&self, query: spargebra::Query) -> Result<QueryOutcome, StoreError> {
         match &self.backend {
             Backend::Local(store) => query_local(store, query),
