@@ -120,3 +120,27 @@ fn shape_index_labels_follow_table_3_1() {
     assert_eq!(surface_type(0.1, -0.1, 1e-6), 0); // saddle
     assert_eq!(surface_type(1e-9, 0.0, 1e-6), 5); // plane
 }
+
+/// Regression for the thesis' factor 1.5 (docs/curvature-csm-factor.md):
+/// full incident edges over the one-ring's area give 2 A_Voronoi / A_ring of
+/// the Voronoi estimate: exactly 2/3 on the near-equilateral icosphere (the
+/// thesis' 1.5), 3/4 on the right-angled cylinder grid.
+#[test]
+fn csm_one_ring_bookkeeping_is_two_thirds_of_the_voronoi_estimate() {
+    use metrograph::geom::curvature::curvature_csm::{curvature_csm_with_region, Region};
+    for (name, mesh, expected) in [("sphere", sphere(10.0, 5, 0.0, 1).0, 2.0 / 3.0), ("cylinder", cylinder(10.0, 30.0, 60, 0.0, 3).0, 0.75)] {
+        let vor = curvature_csm_with_region(&mesh, Region::Voronoi);
+        let one = curvature_csm_with_region(&mesh, Region::OneRingFullEdges);
+        let rings = mesh.rings_to_boundary();
+        let (mut sv, mut so) = (0.0, 0.0);
+        for v in 0..mesh.n_vertices() {
+            if rings[v] >= 2 {
+                sv += vor.k1[v];
+                so += one.k1[v];
+            }
+        }
+        let ratio = so / sv;
+        eprintln!("{name}: one-ring / Voronoi = {ratio:.4}");
+        assert!((ratio - expected).abs() < 0.002, "{name}: ratio {ratio}");
+    }
+}

@@ -41,8 +41,27 @@ pub(crate) fn incident_edges(mesh: &Mesh, fnormals: &[V3], v: u32, mut f: impl F
     }
 }
 
-/// The tensor estimate with per-edge weights `weight(vertex normal, edge normal, k, n_edges)`.
+/// How the region B of eq. 3-32 is measured.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Region {
+    /// The mixed Voronoi cell: half of each incident edge, the cell's area.
+    Voronoi,
+    /// Incident edges at full length over the one-ring's area: the
+    /// bookkeeping that makes the thesis need its factor 1.5 (kept to measure it).
+    OneRingFullEdges,
+}
+
+/// The tensor estimate; `weighted` applies the thesis' λ_e (eq. 3-34).
 pub(crate) fn tensor_curvatures(mesh: &Mesh, weighted: bool) -> Curvatures {
+    tensor_curvatures_in(mesh, weighted, Region::Voronoi)
+}
+
+/// Cohen-Steiner–Morvan with a chosen region bookkeeping (for the factor study).
+pub fn curvature_csm_with_region(mesh: &Mesh, region: Region) -> Curvatures {
+    tensor_curvatures_in(mesh, false, region)
+}
+
+fn tensor_curvatures_in(mesh: &Mesh, weighted: bool, region: Region) -> Curvatures {
     let fnormals = face_normals(mesh);
     let vnormals = vertex_normals(mesh, NormalWeighting::AreaOverDistanceSquared);
     let areas = mixed_voronoi_areas(mesh);
@@ -58,7 +77,10 @@ pub(crate) fn tensor_curvatures(mesh: &Mesh, weighted: bool) -> Curvatures {
             let (mut ta, mut tb, mut tc) = (0.0, 0.0, 0.0);
             incident_edges(mesh, &fnormals, v, |e, beta, len, n1, n2| {
                 let (x, y) = (dot(e, t1), dot(e, t2));
-                let w = beta * len / 2.0;
+                let w = match region {
+                    Region::Voronoi => beta * len / 2.0,
+                    Region::OneRingFullEdges => beta * len,
+                };
                 if weighted {
                     let theta = angle(n, normalize(add(n1, n2)));
                     theta_sum += theta;
@@ -83,7 +105,10 @@ pub(crate) fn tensor_curvatures(mesh: &Mesh, weighted: bool) -> Curvatures {
                     tc += lambda * w * y * y;
                 }
             }
-            let area = areas[v as usize];
+            let area = match region {
+                Region::Voronoi => areas[v as usize],
+                Region::OneRingFullEdges => one_ring_area(mesh, v),
+            };
             if count == 0 || area <= 0.0 {
                 return (f64::NAN, f64::NAN, t1, t2);
             }
@@ -106,4 +131,15 @@ pub(crate) fn tensor_curvatures(mesh: &Mesh, weighted: bool) -> Curvatures {
 /// Cohen-Steiner–Morvan curvatures of every vertex.
 pub fn curvature_csm(mesh: &Mesh) -> Curvatures {
     tensor_curvatures(mesh, false)
+}
+
+/// Sum of the areas of the faces around `v`.
+fn one_ring_area(mesh: &Mesh, v: u32) -> f64 {
+    let p = mesh.positions();
+    mesh.corners_around(v)
+        .map(|c| {
+            let (a, b) = (p[mesh.corner_vertex(next(c)) as usize], p[mesh.corner_vertex(prev(c)) as usize]);
+            0.5 * norm(cross(sub(a, p[v as usize]), sub(b, p[v as usize])))
+        })
+        .sum()
 }
