@@ -103,6 +103,35 @@ pub enum Command {
     /// Product models.
     #[command(subcommand)]
     Product(ProductCommand),
+    /// Geometry processing on mesh files.
+    #[command(subcommand)]
+    Geom(GeomCommand),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum GeomCommand {
+    /// Principal curvatures, shape index, curvedness and surface type per vertex.
+    Curvature {
+        /// A triangle mesh (.ply).
+        input: PathBuf,
+        /// Estimator: quadric (default, the most accurate measured), zhao, csm or meyer.
+        #[arg(long, value_enum, default_value_t = CurvatureMethod::Quadric)]
+        method: CurvatureMethod,
+        /// Write the mesh with per-vertex nx ny nz k1 k2 shape_index curvedness surface_type.
+        #[arg(long, value_name = "OUT.ply")]
+        out: Option<PathBuf>,
+        /// Curvedness below which a vertex is a plane (default: 1 / (10 × bounding-box diagonal)).
+        #[arg(long, value_name = "C")]
+        plane_curvedness: Option<f64>,
+    },
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum CurvatureMethod {
+    Quadric,
+    Zhao,
+    Csm,
+    Meyer,
 }
 
 #[derive(Debug, Subcommand)]

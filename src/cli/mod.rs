@@ -3,6 +3,7 @@
 //! errors to the documented exit codes. No domain logic lives here.
 
 mod args;
+mod geom;
 mod inspect;
 
 use std::io::Write as _;
@@ -173,6 +174,9 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
                 None => write_stdout(text.as_bytes())?,
             }
             Ok(exit::OK)
+        }
+        Command::Geom(args::GeomCommand::Curvature { input, method, out, plane_curvedness }) => {
+            geom::curvature(&input, method, out.as_deref(), plane_curvedness, json)
         }
         Command::Product(ProductCommand::Synthetic { features, iri }) => {
             NamedNode::new(&iri).map_err(|e| Error::Input(format!("--iri: {e}")))?;

@@ -1,0 +1,79 @@
+//! `metrograph geom …`: reading meshes, running the kernel, writing results.
+
+use std::path::Path;
+use std::time::Instant;
+
+use crate::error::{exit, Error};
+use crate::geom::curvature::{estimate, shape_index, Method};
+use crate::geom::io::ply::{read_ply, write_ply, VertexProperty};
+use crate::geom::mesh::{build_mesh, BuildOptions, Mesh, RepairReport};
+
+use super::args::CurvatureMethod;
+
+/// Reads and validates a mesh file, by extension.
+pub fn read_mesh(path: &Path) -> Result<(Mesh, RepairReport), Error> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
+    let (positions, faces) = match ext.as_str() {
+        "ply" => read_ply(&bytes).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?,
+        other => return Err(Error::Input(format!("{}: mesh format `.{other}` is not supported yet (PLY is)", path.display()))),
+    };
+    build_mesh(positions, faces, BuildOptions::default()).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
+}
+
+fn stats(values: impl Iterator<Item = f64>) -> serde_json::Value {
+    let mut v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
+    if v.is_empty() {
+        return serde_json::Value::Null;
+    }
+    v.sort_by(f64::total_cmp);
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    let sd = (v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+    serde_json::json!({ "count": v.len(), "mean": mean, "std": sd, "min": v[0], "median": v[v.len() / 2], "max": v[v.len() - 1] })
+}
+
+pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, plane: Option<f64>, json: bool) -> Result<u8, Error> {
+    let (mesh, repairs) = read_mesh(input)?;
+    let method = match method {
+        CurvatureMethod::Quadric => Method::Quadric,
+        CurvatureMethod::Zhao => Method::Zhao,
+        CurvatureMethod::Csm => Method::Csm,
+        CurvatureMethod::Meyer => Method::Meyer,
+    };
+    let t0 = Instant::now();
+    let c = estimate(&mesh, method);
+    let seconds = t0.elapsed().as_secs_f64();
+    let plane = plane.unwrap_or_else(|| shape_index::default_plane_curvedness(mesh.bbox_diagonal()));
+    let rings = mesh.rings_to_boundary();
+    let interior = |v: usize| rings[v] >= 2;
+    let n = mesh.n_vertices();
+    if let Some(path) = out {
+        let si: Vec<f64> = (0..n).map(|v| shape_index::shape_index(c.k1[v], c.k2[v])).collect();
+        let cv: Vec<f64> = (0..n).map(|v| shape_index::curvedness(c.k1[v], c.k2[v])).collect();
+        let st: Vec<i32> = (0..n).map(|v| shape_index::surface_type(c.k1[v], c.k2[v], plane)).collect();
+        let (nx, ny, nz): (Vec<f64>, Vec<f64>, Vec<f64>) = (c.normals.iter().map(|p| p[0]).collect(), c.normals.iter().map(|p| p[1]).collect(), c.normals.iter().map(|p| p[2]).collect());
+        let file = std::fs::File::create(path).map_err(|e| Error::Output(format!("{}: {e}", path.display())))?;
+        let mut w = std::io::BufWriter::new(file);
+        write_ply(&mut w, mesh.positions(), mesh.faces(), &[
+            VertexProperty::Float("nx", &nx), VertexProperty::Float("ny", &ny), VertexProperty::Float("nz", &nz),
+            VertexProperty::Float("k1", &c.k1), VertexProperty::Float("k2", &c.k2),
+            VertexProperty::Float("shape_index", &si), VertexProperty::Float("curvedness", &cv),
+            VertexProperty::Int("surface_type", &st),
+        ])
+        .map_err(|e| Error::Output(format!("{}: {e}", path.display())))?;
+    }
+    let k1 = stats((0..n).filter(|&v| interior(v)).map(|v| c.k1[v]));
+    let k2 = stats((0..n).filter(|&v| interior(v)).map(|v| c.k2[v]));
+    let summary = serde_json::json!({
+        "input": input.display().to_string(), "vertices": n, "faces": mesh.n_faces(), "method": method.name(),
+        "seconds": seconds, "plane_curvedness": plane, "repairs": repairs, "k1": k1, "k2": k2,
+    });
+    if json {
+        super::print_json(&summary)?;
+    } else {
+        println!("{}: {} vertices, {} faces; {} in {:.3} s", input.display(), n, mesh.n_faces(), method.name(), seconds);
+        println!("interior k1: {k1}\ninterior k2: {k2}");
+    }
+    Ok(exit::OK)
+}

@@ -1,0 +1,112 @@
+//! Mesh files as a user meets them: a round trip through PLY, the
+//! `geom curvature` command, and every kind of bad input answered with a
+//! clear error (never a panic, never an allocation sized by a header).
+
+use metrograph::geom::io::ply::{read_ply, write_ply, VertexProperty};
+use metrograph::geom::mesh::generate::sphere;
+use metrograph::geom::mesh::{build_mesh, BuildOptions, MeshError};
+
+fn check_err(bytes: &[u8], expected: &str) {
+    match read_ply(bytes) {
+        Ok(m) => panic!("accepted: {} vertices", m.0.len()),
+        Err(e) => assert!(e.0.contains(expected), "`{expected}` not in: {}", e.0),
+    }
+}
+
+const HEAD: &str = "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+
+#[test]
+fn ascii_and_binary_round_trip() {
+    let ok = format!("{HEAD}0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+    let (p, f) = read_ply(ok.as_bytes()).unwrap();
+    assert_eq!((p.len(), f.len(), f[0]), (3, 1, [0, 1, 2]));
+    let (mesh, _) = sphere(1.0, 2, 0.0, 1);
+    let k: Vec<f64> = (0..mesh.n_vertices()).map(|i| i as f64).collect();
+    let t: Vec<i32> = (0..mesh.n_vertices() as i32).collect();
+    let mut buf = Vec::new();
+    write_ply(&mut buf, mesh.positions(), mesh.faces(), &[VertexProperty::Float("k1", &k), VertexProperty::Int("surface_type", &t)]).unwrap();
+    let (p, f) = read_ply(&buf).unwrap();
+    assert_eq!(p.len(), mesh.n_vertices());
+    assert_eq!(f.len(), mesh.n_faces());
+    assert_eq!(p[7], mesh.positions()[7]);
+    // Big endian: the same mesh, bytes swapped by hand for one triangle.
+    let mut be = b"ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n".to_vec();
+    for v in [[0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]] {
+        for c in v {
+            be.extend_from_slice(&c.to_be_bytes());
+        }
+    }
+    be.push(3);
+    for i in [0i32, 1, 2] {
+        be.extend_from_slice(&i.to_be_bytes());
+    }
+    let (p, f) = read_ply(&be).unwrap();
+    assert_eq!((p[1], f[0]), ([1.0, 0.0, 0.0], [0, 1, 2]));
+}
+
+#[test]
+fn bad_ply_input_is_refused_by_name() {
+    check_err(b"", "no end_header");
+    check_err(b"solid x\nend_header\n", "not a PLY file");
+    check_err(HEAD.replace("ascii", "binary_sideways").as_bytes(), "unknown format");
+    // A header that lies: ten billion vertices in a few bytes.
+    check_err(HEAD.replace("element vertex 3", "element vertex 10000000000").as_bytes(), "claims 10000000000 records");
+    check_err(format!("{HEAD}0 0 0\n1 0 0\n").as_bytes(), "truncated");
+    check_err(format!("{HEAD}0 0 0\n1 0 0\n0 1 x\n3 0 1 2\n").as_bytes(), "`x` is not a number");
+    check_err(format!("{HEAD}0 0 0\n1 0 0\n0 1 0\n3 0 1 -2\n").as_bytes(), "not a vertex index");
+    check_err(format!("{HEAD}0 0 0\n1 0 0\n0 1 0\n2 0 1\n").as_bytes(), "face 0 has 2 vertices");
+    let bin = HEAD.replace("ascii", "binary_little_endian");
+    check_err(format!("{bin}abc").as_bytes(), "claims 3 records");
+}
+
+#[test]
+fn bad_geometry_is_refused_or_repaired_with_counts() {
+    let p = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [f64::NAN, 0.0, 0.0]];
+    assert!(matches!(build_mesh(p.clone(), vec![[0, 1, 2]], BuildOptions::default()), Err(MeshError::NonFinite { vertex: 3, .. })));
+    let p = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
+    assert!(matches!(build_mesh(p.clone(), vec![[0, 1, 7]], BuildOptions::default()), Err(MeshError::IndexOutOfRange { face: 0, index: 7, .. })));
+    assert!(matches!(build_mesh(p.clone(), vec![[0, 0, 1]], BuildOptions::default()), Err(MeshError::NoFaces(_))));
+    // Duplicates, a degenerate face and a flipped face are repaired and counted.
+    let p = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [2.0, 2.0, 0.0]];
+    let (mesh, r) = build_mesh(p, vec![[0, 1, 2], [1, 2, 0], [1, 2, 3], [0, 3, 4]], BuildOptions::default()).unwrap();
+    assert_eq!((r.duplicate_faces, r.degenerate_faces, r.flipped_faces), (1, 1, 1), "{r:?}");
+    assert_eq!(mesh.n_faces(), 2);
+    // STL-style bucket of facets: welding merges the shared corners.
+    let p = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0]];
+    let (mesh, r) = build_mesh(p, vec![[0, 1, 2], [3, 4, 5]], BuildOptions { weld_relative: Some(1e-9) }).unwrap();
+    assert_eq!((r.welded_vertices, mesh.n_vertices()), (2, 4));
+    // A non-manifold edge (three faces) is left open and counted.
+    let p = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0]];
+    let (_, r) = build_mesh(p, vec![[0, 1, 2], [1, 0, 3], [0, 1, 4]], BuildOptions::default()).unwrap();
+    assert_eq!(r.non_manifold_edges, 1, "{r:?}");
+}
+
+#[test]
+fn geom_curvature_command_writes_the_documented_ply_and_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let (mesh, _) = sphere(10.0, 3, 0.0, 1);
+    let input = dir.path().join("sphere.ply");
+    let mut buf = Vec::new();
+    write_ply(&mut buf, mesh.positions(), mesh.faces(), &[]).unwrap();
+    std::fs::write(&input, buf).unwrap();
+    let out = dir.path().join("out.ply");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+        .args(["--json", "geom", "curvature"]).arg(&input).arg("--out").arg(&out)
+        .output().unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    assert_eq!(v["method"], "quadric");
+    assert_eq!(v["vertices"], mesh.n_vertices());
+    // A level-3 icosphere is coarse (edge ≈ R/7): the quadric's bias is ~2 % here.
+    assert!((v["k1"]["median"].as_f64().unwrap() - 0.1).abs() < 0.003, "{v}");
+    let written = std::fs::read(&out).unwrap();
+    let header = String::from_utf8_lossy(&written[..600]);
+    for p in ["property float nx", "property float k1", "property float k2", "property float shape_index", "property float curvedness", "property int surface_type"] {
+        assert!(header.contains(p), "{p} missing:\n{header}");
+    }
+    let bad = dir.path().join("bad.ply");
+    std::fs::write(&bad, HEAD.replace("element vertex 3", "element vertex 99999999999")).unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["geom", "curvature"]).arg(&bad).output().unwrap();
+    assert_eq!(run.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("bad.ply: element `vertex` claims"), "{}", String::from_utf8_lossy(&run.stderr));
+}
