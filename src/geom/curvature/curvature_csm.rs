@@ -118,14 +118,7 @@ fn tensor_curvatures_in(mesh: &Mesh, weighted: bool, region: Region) -> Curvatur
             (l1, l2, dir_l2, dir_l1)
         })
         .collect();
-    let mut out = Curvatures { normals: vnormals, ..Default::default() };
-    for (k1, k2, d1, d2) in per_vertex {
-        out.k1.push(k1);
-        out.k2.push(k2);
-        out.d1.push(d1);
-        out.d2.push(d2);
-    }
-    out
+    Curvatures::from_per_vertex(vnormals, per_vertex)
 }
 
 /// Cohen-Steiner–Morvan curvatures of every vertex.

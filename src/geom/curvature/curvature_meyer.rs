@@ -63,14 +63,7 @@ pub fn curvature_meyer(mesh: &Mesh) -> Curvatures {
             (k1, k2, d1, d2)
         })
         .collect();
-    let mut out = Curvatures { normals, ..Default::default() };
-    for (k1, k2, d1, d2) in per_vertex {
-        out.k1.push(k1);
-        out.k2.push(k2);
-        out.d1.push(d1);
-        out.d2.push(d2);
-    }
-    out
+    Curvatures::from_per_vertex(normals, per_vertex)
 }
 
 /// Solves a 3×3 system by Cramer's rule; None when singular.

@@ -33,6 +33,20 @@ pub struct Curvatures {
     pub normals: Vec<V3>,
 }
 
+impl Curvatures {
+    /// Gathers per-vertex `(k1, k2, d1, d2)` results, in vertex order.
+    pub(crate) fn from_per_vertex(normals: Vec<V3>, per_vertex: Vec<(f64, f64, V3, V3)>) -> Self {
+        let mut out = Curvatures { normals, ..Default::default() };
+        for (k1, k2, d1, d2) in per_vertex {
+            out.k1.push(k1);
+            out.k2.push(k2);
+            out.d1.push(d1);
+            out.d2.push(d2);
+        }
+        out
+    }
+}
+
 /// The estimators `geom curvature --method` accepts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]

@@ -116,6 +116,21 @@ fn weld(positions: &[[f64; 3]], tol: f64) -> (Vec<[f64; 3]>, Vec<u32>, usize) {
     (out, remap, merged)
 }
 
+/// Calls `f` with each run of corners facing the same undirected edge
+/// (`edges` sorted by (lo, hi)): one corner on the boundary, two for a
+/// manifold edge, more for a non-manifold one.
+fn for_each_edge(edges: &[(u32, u32, u32)], mut f: impl FnMut(&[(u32, u32, u32)])) {
+    let mut i = 0;
+    while i < edges.len() {
+        let mut j = i + 1;
+        while j < edges.len() && edges[j].0 == edges[i].0 && edges[j].1 == edges[i].1 {
+            j += 1;
+        }
+        f(&edges[i..j]);
+        i = j;
+    }
+}
+
 /// Validates and repairs `positions` (#V × 3) and `faces` (#F × 3 vertex
 /// indices, counter-clockwise) into a [`Mesh`], with the count of every repair.
 pub fn build_mesh(
@@ -208,21 +223,15 @@ pub fn build_mesh(
     // whose shared edge runs the same way as its neighbour's.
     let edges = edge_list(&faces);
     let mut adjacency: Vec<Vec<(u32, u32, u32)>> = vec![Vec::new(); faces.len()]; // (other face, my corner, its corner)
-    let mut i = 0;
-    while i < edges.len() {
-        let mut j = i + 1;
-        while j < edges.len() && edges[j].0 == edges[i].0 && edges[j].1 == edges[i].1 {
-            j += 1;
-        }
-        if j - i == 2 {
-            let (c1, c2) = (edges[i].2, edges[i + 1].2);
+    for_each_edge(&edges, |group| match group {
+        [a, b] => {
+            let (c1, c2) = (a.2, b.2);
             adjacency[(c1 / 3) as usize].push((c2 / 3, c1, c2));
             adjacency[(c2 / 3) as usize].push((c1 / 3, c2, c1));
-        } else if j - i > 2 {
-            report.non_manifold_edges += 1;
         }
-        i = j;
-    }
+        [_] => {}
+        _ => report.non_manifold_edges += 1,
+    });
     let mut flipped = vec![false; faces.len()];
     let mut visited = vec![false; faces.len()];
     let mut queue = std::collections::VecDeque::new();
@@ -266,14 +275,9 @@ pub fn build_mesh(
     // Corner table on the oriented faces.
     let edges = edge_list(&faces);
     let mut opposite = vec![NONE; faces.len() * 3];
-    let mut i = 0;
-    while i < edges.len() {
-        let mut j = i + 1;
-        while j < edges.len() && edges[j].0 == edges[i].0 && edges[j].1 == edges[i].1 {
-            j += 1;
-        }
-        if j - i == 2 {
-            let (c1, c2) = (edges[i].2, edges[i + 1].2);
+    for_each_edge(&edges, |group| {
+        if let [a, b] = group {
+            let (c1, c2) = (a.2, b.2);
             let (a1, b1) = corner_dir(&faces, c1);
             let (a2, b2) = corner_dir(&faces, c2);
             if a1 == b2 && b1 == a2 {
@@ -283,8 +287,7 @@ pub fn build_mesh(
                 report.unorientable_edges += 1;
             }
         }
-        i = j;
-    }
+    });
 
     // Fans: split vertices with several fans, then pick each fan's start.
     let n_v = positions.len();
