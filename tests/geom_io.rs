@@ -110,3 +110,55 @@ fn geom_curvature_command_writes_the_documented_ply_and_json() {
     assert_eq!(run.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&run.stderr).contains("bad.ply: element `vertex` claims"), "{}", String::from_utf8_lossy(&run.stderr));
 }
+
+fn write_binary_stl(tris: &[[[f32; 3]; 3]]) -> Vec<u8> {
+    let mut b = vec![0u8; 80];
+    b.extend_from_slice(&(tris.len() as u32).to_le_bytes());
+    for t in tris {
+        b.extend_from_slice(&[0u8; 12]);
+        for v in t {
+            for c in v {
+                b.extend_from_slice(&c.to_le_bytes());
+            }
+        }
+        b.extend_from_slice(&[0u8; 2]);
+    }
+    b
+}
+
+#[test]
+fn stl_off_obj_read_the_same_tetrahedron() {
+    use metrograph::geom::io::{off_obj, stl};
+    let v = [[0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let f = [[0usize, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+    let tris: Vec<[[f32; 3]; 3]> = f.iter().map(|t| [v[t[0]], v[t[1]], v[t[2]]]).collect();
+    let (p, fc) = stl::read_stl(&write_binary_stl(&tris)).unwrap();
+    let (mesh, r) = build_mesh(p, fc, BuildOptions { weld_relative: Some(1e-7) }).unwrap();
+    assert_eq!((mesh.n_vertices(), mesh.n_faces(), r.welded_vertices), (4, 4, 8));
+    let ascii = "solid t\n".to_owned()
+        + &tris.iter().map(|t| format!("facet normal 0 0 0\nouter loop\n{}endloop\nendfacet\n", t.iter().map(|p| format!("vertex {} {} {}\n", p[0], p[1], p[2])).collect::<String>())).collect::<String>()
+        + "endsolid t\n";
+    let (p, fc) = stl::read_stl(ascii.as_bytes()).unwrap();
+    assert_eq!((p.len(), fc.len()), (12, 4));
+    let off = "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";
+    let (p, fc) = off_obj::read_off(off).unwrap();
+    assert_eq!((p.len(), fc.len(), fc[3]), (4, 4, [1, 2, 3]));
+    let obj = "# tet\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1/1 2/2 4/4\nf -4 -1 -2\nf 2 3 4\n";
+    let (p, fc) = off_obj::read_obj(obj).unwrap();
+    assert_eq!((p.len(), fc.len(), fc[2]), (4, 4, [0, 3, 2]));
+}
+
+#[test]
+fn bad_stl_off_obj_are_refused_by_name() {
+    use metrograph::geom::io::{off_obj, stl};
+    let mut lying = write_binary_stl(&[[[0.0; 3]; 3]]);
+    lying[80..84].copy_from_slice(&4_000_000_000u32.to_le_bytes());
+    assert!(stl::read_stl(&lying).unwrap_err().0.contains("claims 4000000000 facets"));
+    assert!(stl::read_stl(&[0u8; 10]).unwrap_err().0.contains("84-byte header"));
+    assert!(stl::read_stl(b"solid x\nfacet normal 0 0 0\nouter loop\nvertex 0 0 0\nvertex 1 0 q\nendloop\n").unwrap_err().0.contains("`q` is not a number"));
+    assert!(off_obj::read_off("OFF\n99999999999 1 0\n0 0 0\n").unwrap_err().0.contains("header claims 99999999999 vertices"));
+    assert!(off_obj::read_off("PLY\n").unwrap_err().0.contains("not an OFF file"));
+    assert!(off_obj::read_off("OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1\n").unwrap_err().0.contains("face lists 2 of 3"));
+    assert!(off_obj::read_obj("v 0 0 0\nf 1 2 3\n").unwrap_err().0.contains("vertex 2 does not exist"));
+    assert!(off_obj::read_obj("v 0 0 zero\n").unwrap_err().0.contains("`zero` is not a number"));
+}

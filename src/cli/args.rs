@@ -112,7 +112,7 @@ pub enum Command {
 pub enum GeomCommand {
     /// Principal curvatures, shape index, curvedness and surface type per vertex.
     Curvature {
-        /// A triangle mesh (.ply).
+        /// A triangle mesh (.ply, .stl, .off, .obj).
         input: PathBuf,
         /// Estimator: quadric (default, the most accurate measured), zhao, csm or meyer.
         #[arg(long, value_enum, default_value_t = CurvatureMethod::Quadric)]

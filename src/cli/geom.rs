@@ -14,11 +14,21 @@ use super::args::CurvatureMethod;
 pub fn read_mesh(path: &Path) -> Result<(Mesh, RepairReport), Error> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
+    let named = |e: crate::geom::io::ply::PlyError| Error::Input(format!("{}: {e}", path.display()));
+    let text = || std::str::from_utf8(&bytes).map_err(|_| Error::Input(format!("{}: not UTF-8 text", path.display())));
+    let mut options = BuildOptions::default();
     let (positions, faces) = match ext.as_str() {
-        "ply" => read_ply(&bytes).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?,
-        other => return Err(Error::Input(format!("{}: mesh format `.{other}` is not supported yet (PLY is)", path.display()))),
+        "ply" => read_ply(&bytes).map_err(named)?,
+        "stl" => {
+            // A bucket of facets: weld corners closer than 1e-7 of the bounding-box diagonal.
+            options.weld_relative = Some(1e-7);
+            crate::geom::io::stl::read_stl(&bytes).map_err(named)?
+        }
+        "off" => crate::geom::io::off_obj::read_off(text()?).map_err(named)?,
+        "obj" => crate::geom::io::off_obj::read_obj(text()?).map_err(named)?,
+        other => return Err(Error::Input(format!("{}: unknown mesh format `.{other}` (ply, stl, off, obj)", path.display()))),
     };
-    build_mesh(positions, faces, BuildOptions::default()).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
+    build_mesh(positions, faces, options).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
 }
 
 fn stats(values: impl Iterator<Item = f64>) -> serde_json::Value {

@@ -1,4 +1,8 @@
-//! Mesh file formats. So far: PLY (ASCII, binary little and big endian).
-//! STL, OFF and OBJ are still to come (issue 3).
+//! Mesh file formats: PLY (ASCII, binary little and big endian), STL
+//! (ASCII and binary), OFF and OBJ. Each reader returns positions and
+//! triangles for `mesh::build_mesh`; errors say what is wrong, the caller
+//! names the file.
 
+pub mod off_obj;
 pub mod ply;
+pub mod stl;
