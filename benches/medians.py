@@ -13,7 +13,7 @@ for est in sorted(root.glob("*/*/new/estimates.json")):
     bench = json.loads((est.parent / "benchmark.json").read_text())
     elements = (bench.get("throughput") or {}).get("Elements")
     rows[(group, name)] = (median_ns, elements)
-baselines = {"load": "oxigraph_raw", "query": "baseline_count_features"}
+baselines = {"load": "oxigraph_raw", "query": "baseline_count_features", "curvature_1m": "baseline_vertex_normals"}
 for (group, name), (ns, elements) in sorted(rows.items()):
     line = f"{group}/{name}: median {ns / 1e6:.2f} ms"
     if elements:
