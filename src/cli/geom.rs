@@ -28,6 +28,7 @@ pub fn read_mesh(path: &Path) -> Result<(Mesh, RepairReport), Error> {
         "obj" => crate::geom::io::off_obj::read_obj(text()?).map_err(named)?,
         other => return Err(Error::Input(format!("{}: unknown mesh format `.{other}` (ply, stl, off, obj)", path.display()))),
     };
+    drop(bytes); // the parsed arrays are all we keep
     build_mesh(positions, faces, options).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
 }
 

@@ -291,23 +291,28 @@ pub fn write_ply(out: &mut impl Write, positions: &[[f64; 3]], faces: &[[u32; 3]
         }
     }
     writeln!(out, "element face {}\nproperty list uchar int vertex_indices\nend_header", faces.len())?;
-    let mut buf = Vec::with_capacity(positions.len() * (24 + 4 * props.len()));
+    // Record by record through the caller's (buffered) writer: no copy of the whole mesh.
+    let mut rec = Vec::with_capacity(24 + 4 * props.len());
     for (i, p) in positions.iter().enumerate() {
+        rec.clear();
         for c in p {
-            buf.extend_from_slice(&c.to_le_bytes());
+            rec.extend_from_slice(&c.to_le_bytes());
         }
         for prop in props {
             match prop {
-                VertexProperty::Float(_, v) => buf.extend_from_slice(&(v[i] as f32).to_le_bytes()),
-                VertexProperty::Int(_, v) => buf.extend_from_slice(&v[i].to_le_bytes()),
+                VertexProperty::Float(_, v) => rec.extend_from_slice(&(v[i] as f32).to_le_bytes()),
+                VertexProperty::Int(_, v) => rec.extend_from_slice(&v[i].to_le_bytes()),
             }
         }
+        out.write_all(&rec)?;
     }
     for f in faces {
-        buf.push(3);
+        rec.clear();
+        rec.push(3);
         for &i in f {
-            buf.extend_from_slice(&(i as i32).to_le_bytes());
+            rec.extend_from_slice(&(i as i32).to_le_bytes());
         }
+        out.write_all(&rec)?;
     }
-    out.write_all(&buf)
+    Ok(())
 }

@@ -172,8 +172,8 @@ pub fn build_mesh(
 
     // Degenerate and duplicate faces.
     let area_eps = (diag * 1e-12).powi(2);
+    let n_input_faces = faces.len();
     let mut kept: Vec<[u32; 3]> = Vec::with_capacity(faces.len());
-    let mut seen: HashMap<[u32; 3], ()> = HashMap::with_capacity(faces.len());
     for f in &faces {
         let t = [map(f[0]), map(f[1]), map(f[2])];
         if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
@@ -185,18 +185,40 @@ pub fn build_mesh(
             report.degenerate_faces += 1;
             continue;
         }
-        let mut key = t;
-        key.sort_unstable();
-        if seen.insert(key, ()).is_some() {
-            report.duplicate_faces += 1;
-            continue;
-        }
         kept.push(t);
     }
+    drop(faces);
+    // Duplicates (same vertices, any order): sort sorted-vertex keys, keep the first.
+    let mut keys: Vec<([u32; 3], u32)> = kept
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            let mut k = *t;
+            k.sort_unstable();
+            (k, i as u32)
+        })
+        .collect();
+    keys.sort_unstable();
+    let mut duplicate = vec![false; kept.len()];
+    for w in keys.windows(2) {
+        if w[0].0 == w[1].0 {
+            duplicate[w[1].1 as usize] = true;
+        }
+    }
+    drop(keys);
+    let mut i = 0;
+    kept.retain(|_| {
+        let d = duplicate[i];
+        i += 1;
+        if d {
+            report.duplicate_faces += 1;
+        }
+        !d
+    });
     if kept.is_empty() {
         return Err(MeshError::NoFaces(format!(
             "{} degenerate and {} duplicate faces dropped of {}",
-            report.degenerate_faces, report.duplicate_faces, faces.len()
+            report.degenerate_faces, report.duplicate_faces, n_input_faces
         )));
     }
     let mut faces = kept;
@@ -221,17 +243,18 @@ pub fn build_mesh(
 
     // Orient consistently: breadth-first over manifold edges, flipping a face
     // whose shared edge runs the same way as its neighbour's.
+    // pair[c]: the corner across c's edge when exactly two faces share it.
     let edges = edge_list(&faces);
-    let mut adjacency: Vec<Vec<(u32, u32, u32)>> = vec![Vec::new(); faces.len()]; // (other face, my corner, its corner)
+    let mut pair = vec![NONE; faces.len() * 3];
     for_each_edge(&edges, |group| match group {
         [a, b] => {
-            let (c1, c2) = (a.2, b.2);
-            adjacency[(c1 / 3) as usize].push((c2 / 3, c1, c2));
-            adjacency[(c2 / 3) as usize].push((c1 / 3, c2, c1));
+            pair[a.2 as usize] = b.2;
+            pair[b.2 as usize] = a.2;
         }
         [_] => {}
         _ => report.non_manifold_edges += 1,
     });
+    drop(edges);
     let mut flipped = vec![false; faces.len()];
     let mut visited = vec![false; faces.len()];
     let mut queue = std::collections::VecDeque::new();
@@ -242,21 +265,25 @@ pub fn build_mesh(
         visited[seed] = true;
         queue.push_back(seed);
         while let Some(f) = queue.pop_front() {
-            for &(g, cf, cg) in &adjacency[f] {
-                if visited[g as usize] {
+            for k in 0..3u32 {
+                let cf = 3 * f as u32 + k;
+                let cg = pair[cf as usize];
+                if cg == NONE || visited[(cg / 3) as usize] {
                     continue;
                 }
+                let g = (cg / 3) as usize;
                 let (a1, b1) = corner_dir(&faces, cf);
                 let (a2, b2) = corner_dir(&faces, cg);
                 // g must run the shared edge against f's final direction:
                 // flip g when its direction equals f's (after f's own flip).
                 let same_as_f = if flipped[f] { a1 == b2 && b1 == a2 } else { a1 == a2 && b1 == b2 };
-                flipped[g as usize] = same_as_f;
-                visited[g as usize] = true;
-                queue.push_back(g as usize);
+                flipped[g] = same_as_f;
+                visited[g] = true;
+                queue.push_back(g);
             }
         }
     }
+    drop(pair);
     for (f, t) in faces.iter_mut().enumerate() {
         if flipped[f] {
             t.swap(1, 2);
@@ -291,22 +318,36 @@ pub fn build_mesh(
 
     // Fans: split vertices with several fans, then pick each fan's start.
     let n_v = positions.len();
-    let mut corners_of: Vec<Vec<u32>> = vec![Vec::new(); n_v];
-    for (f, t) in faces.iter().enumerate() {
-        for k in 0..3 {
-            corners_of[t[k] as usize].push(3 * f as u32 + k as u32);
+    // Corners of each vertex, as one flat array with offsets (no Vec per vertex).
+    let mut offsets = vec![0u32; n_v + 1];
+    for t in &faces {
+        for &v in t {
+            offsets[v as usize + 1] += 1;
         }
     }
+    for v in 0..n_v {
+        offsets[v + 1] += offsets[v];
+    }
+    let mut fill = offsets.clone();
+    let mut flat = vec![0u32; faces.len() * 3];
+    for (f, t) in faces.iter().enumerate() {
+        for k in 0..3 {
+            let v = t[k] as usize;
+            flat[fill[v] as usize] = 3 * f as u32 + k as u32;
+            fill[v] += 1;
+        }
+    }
+    drop(fill);
     let mut vertex_corner = vec![NONE; n_v];
     let mut assigned = vec![false; faces.len() * 3];
     for v in 0..n_v {
-        if corners_of[v].is_empty() {
+        let corners = &flat[offsets[v] as usize..offsets[v + 1] as usize];
+        if corners.is_empty() {
             report.isolated_vertices += 1;
             continue;
         }
         let mut first_fan = true;
-        for idx in 0..corners_of[v].len() {
-            let c0 = corners_of[v][idx];
+        for &c0 in corners {
             if assigned[c0 as usize] {
                 continue;
             }
