@@ -4,8 +4,6 @@
 //! over vertices at least two rings from the boundary.
 
 use metrograph::geom::curvature::{estimate, shape_index, Method};
-#[allow(unused_imports)]
-use shape_index as _si;
 use metrograph::geom::mesh::generate::{cylinder, plane, saddle, sphere, transformed, Truth};
 use metrograph::geom::mesh::Mesh;
 

@@ -627,9 +627,9 @@ impl Ctx<'_> {
                 }
                 Constraint::Node(i) => {
                     for v in &values {
-                        if !self.conforms(*i, v)? {
-                            let mut inner = Vec::new();
-                            self.check(*i, v, &mut inner)?;
+                        let mut inner = Vec::new();
+                        self.check(*i, v, &mut inner)?;
+                        if !inner.is_empty() {
                             let why: Vec<String> = inner.iter().take(3).map(|r| match &r.path {
                                 Some(p) => format!("{p}: {}", r.detail),
                                 None => r.detail.clone(),

@@ -67,11 +67,11 @@ fn tensor_curvatures_in(mesh: &Mesh, weighted: bool, region: Region) -> Curvatur
     let areas = mixed_voronoi_areas(mesh);
     let per_vertex: Vec<(f64, f64, V3, V3)> = (0..mesh.n_vertices() as u32)
         .into_par_iter()
-        .map(|v| {
+        .map_init(Vec::new, |edges: &mut Vec<(f64, f64, f64, f64)>, v| {
             let n = vnormals[v as usize];
             let (t1, t2) = tangent_frame(n);
             // Collect (x, y, β·|e|/2, θ_e) per edge; weights need the sum of θ.
-            let mut edges: [(f64, f64, f64, f64); 32] = [(0.0, 0.0, 0.0, 0.0); 32];
+            edges.clear();
             let mut count = 0usize;
             let mut theta_sum = 0.0;
             let (mut ta, mut tb, mut tc) = (0.0, 0.0, 0.0);
@@ -84,9 +84,7 @@ fn tensor_curvatures_in(mesh: &Mesh, weighted: bool, region: Region) -> Curvatur
                 if weighted {
                     let theta = angle(n, normalize(add(n1, n2)));
                     theta_sum += theta;
-                    if count < edges.len() {
-                        edges[count] = (x, y, w, theta);
-                    }
+                    edges.push((x, y, w, theta));
                 } else {
                     ta += w * x * x;
                     tb += w * x * y;
@@ -97,8 +95,8 @@ fn tensor_curvatures_in(mesh: &Mesh, weighted: bool, region: Region) -> Curvatur
             if weighted {
                 // λ_e = θ_e / Σθ (eq. 3-34), scaled by the edge count so that the
                 // weights average 1 and the estimate keeps Cohen-Steiner's scale.
-                let k = count.min(edges.len());
-                for &(x, y, w, theta) in &edges[..k] {
+                let k = edges.len();
+                for &(x, y, w, theta) in edges.iter() {
                     let lambda = if theta_sum > 1e-15 { k as f64 * theta / theta_sum } else { 1.0 };
                     ta += lambda * w * x * x;
                     tb += lambda * w * x * y;
