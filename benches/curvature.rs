@@ -16,7 +16,7 @@ fn curvature(c: &mut Criterion) {
     let mut g = c.benchmark_group("curvature_1m");
     g.sample_size(10).measurement_time(Duration::from_secs(10));
     g.bench_function("baseline_vertex_normals", |b| b.iter(|| vertex_normals(&mesh, NormalWeighting::AreaOverDistanceSquared)));
-    for m in [Method::Meyer, Method::Csm, Method::Zhao, Method::Quadric] {
+    for m in [Method::Meyer, Method::Csm, Method::Zhao, Method::Quadric, Method::ImplicitQuadric] {
         g.bench_function(m.name(), |b| b.iter(|| estimate(&mesh, m)));
     }
     g.finish();

@@ -36,6 +36,9 @@ pub enum Error {
     /// Writing output failed.
     #[error("{0}")]
     Output(String),
+    /// Arguments that parse but do not go together.
+    #[error("{0}")]
+    Usage(String),
 }
 
 impl Error {
@@ -51,6 +54,7 @@ impl Error {
             },
             Error::Query(_) | Error::Input(_) => exit::BAD_INPUT,
             Error::Output(_) => exit::OUTPUT,
+            Error::Usage(_) => exit::USAGE,
         }
     }
 }

@@ -38,10 +38,11 @@ fn curvature_inside_each_curved_face_matches_its_nominal_value() {
             vface[v] = if vface[v] == -1 || vface[v] == ids[t] { ids[t] } else { -2 };
         }
     }
-    // FIXME(issue 3): the two-ring quadric overestimates small radii on this
-    // coarse mesh (R4 holes at 24 segments a turn: the ring spans ±30° of arc;
-    // 5.7 % measured), which argues against it as the default here.
-    for (method, tol) in [(Method::Meyer, 0.01), (Method::Csm, 0.01), (Method::Quadric, 0.06)] {
+    // The height quadric overestimates small radii on this coarse mesh (R4
+    // holes at 24 segments a turn: the ring spans ±30° of arc; 5.7 %
+    // measured); the implicit quadric, the default, is exact on cylinders up to the
+    // the fixed-point iteration (measured ≤ 9e-8 relative).
+    for (method, tol) in [(Method::ImplicitQuadric, 1e-6), (Method::Meyer, 0.01), (Method::Csm, 0.01), (Method::Quadric, 0.06)] {
         let c = estimate(&mesh, method);
         for face in faces["faces"].as_array().unwrap() {
             let kind = face["type"].as_str().unwrap();
@@ -62,7 +63,8 @@ fn curvature_inside_each_curved_face_matches_its_nominal_value() {
             let median = ks[ks.len() / 2];
             let truth = if convex { 1.0 / r } else { -1.0 / r };
             let rel = ((median - truth) / truth).abs();
-            assert!(rel < tol, "{method:?} face {id} (cylinder r={r}, convex {convex}): median {median:.5} vs {truth:.5} ({:.2} %)", 100.0 * rel);
+            eprintln!("{method:?} face {id} r={r}: relative error of the median {rel:.2e}");
+            assert!(rel < tol, "{method:?} face {id} (cylinder r={r}, convex {convex}): median {median:.5} vs {truth:.5} ({:.2e} relative)", rel);
         }
     }
 }

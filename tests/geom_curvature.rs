@@ -7,7 +7,7 @@ use metrograph::geom::curvature::{estimate, shape_index, Method};
 use metrograph::geom::mesh::generate::{cylinder, plane, saddle, sphere, transformed, Truth};
 use metrograph::geom::mesh::Mesh;
 
-const METHODS: [Method; 4] = [Method::Zhao, Method::Csm, Method::Meyer, Method::Quadric];
+const METHODS: [Method; 5] = [Method::Zhao, Method::Csm, Method::Meyer, Method::Quadric, Method::ImplicitQuadric];
 
 /// (e_ave κ1, e_ave κ2, rms relative κ1, rms relative κ2), relative to the
 /// true value or, where it is 0, to the other principal curvature's scale.
@@ -71,6 +71,7 @@ fn estimators_meet_their_accuracy_on_analytic_surfaces() {
             (Method::Csm, if irregular { f64::INFINITY } else { 0.001 }, if irregular { f64::INFINITY } else { 0.02 }),
             (Method::Meyer, if irregular { f64::INFINITY } else { 0.001 }, if irregular { f64::INFINITY } else { 0.01 }),
             (Method::Quadric, 0.003, 0.02),
+            (Method::ImplicitQuadric, 1e-7, 1e-6),
         ] {
             let e = errors(&mesh, &truth, m);
             assert!(e[0] <= ave && e[1] <= ave, "{name} {m:?} e_ave {e:?}");

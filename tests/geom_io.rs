@@ -95,10 +95,13 @@ fn geom_curvature_command_writes_the_documented_ply_and_json() {
         .output().unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
-    assert_eq!(v["method"], "quadric");
+    assert_eq!(v["method"], "implicit-quadric");
+    assert_eq!(v["params"]["rings"], 2);
     assert_eq!(v["vertices"], mesh.n_vertices());
-    // A level-3 icosphere is coarse (edge ≈ R/7): the quadric's bias is ~2 % here.
-    assert!((v["k1"]["median"].as_f64().unwrap() - 0.1).abs() < 0.003, "{v}");
+    // A level-3 icosphere is coarse (edge ≈ R/7); the default estimator is
+    // exact on spheres all the same, up to its iteration (measured 1e-7 relative).
+    assert!((v["k1"]["median"].as_f64().unwrap() - 0.1).abs() < 1e-7, "{v}");
+    assert!((v["k2"]["min"].as_f64().unwrap() - 0.1).abs() < 1e-7, "{v}");
     let written = std::fs::read(&out).unwrap();
     let header = String::from_utf8_lossy(&written[..600]);
     for p in ["property float nx", "property float k1", "property float k2", "property float shape_index", "property float curvedness", "property int surface_type"] {

@@ -114,12 +114,16 @@ pub enum GeomCommand {
     Curvature {
         /// A triangle mesh (.ply, .stl, .off, .obj).
         input: PathBuf,
-        /// Estimator: quadric (default, the most accurate measured), zhao, csm or meyer.
-        #[arg(long, value_enum, default_value_t = CurvatureMethod::Quadric)]
+        /// Estimator: implicit-quadric (default, the most accurate measured), quadric, zhao, csm or meyer.
+        #[arg(long, value_enum, default_value_t = CurvatureMethod::ImplicitQuadric)]
         method: CurvatureMethod,
         /// Write the mesh with per-vertex nx ny nz k1 k2 shape_index curvedness surface_type.
         #[arg(long, value_name = "OUT.ply")]
         out: Option<PathBuf>,
+        /// Fitting neighbourhood in rings, for quadric and implicit-quadric (default 2;
+        /// 4 to 6 average scanner noise at the cost of resolution).
+        #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..=8))]
+        rings: Option<u32>,
         /// Curvedness below which a vertex is a plane (default: 1 / (10 × bounding-box diagonal)).
         #[arg(long, value_name = "C")]
         plane_curvedness: Option<f64>,
@@ -128,6 +132,7 @@ pub enum GeomCommand {
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum CurvatureMethod {
+    ImplicitQuadric,
     Quadric,
     Zhao,
     Csm,

@@ -4,7 +4,7 @@ use std::path::Path;
 use std::time::Instant;
 
 use crate::error::{exit, Error};
-use crate::geom::curvature::{estimate, shape_index, Method};
+use crate::geom::curvature::{estimate_with, shape_index, Method, Params};
 use crate::geom::io::ply::{read_ply, write_ply, VertexProperty};
 use crate::geom::mesh::{build_mesh, BuildOptions, Mesh, RepairReport};
 
@@ -44,16 +44,24 @@ fn stats(values: impl Iterator<Item = f64>) -> serde_json::Value {
     serde_json::json!({ "count": v.len(), "mean": mean, "std": sd, "min": v[0], "median": v[v.len() / 2], "max": v[v.len() - 1] })
 }
 
-pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, plane: Option<f64>, json: bool) -> Result<u8, Error> {
-    let (mesh, repairs) = read_mesh(input)?;
+pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, rings: Option<u32>, plane: Option<f64>, json: bool) -> Result<u8, Error> {
     let method = match method {
+        CurvatureMethod::ImplicitQuadric => Method::ImplicitQuadric,
         CurvatureMethod::Quadric => Method::Quadric,
         CurvatureMethod::Zhao => Method::Zhao,
         CurvatureMethod::Csm => Method::Csm,
         CurvatureMethod::Meyer => Method::Meyer,
     };
+    let mut params = Params::default();
+    if let Some(k) = rings {
+        if !method.uses_rings() {
+            return Err(Error::Usage(format!("--rings applies to quadric and implicit-quadric, not {}", method.name())));
+        }
+        params.rings = k as usize;
+    }
+    let (mesh, repairs) = read_mesh(input)?;
     let t0 = Instant::now();
-    let c = estimate(&mesh, method);
+    let c = estimate_with(&mesh, method, params);
     let seconds = t0.elapsed().as_secs_f64();
     let plane = plane.unwrap_or_else(|| shape_index::default_plane_curvedness(mesh.bbox_diagonal()));
     let rings = mesh.rings_to_boundary();
@@ -78,7 +86,7 @@ pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, plan
     let k2 = stats((0..n).filter(|&v| interior(v)).map(|v| c.k2[v]));
     let summary = serde_json::json!({
         "input": input.display().to_string(), "vertices": n, "faces": mesh.n_faces(), "method": method.name(),
-        "seconds": seconds, "plane_curvedness": plane, "repairs": repairs, "k1": k1, "k2": k2,
+        "params": if method.uses_rings() { serde_json::json!({ "rings": params.rings }) } else { serde_json::json!({}) }, "seconds": seconds, "plane_curvedness": plane, "repairs": repairs, "k1": k1, "k2": k2,
     });
     if json {
         super::print_json(&summary)?;

@@ -175,8 +175,8 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
             }
             Ok(exit::OK)
         }
-        Command::Geom(args::GeomCommand::Curvature { input, method, out, plane_curvedness }) => {
-            geom::curvature(&input, method, out.as_deref(), plane_curvedness, json)
+        Command::Geom(args::GeomCommand::Curvature { input, method, out, rings, plane_curvedness }) => {
+            geom::curvature(&input, method, out.as_deref(), rings, plane_curvedness, json)
         }
         Command::Product(ProductCommand::Synthetic { features, iri }) => {
             NamedNode::new(&iri).map_err(|e| Error::Input(format!("--iri: {e}")))?;

@@ -13,11 +13,12 @@ use rayon::prelude::*;
 
 use super::{lift, sym2_eigen, tangent_frame, Curvatures};
 use crate::geom::mesh::{next, prev, Mesh, NONE};
-use crate::geom::normals::{face_normals, vertex_normals, NormalWeighting};
+use crate::geom::normals::face_normals;
 use crate::geom::vec3::*;
-use crate::geom::voronoi_area::mixed_voronoi_areas;
+use crate::geom::voronoi_area::mixed_area_at;
 
 /// Per incident interior edge of `v`: (unit edge vector, signed dihedral β, length, face normals).
+#[inline(always)]
 pub(crate) fn incident_edges(mesh: &Mesh, fnormals: &[V3], v: u32, mut f: impl FnMut(V3, f64, f64, V3, V3)) {
     let p = mesh.positions();
     let pv = p[v as usize];
@@ -62,75 +63,104 @@ pub fn curvature_csm_with_region(mesh: &Mesh, region: Region) -> Curvatures {
 }
 
 fn tensor_curvatures_in(mesh: &Mesh, weighted: bool, region: Region) -> Curvatures {
+    let p = mesh.positions();
     let fnormals = face_normals(mesh);
-    let vnormals = vertex_normals(mesh, NormalWeighting::AreaOverDistanceSquared);
-    let areas = mixed_voronoi_areas(mesh);
-    let per_vertex: Vec<(f64, f64, V3, V3)> = (0..mesh.n_vertices() as u32)
+    let n_v = mesh.n_vertices();
+    let mut out = Curvatures {
+        k1: vec![0.0; n_v],
+        k2: vec![0.0; n_v],
+        d1: vec![[0.0; 3]; n_v],
+        d2: vec![[0.0; 3]; n_v],
+        normals: vec![[0.0; 3]; n_v],
+    };
+    // One fan walk per vertex gathers everything: the A/d² normal, the
+    // region's area and the edge tensor, accumulated in 3D (Σ w ê êᵀ) and
+    // projected onto the tangent plane once the normal is known.
+    (&mut out.k1[..], &mut out.k2[..], &mut out.d1[..], &mut out.d2[..], &mut out.normals[..])
         .into_par_iter()
-        .map_init(Vec::new, |edges: &mut Vec<(f64, f64, f64, f64)>, v| {
-            let n = vnormals[v as usize];
-            let (t1, t2) = tangent_frame(n);
-            // Collect (x, y, β·|e|/2, θ_e) per edge; weights need the sum of θ.
+        .enumerate()
+        .for_each_init(Vec::new, |edges: &mut Vec<(V3, f64, V3)>, (v, (k1, k2, d1, d2, nv))| {
+            let v = v as u32;
+            let pv = p[v as usize];
+            let (mut acc_n, mut area) = ([0.0; 3], 0.0);
+            let mut t3 = [0.0; 6]; // xx, xy, xz, yy, yz, zz
             edges.clear();
-            let mut count = 0usize;
-            let mut theta_sum = 0.0;
-            let (mut ta, mut tb, mut tc) = (0.0, 0.0, 0.0);
+            for c in mesh.corners_around(v) {
+                let (pa, pb) = (p[mesh.corner_vertex(next(c)) as usize], p[mesh.corner_vertex(prev(c)) as usize]);
+                let cr = cross(sub(pa, pv), sub(pb, pv));
+                let area2 = norm(cr);
+                if area2 > 0.0 {
+                    let g = scale(add(add(pv, pa), pb), 1.0 / 3.0);
+                    let d2g = dot(sub(g, pv), sub(g, pv));
+                    acc_n = add(acc_n, scale(cr, 0.5 / d2g)); // (cr/|cr|) · (|cr|/2) / d²
+                }
+                area += match region {
+                    Region::Voronoi => mixed_area_at(pv, pa, pb),
+                    Region::OneRingFullEdges => 0.5 * area2,
+                };
+            }
             incident_edges(mesh, &fnormals, v, |e, beta, len, n1, n2| {
-                let (x, y) = (dot(e, t1), dot(e, t2));
                 let w = match region {
                     Region::Voronoi => beta * len / 2.0,
                     Region::OneRingFullEdges => beta * len,
                 };
                 if weighted {
-                    let theta = angle(n, normalize(add(n1, n2)));
-                    theta_sum += theta;
-                    edges.push((x, y, w, theta));
+                    edges.push((e, w, add(n1, n2)));
                 } else {
-                    ta += w * x * x;
-                    tb += w * x * y;
-                    tc += w * y * y;
+                    add_outer(&mut t3, e, w);
                 }
-                count += 1;
             });
+            let n = normalize(acc_n);
+            let (t1, t2) = tangent_frame(n);
+            *nv = n;
             if weighted {
-                // λ_e = θ_e / Σθ (eq. 3-34), scaled by the edge count so that the
+                // λ_e = θ_e / Σθ (eq. 3-34), θ_e the angle between the vertex
+                // normal and the edge normal, scaled by the edge count so the
                 // weights average 1 and the estimate keeps Cohen-Steiner's scale.
-                let k = edges.len();
-                for &(x, y, w, theta) in edges.iter() {
-                    let lambda = if theta_sum > 1e-15 { k as f64 * theta / theta_sum } else { 1.0 };
-                    ta += lambda * w * x * x;
-                    tb += lambda * w * x * y;
-                    tc += lambda * w * y * y;
+                let thetas_sum: f64 = edges.iter().map(|&(_, _, ne)| angle(n, ne)).sum();
+                let k = edges.len() as f64;
+                for &(e, w, ne) in edges.iter() {
+                    let lambda = if thetas_sum > 1e-15 { k * angle(n, ne) / thetas_sum } else { 1.0 };
+                    add_outer(&mut t3, e, lambda * w);
                 }
             }
-            let area = match region {
-                Region::Voronoi => areas[v as usize],
-                Region::OneRingFullEdges => one_ring_area(mesh, v),
-            };
-            if count == 0 || area <= 0.0 {
-                return (f64::NAN, f64::NAN, t1, t2);
+            let count = mesh.corners_around(v).next().is_some();
+            if !count || area <= 0.0 {
+                (*k1, *k2, *d1, *d2) = (f64::NAN, f64::NAN, t1, t2);
+                return;
             }
+            let (ta, tb, tc) = (quad_form(&t3, t1, t1), quad_form(&t3, t1, t2), quad_form(&t3, t2, t2));
             let (l1, l2, e1) = sym2_eigen(ta / area, tb / area, tc / area);
             let (dir_l1, dir_l2) = lift(t1, t2, e1);
             // Swapped: the largest eigenvalue's eigenvector is the least-curved direction.
-            (l1, l2, dir_l2, dir_l1)
-        })
-        .collect();
-    Curvatures::from_per_vertex(vnormals, per_vertex)
+            (*k1, *k2, *d1, *d2) = (l1, l2, dir_l2, dir_l1);
+        });
+    out
+}
+
+/// t3 += w e eᵀ (upper triangle: xx, xy, xz, yy, yz, zz).
+#[inline(always)]
+fn add_outer(t3: &mut [f64; 6], e: V3, w: f64) {
+    t3[0] += w * e[0] * e[0];
+    t3[1] += w * e[0] * e[1];
+    t3[2] += w * e[0] * e[2];
+    t3[3] += w * e[1] * e[1];
+    t3[4] += w * e[1] * e[2];
+    t3[5] += w * e[2] * e[2];
+}
+
+/// uᵀ T v for the symmetric T stored as in [`add_outer`].
+#[inline(always)]
+fn quad_form(t: &[f64; 6], u: V3, v: V3) -> f64 {
+    let tv = [
+        t[0] * v[0] + t[1] * v[1] + t[2] * v[2],
+        t[1] * v[0] + t[3] * v[1] + t[4] * v[2],
+        t[2] * v[0] + t[4] * v[1] + t[5] * v[2],
+    ];
+    dot(u, tv)
 }
 
 /// Cohen-Steiner–Morvan curvatures of every vertex.
 pub fn curvature_csm(mesh: &Mesh) -> Curvatures {
     tensor_curvatures(mesh, false)
-}
-
-/// Sum of the areas of the faces around `v`.
-fn one_ring_area(mesh: &Mesh, v: u32) -> f64 {
-    let p = mesh.positions();
-    mesh.corners_around(v)
-        .map(|c| {
-            let (a, b) = (p[mesh.corner_vertex(next(c)) as usize], p[mesh.corner_vertex(prev(c)) as usize]);
-            0.5 * norm(cross(sub(a, p[v as usize]), sub(b, p[v as usize])))
-        })
-        .sum()
 }

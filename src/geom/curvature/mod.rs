@@ -9,14 +9,19 @@
 //!   measured consistently, so no correction factor (docs/curvature-csm-factor.md);
 //! - [`curvature_meyer`]: Meyer et al.'s cotangent mean curvature and angle-deficit Gaussian
 //!   curvature (eq. 3-28, 3-30);
-//! - [`curvature_quadric`]: a least-squares quadric over the two-ring in a frame refined by a
-//!   second fit.
+//! - [`curvature_quadric`]: a least-squares height quadric over the two-ring in a frame refined
+//!   by a second fit;
+//! - [`curvature_implicit_quadric`]: a local implicit quadric over the two-ring, exact on every
+//!   quadric surface (plane, sphere, cylinder, cone) whatever the tessellation; the default.
 
 pub mod curvature_csm;
+pub mod curvature_implicit_quadric;
 pub mod curvature_meyer;
 pub mod curvature_quadric;
 pub mod curvature_zhao;
 pub mod shape_index;
+mod local_fit;
+mod small_lsq;
 
 use super::vec3::*;
 
@@ -49,12 +54,13 @@ impl Curvatures {
 
 /// The estimators `geom curvature --method` accepts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
-#[serde(rename_all = "lowercase")]
+#[serde(rename_all = "kebab-case")]
 pub enum Method {
     Zhao,
     Csm,
     Meyer,
     Quadric,
+    ImplicitQuadric,
 }
 
 impl Method {
@@ -64,17 +70,46 @@ impl Method {
             Method::Csm => "csm",
             Method::Meyer => "meyer",
             Method::Quadric => "quadric",
+            Method::ImplicitQuadric => "implicit-quadric",
         }
     }
 }
 
-/// Runs one estimator.
+/// Estimator parameters (recorded with every run).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct Params {
+    /// Neighbourhood of the fitting estimators (`quadric`,
+    /// `implicit-quadric`), in rings; the tensor and cotangent methods
+    /// always use the mixed Voronoi region of the one-ring.
+    pub rings: usize,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params { rings: 2 }
+    }
+}
+
+impl Method {
+    /// Whether the estimator reads `Params::rings`.
+    pub fn uses_rings(self) -> bool {
+        matches!(self, Method::Quadric | Method::ImplicitQuadric)
+    }
+}
+
+/// Runs one estimator with the default parameters.
 pub fn estimate(mesh: &super::mesh::Mesh, method: Method) -> Curvatures {
+    estimate_with(mesh, method, Params::default())
+}
+
+/// Runs one estimator.
+pub fn estimate_with(mesh: &super::mesh::Mesh, method: Method, params: Params) -> Curvatures {
     match method {
         Method::Zhao => curvature_zhao::curvature_zhao(mesh),
         Method::Csm => curvature_csm::curvature_csm(mesh),
         Method::Meyer => curvature_meyer::curvature_meyer(mesh),
-        Method::Quadric => curvature_quadric::curvature_quadric(mesh),
+        Method::Quadric => curvature_quadric::curvature_quadric(mesh, params.rings),
+        Method::ImplicitQuadric => curvature_implicit_quadric::curvature_implicit_quadric(mesh, params.rings),
     }
 }
 
