@@ -143,3 +143,18 @@ fn csm_one_ring_bookkeeping_is_two_thirds_of_the_voronoi_estimate() {
         assert!((ratio - expected).abs() < 0.002, "{name}: ratio {ratio}");
     }
 }
+
+/// Results are the same bits whatever the thread count (no atomics, sums in
+/// a fixed order), so output hashes recorded as provenance are reproducible.
+#[test]
+fn estimates_do_not_depend_on_the_thread_count() {
+    let (mesh, _) = sphere(10.0, 4, 0.3, 13);
+    for m in METHODS {
+        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| estimate(&mesh, m));
+        let three = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap().install(|| estimate(&mesh, m));
+        for v in 0..mesh.n_vertices() {
+            assert_eq!(one.k1[v].to_bits(), three.k1[v].to_bits(), "{m:?} vertex {v}");
+            assert_eq!(one.k2[v].to_bits(), three.k2[v].to_bits(), "{m:?} vertex {v}");
+        }
+    }
+}

@@ -165,3 +165,14 @@ fn bad_stl_off_obj_are_refused_by_name() {
     assert!(off_obj::read_obj("v 0 0 0\nf 1 2 3\n").unwrap_err().0.contains("vertex 2 does not exist"));
     assert!(off_obj::read_obj("v 0 0 zero\n").unwrap_err().0.contains("`zero` is not a number"));
 }
+
+#[test]
+fn xyz_point_clouds_read_and_bad_lines_are_named() {
+    use metrograph::geom::io::xyz::read_xyz;
+    let p = read_xyz("# scan\n1 2 3\n4,5,6 0 0 1\n\n7 8 9 # last\n").unwrap();
+    assert_eq!(p, vec![[1.0, 2.0, 3.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]]);
+    for (text, expected) in [("", "no points"), ("1 2\n", "line 1: 2 of 3"), ("1 2 x\n", "`x` is not a number"), ("0 0 0\n1 nan 2\n", "line 2: coordinate `nan` is not finite"), ("1 2 inf\n", "not finite")] {
+        let e = read_xyz(text).unwrap_err();
+        assert!(e.0.contains(expected), "`{expected}` not in {}", e.0);
+    }
+}

@@ -59,7 +59,9 @@ pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, ring
         }
         params.rings = k as usize;
     }
+    let progress = super::progress::Progress::start(format!("reading {}", input.display()));
     let (mesh, repairs) = read_mesh(input)?;
+    progress.phase(format!("{}: {} on {} vertices", input.display(), method.name(), mesh.n_vertices()));
     let t0 = Instant::now();
     let c = estimate_with(&mesh, method, params);
     let seconds = t0.elapsed().as_secs_f64();
@@ -68,6 +70,7 @@ pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, ring
     let interior = |v: usize| rings[v] >= 2;
     let n = mesh.n_vertices();
     if let Some(path) = out {
+        progress.phase(format!("writing {}", path.display()));
         let si: Vec<f64> = (0..n).map(|v| shape_index::shape_index(c.k1[v], c.k2[v])).collect();
         let cv: Vec<f64> = (0..n).map(|v| shape_index::curvedness(c.k1[v], c.k2[v])).collect();
         let st: Vec<i32> = (0..n).map(|v| shape_index::surface_type(c.k1[v], c.k2[v], plane)).collect();
@@ -82,6 +85,7 @@ pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, ring
         ])
         .map_err(|e| Error::Output(format!("{}: {e}", path.display())))?;
     }
+    progress.finish();
     let k1 = stats((0..n).filter(|&v| interior(v)).map(|v| c.k1[v]));
     let k2 = stats((0..n).filter(|&v| interior(v)).map(|v| c.k2[v]));
     let summary = serde_json::json!({

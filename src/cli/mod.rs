@@ -5,6 +5,7 @@
 mod args;
 mod geom;
 mod inspect;
+mod progress;
 
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
