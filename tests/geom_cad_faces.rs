@@ -41,7 +41,7 @@ fn curvature_inside_each_curved_face_matches_its_nominal_value() {
     // The height quadric overestimates small radii on this coarse mesh (R4
     // holes at 24 segments a turn: the ring spans ±30° of arc; 5.7 %
     // measured); the implicit quadric, the default, is exact on cylinders up to the
-    // the fixed-point iteration (measured ≤ 9e-8 relative).
+    // the fixed-point iteration (measured ≤ 3.5e-7 relative).
     for (method, tol) in [(Method::ImplicitQuadric, 1e-6), (Method::Meyer, 0.01), (Method::Csm, 0.01), (Method::Quadric, 0.06)] {
         let c = estimate(&mesh, method);
         for face in faces["faces"].as_array().unwrap() {

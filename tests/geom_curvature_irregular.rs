@@ -172,9 +172,9 @@ fn print_hard_set_table() {
 }
 
 /// The default estimator is exact on every quadric surface, whatever the
-/// tessellation: to rounding on the Delaunay samplings (measured ≤ 2e-8
-/// relative), to the conditioning of a ring three rows tall on the sliver
-/// grids (measured 3.3e-6 on the saddle).
+/// tessellation, up to its fixed-point iteration: measured ≤ 4.3e-8
+/// relative on the Delaunay samplings, 3.0e-7 on the saddle sliver grid
+/// (a ring three rows tall is poorly conditioned).
 #[test]
 fn issue_3_default_estimator_is_exact_on_irregular_and_sliver_meshes() {
     for (name, (mesh, truth)) in hard_set() {

@@ -2,6 +2,7 @@
 //! RDF, the store, Modbus or reports; it gets arrays and returns arrays.
 
 pub mod curvature;
+pub mod dihedral_angles;
 pub mod io;
 pub mod mesh;
 pub mod normals;

@@ -16,7 +16,7 @@
 //! inside the regressors (z², xz, yz) would regress z on itself (an
 //! errors-in-variables trap that fits noise), so the regressors use ẑ, the
 //! current fit's prediction at (x, y): start from the height quadric, refit
-//! (1) with ẑ until its residual is negligible (`CONVERGED`). The exact surface is a fixed point of that iteration, and
+//! (1) with ẑ until the error left is negligible (`CONVERGED`). The exact surface is a fixed point of that iteration, and
 //! each pass leaves about the square of the relative change it made.
 //! On noisy data the extra terms only fit noise (measured: RMS errors in the
 //! thousands of percent at σ = 2 % of the edge), so (1) is kept only where
@@ -44,13 +44,15 @@ use crate::geom::mesh::{k_ring, KRingScratch, Mesh, VertexAdjacency};
 use crate::geom::normals::{vertex_normals, NormalWeighting};
 use crate::geom::vec3::*;
 
-/// At most this many refits of (1) after the height quadric; the next one
-/// runs only while the residual sum of squares is above `CONVERGED` times
-/// the height fit's (measured: one refit on the 1M icosphere, up to six
-/// on coarse meshes such as 24-segment holes), and not at all after a refit that explained too
-/// little to be kept (noise).
+/// At most this many refits of (1) after the height quadric. The next one
+/// runs only while the error it would remove is above `CONVERGED`
+/// (relative): a refit shrinks the error by about ρ = (ring radius × κ)²,
+/// so what remains after a refit that changed the curvature terms by δ
+/// (relative) is about δ·ρ. Measured: one refit on million-vertex meshes,
+/// up to six on coarse ones such as 24-segment holes; none after a refit
+/// that explained too little to be kept (noise).
 const MAX_PASSES: usize = 6;
-const CONVERGED: f64 = 1e-10;
+const CONVERGED: f64 = 1e-9;
 /// The implicit fit replaces the height fit only when its residual sum of
 /// squares is at most this fraction of the height fit's.
 const ACCEPT_RATIO: f64 = 0.25;
@@ -122,9 +124,17 @@ fn fit_vertex(mesh: &Mesh, adj: &VertexAdjacency, v: u32, rings: usize, n0: V3, 
                 *zh = predict(&q2, x, y, *zh);
                 r += (z - *zh) * (z - *zh);
             }
+            let before = implicit.unwrap_or(q);
             implicit = Some(q2);
             residual = r;
-            if r <= CONVERGED * height_residual || r > ACCEPT_RATIO * height_residual {
+            if r > ACCEPT_RATIO * height_residual {
+                break; // noise: (1) will not be kept
+            }
+            // In coordinates scaled to the ring's RMS radius, κ ≈ 2a, 2c.
+            let size = q2[..3].iter().fold(0.0f64, |m, v| m.max(v.abs()));
+            let change = (0..3).fold(0.0f64, |m, i| m.max((q2[i] - before[i]).abs())) / size.max(1e-300);
+            let rho = (2.0 * size).powi(2).min(1.0);
+            if change * rho <= CONVERGED || r <= CONVERGED * height_residual {
                 break;
             }
         }
