@@ -87,15 +87,13 @@ def main():
             tri = ply["face"]["vertex_indices"].astype(np.int64)
             fid = ply["face"]["face_id"]
             nv = len(p)
-            vf = np.full(nv, -1)
+            # The face of each vertex: the one all its triangles belong to, else -2.
+            lo = np.full(nv, np.iinfo(np.int32).max, dtype=np.int64)
+            hi = np.full(nv, -1, dtype=np.int64)
             for k in range(3):
-                cur = vf[tri[:, k]]
-                new = np.where((cur == -1) | (cur == fid), fid, -2)
-                vf[tri[:, k]] = new  # (a vertex seen by two faces ends at -2 in either order)
-            # repeat once so "first -1 then conflicting" cases settle
-            for k in range(3):
-                cur = vf[tri[:, k]]
-                vf[tri[:, k]] = np.where(cur == fid, fid, -2)
+                np.minimum.at(lo, tri[:, k], fid)
+                np.maximum.at(hi, tri[:, k], fid)
+            vf = np.where((lo == hi) & (hi >= 0), hi, -2)
             deep = vf >= 0
             e = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
             cross = vf[e[:, 0]] != vf[e[:, 1]]
