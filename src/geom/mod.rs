@@ -4,7 +4,11 @@
 pub mod curvature;
 pub mod dihedral_angles;
 pub mod io;
+pub mod kdtree;
 pub mod mesh;
 pub mod normals;
+pub mod point_cloud;
+pub mod registration;
+pub(crate) mod small_lsq;
 pub mod vec3;
 pub mod voronoi_area;

@@ -38,7 +38,7 @@
 use rayon::prelude::*;
 
 use super::local_fit::{curvature_at_origin, local_coordinates, monomials};
-use super::small_lsq::{solve_bordered, Cholesky, NormalEquations};
+use crate::geom::small_lsq::{solve_bordered, Cholesky, NormalEquations};
 use super::{tangent_frame, Curvatures};
 use crate::geom::mesh::{k_ring, KRingScratch, Mesh, VertexAdjacency};
 use crate::geom::normals::{vertex_normals, NormalWeighting};

@@ -20,8 +20,7 @@ pub mod curvature_meyer;
 pub mod curvature_quadric;
 pub mod curvature_zhao;
 pub mod shape_index;
-mod local_fit;
-mod small_lsq;
+pub(crate) mod local_fit;
 
 use super::vec3::*;
 

@@ -1,0 +1,75 @@
+//! Nearest-neighbour search over 3D points: the only file that names kiddo.
+//! An immutable, balanced k-d tree over a point slice; items are the
+//! points' indices. Distances returned are squared Euclidean.
+
+use std::num::NonZero;
+
+use kiddo::SquaredEuclidean;
+
+use super::vec3::V3;
+
+/// A k-d tree over `#P` points (indices into the slice it was built from).
+pub struct KdTree {
+    tree: kiddo::ImmutableKdTree<f64, 3>,
+    len: usize,
+}
+
+impl KdTree {
+    /// Builds the tree; the points must be finite (a `PointCloud` or a
+    /// `Mesh` guarantees it).
+    pub fn build(points: &[V3]) -> Self {
+        KdTree { tree: kiddo::ImmutableKdTree::new_from_slice(points), len: points.len() }
+    }
+
+    pub fn len(&self) -> usize {
+        self.len
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len == 0
+    }
+
+    /// The nearest point to `q`: (index, squared distance).
+    #[inline]
+    pub fn nearest(&self, q: &V3) -> (u32, f64) {
+        let n = self.tree.nearest_one::<SquaredEuclidean>(q);
+        (n.item as u32, n.distance)
+    }
+
+    /// The `k` nearest points to `q`, nearest first, into `out`.
+    pub fn nearest_k(&self, q: &V3, k: usize, out: &mut Vec<(u32, f64)>) {
+        out.clear();
+        let Some(k) = NonZero::new(k.min(self.len)) else { return };
+        out.extend(self.tree.nearest_n::<SquaredEuclidean>(q, k).into_iter().map(|n| (n.item as u32, n.distance)));
+    }
+
+    /// Every point within squared distance `r2` of `q`, into `out` (unsorted).
+    pub fn within(&self, q: &V3, r2: f64, out: &mut Vec<(u32, f64)>) {
+        out.clear();
+        out.extend(self.tree.within_unsorted::<SquaredEuclidean>(q, r2).into_iter().map(|n| (n.item as u32, n.distance)));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kdtree_matches_a_brute_force_scan() {
+        let mut rng = crate::geom::mesh::generate::SplitMix(3);
+        let pts: Vec<V3> = (0..2000).map(|_| [rng.symmetric(), rng.symmetric(), rng.symmetric()]).collect();
+        let tree = KdTree::build(&pts);
+        let mut out = Vec::new();
+        for _ in 0..100 {
+            let q = [rng.symmetric(), rng.symmetric(), rng.symmetric()];
+            let d2 = |p: &V3| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+            let best = (0..pts.len()).min_by(|&a, &b| d2(&pts[a]).total_cmp(&d2(&pts[b]))).unwrap();
+            assert_eq!(tree.nearest(&q).0 as usize, best);
+            tree.nearest_k(&q, 5, &mut out);
+            assert_eq!(out[0].0 as usize, best);
+            assert!(out.windows(2).all(|w| w[0].1 <= w[1].1));
+            tree.within(&q, 0.04, &mut out);
+            assert_eq!(out.len(), pts.iter().filter(|p| d2(p) <= 0.04).count());
+        }
+    }
+}

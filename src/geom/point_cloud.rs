@@ -1,0 +1,129 @@
+//! Point clouds (scans, probe points) and the local shape of each point
+//! from its k nearest neighbours: normal (PCA), principal curvatures (a
+//! height quadric in the normal's frame) and a boundary flag. Normals of a
+//! cloud have no consistent orientation, so users of the curvature take
+//! magnitudes.
+
+use nalgebra::{Matrix3, SymmetricEigen};
+use rayon::prelude::*;
+
+use super::curvature::local_fit::{curvature_at_origin, local_coordinates, monomials};
+use super::curvature::tangent_frame;
+use super::kdtree::KdTree;
+use super::small_lsq::NormalEquations;
+use super::vec3::*;
+
+/// A validated point cloud: every coordinate finite.
+#[derive(Debug, Clone)]
+pub struct PointCloud {
+    positions: Vec<V3>,
+}
+
+/// Why points are not a usable cloud.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CloudError {
+    #[error("point {index} has a non-finite coordinate")]
+    NonFinite { index: usize },
+    #[error("no points")]
+    Empty,
+}
+
+impl PointCloud {
+    pub fn new(positions: Vec<V3>) -> Result<Self, CloudError> {
+        if positions.is_empty() {
+            return Err(CloudError::Empty);
+        }
+        if let Some(index) = positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
+            return Err(CloudError::NonFinite { index });
+        }
+        Ok(PointCloud { positions })
+    }
+
+    pub fn positions(&self) -> &[V3] {
+        &self.positions
+    }
+
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+}
+
+/// Per-point local shape (#P each).
+#[derive(Debug, Clone, Default)]
+pub struct LocalShape {
+    /// Unit normals, sign arbitrary.
+    pub normals: Vec<V3>,
+    /// |κ| larger and smaller, in 1/(length unit).
+    pub kappa_max: Vec<f64>,
+    pub kappa_min: Vec<f64>,
+    /// On the cloud's border: the neighbours' centroid is off the point by
+    /// more than `BOUNDARY_OFFSET` of their mean distance.
+    pub boundary: Vec<bool>,
+}
+
+/// Centroid offset (relative to the mean neighbour distance) above which a
+/// point is on the border: ~0.05–0.15 inside a scan, ~0.5 on its edge.
+const BOUNDARY_OFFSET: f64 = 0.3;
+
+/// Local shape of every point from its `k` nearest neighbours (k ≥ 6).
+pub fn local_shape(points: &[V3], tree: &KdTree, k: usize) -> LocalShape {
+    let k = k.max(6);
+    let per: Vec<(V3, f64, f64, bool)> = points
+        .par_iter()
+        .map_init(
+            || (Vec::new(), Vec::new(), Vec::new()),
+            |(knn, nb, xyz): &mut (Vec<(u32, f64)>, Vec<u32>, Vec<[f64; 3]>), p| {
+                tree.nearest_k(p, k + 1, knn);
+                nb.clear();
+                nb.extend(knn.iter().map(|&(i, _)| i).filter(|&i| points[i as usize] != *p));
+                if nb.len() < 5 {
+                    return ([0.0, 0.0, 1.0], f64::NAN, f64::NAN, true);
+                }
+                let c = scale(nb.iter().fold([0.0; 3], |a, &i| add(a, points[i as usize])), 1.0 / nb.len() as f64);
+                let mut cov = Matrix3::zeros();
+                let mut mean_d = 0.0;
+                for &i in nb.iter() {
+                    let d = sub(points[i as usize], c);
+                    for a in 0..3 {
+                        for b in 0..3 {
+                            cov[(a, b)] += d[a] * d[b];
+                        }
+                    }
+                    mean_d += norm(sub(points[i as usize], *p));
+                }
+                mean_d /= nb.len() as f64;
+                let eig: SymmetricEigen<f64, nalgebra::U3> = SymmetricEigen::new(cov);
+                let imin = (0..3usize).min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b])).unwrap_or(2);
+                let n = normalize([eig.eigenvectors[(0, imin)], eig.eigenvectors[(1, imin)], eig.eigenvectors[(2, imin)]]);
+                let boundary = norm(sub(c, *p)) > BOUNDARY_OFFSET * mean_d;
+                let (t1, t2) = tangent_frame(n);
+                let s = local_coordinates(points, *p, nb, t1, t2, n, xyz);
+                let mut ne = NormalEquations::<5>::new();
+                for &[x, y, z] in xyz.iter() {
+                    ne.add(&monomials(x, y), z);
+                }
+                let (kmax, kmin) = match ne.solve(1e-14) {
+                    Some(h) => {
+                        let (k1, k2, _, _) = curvature_at_origin(&[h[0], h[1], h[2], h[3], h[4], 0.0, 0.0, 0.0]);
+                        let (a, b) = ((k1 / s).abs(), (k2 / s).abs());
+                        (a.max(b), a.min(b))
+                    }
+                    None => (f64::NAN, f64::NAN),
+                };
+                (n, kmax, kmin, boundary)
+            },
+        )
+        .collect();
+    let mut out = LocalShape::default();
+    for (n, a, b, bd) in per {
+        out.normals.push(n);
+        out.kappa_max.push(a);
+        out.kappa_min.push(b);
+        out.boundary.push(bd);
+    }
+    out
+}

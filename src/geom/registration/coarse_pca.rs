@@ -1,0 +1,182 @@
+//! Coarse registration by principal poses (thesis eq. 4-1 to 4-8), made
+//! robust: PCA axes have a sign (and, for near-equal variances, an order)
+//! ambiguity, so every proper rotation mapping the scene's principal frame
+//! onto the model's is tried — 4 sign choices, or all 24 signed axis
+//! permutations when two variances are within `NEAR_EQUAL` — and each is
+//! refined by a short trimmed point-to-point ICP on a sample of the scene.
+//!
+//! Partial views have different principal frames, so principal poses alone
+//! often start outside ICP's basin (measured on the pump cover views: 131–150°
+//! off). The `search` variant adds a uniform grid of rotations (Shoemake's
+//! uniform quaternions, fixed seed) about the centroids. Candidates are
+//! ranked by the largest common point set — the share of scene points within
+//! a few model spacings of the model after refinement — not by the trimmed
+//! residual, which a wrong pose matching the flange plate onto itself keeps
+//! small.
+
+use nalgebra::{Matrix3, SymmetricEigen};
+use rayon::prelude::*;
+
+use super::icp::{icp, Fine, IcpParams};
+use super::rigid::Rigid;
+use super::{Prepared, RegistrationError};
+use crate::geom::vec3::*;
+
+/// Variances closer than this ratio make the axis order ambiguous.
+const NEAR_EQUAL: f64 = 0.85;
+/// Scene points used to refine and score each candidate.
+const SAMPLE: usize = 1000;
+/// Rotations of the search grid.
+const GRID: usize = 240;
+/// Distinct candidates (more than 5° apart) refined again, point-to-plane,
+/// on a larger sample and ranked by their residual.
+const FINALISTS: usize = 6;
+
+/// Centroid, principal axes (descending variance, right-handed) and variances.
+pub fn principal_frame(points: &[V3]) -> (V3, [V3; 3], [f64; 3]) {
+    let n = points.len().max(1) as f64;
+    let c = scale(points.iter().fold([0.0; 3], |a, p| add(a, *p)), 1.0 / n);
+    let mut cov = Matrix3::zeros();
+    for p in points {
+        let d = sub(*p, c);
+        for i in 0..3 {
+            for j in 0..3 {
+                cov[(i, j)] += d[i] * d[j] / n;
+            }
+        }
+    }
+    let eig: SymmetricEigen<f64, nalgebra::U3> = SymmetricEigen::new(cov);
+    let mut idx = [0usize, 1, 2];
+    idx.sort_by(|&a, &b| eig.eigenvalues[b].total_cmp(&eig.eigenvalues[a]));
+    let col = |i: usize| [eig.eigenvectors[(0, i)], eig.eigenvectors[(1, i)], eig.eigenvectors[(2, i)]];
+    let (a0, a1) = (col(idx[0]), col(idx[1]));
+    let a2 = cross(a0, a1);
+    (c, [a0, a1, a2], [eig.eigenvalues[idx[0]].max(0.0), eig.eigenvalues[idx[1]].max(0.0), eig.eigenvalues[idx[2]].max(0.0)])
+}
+
+/// A scored coarse pose.
+#[derive(Debug, Clone, Copy)]
+pub struct Candidate {
+    pub transform: Rigid,
+    /// Trimmed RMS distance after the short ICP, in input units.
+    pub rmse: f64,
+    /// Share of the scored sample within reach of the model (largest common point set).
+    pub common: f64,
+}
+
+/// `n` rotations uniform over SO(3) (Shoemake), deterministic.
+fn uniform_rotations(n: usize, seed: u64) -> Vec<Rigid> {
+    let mut rng = crate::geom::mesh::generate::SplitMix(seed);
+    let mut u = || 0.5 * (rng.symmetric() + 1.0);
+    (0..n)
+        .map(|_| {
+            let (u1, u2, u3) = (u(), u(), u());
+            let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+            let tau = 2.0 * std::f64::consts::PI;
+            let (w, x, y, z) = (a * (tau * u2).sin(), a * (tau * u2).cos(), b * (tau * u3).sin(), b * (tau * u3).cos());
+            Rigid {
+                r: [
+                    [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+                    [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+                    [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+                ],
+                t: [0.0; 3],
+            }
+        })
+        .collect()
+}
+
+/// Share of `sample` within `reach` of the model after `t`.
+fn common_share(sample: &[V3], model: &Prepared, t: &Rigid, reach: f64) -> f64 {
+    let r2 = reach * reach;
+    sample.iter().filter(|p| model.tree.nearest(&t.apply(**p)).1 <= r2).count() as f64 / sample.len().max(1) as f64
+}
+
+/// Signed permutation matrices with det +1 (all 24, or the 4 sign flips).
+fn axis_maps(all: bool) -> Vec<[[f64; 3]; 3]> {
+    let perms: &[[usize; 3]] = if all { &[[0, 1, 2], [0, 2, 1], [1, 0, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0]] } else { &[[0, 1, 2]] };
+    let mut out = Vec::new();
+    for p in perms {
+        for s in 0..8u32 {
+            let sg = [if s & 1 == 0 { 1.0 } else { -1.0 }, if s & 2 == 0 { 1.0 } else { -1.0 }, if s & 4 == 0 { 1.0 } else { -1.0 }];
+            let mut m = [[0.0; 3]; 3];
+            for i in 0..3 {
+                m[i][p[i]] = sg[i];
+            }
+            let det = Matrix3::from_fn(|i, j| m[i][j]).determinant();
+            if det > 0.0 {
+                out.push(m);
+            }
+        }
+    }
+    out
+}
+
+/// Every candidate, best (largest common point set) first, each refined by
+/// a short trimmed ICP; `search` adds the rotation grid to the principal poses.
+pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool) -> Result<Vec<Candidate>, RegistrationError> {
+    let near = |v: &[f64; 3]| v[1] > NEAR_EQUAL * v[0] || v[2] > NEAR_EQUAL * v[1];
+    let maps = axis_maps(search || near(&scene.variances) || near(&model.variances));
+    let (es, em) = (scene.axes, model.axes);
+    let mut starts: Vec<Rigid> = maps
+        .iter()
+        .map(|m| {
+            // R = Em · M · Esᵀ maps scene axis j to ± model axis.
+            let mut r = [[0.0; 3]; 3];
+            for i in 0..3 {
+                for j in 0..3 {
+                    r[i][j] = (0..3).map(|a| (0..3).map(|b| em[a][i] * m[a][b] * es[b][j]).sum::<f64>()).sum();
+                }
+            }
+            Rigid { r, t: [0.0; 3] }
+        })
+        .collect();
+    if search {
+        starts.extend(uniform_rotations(GRID, 0x5EED));
+    }
+    for s in starts.iter_mut() {
+        s.t = sub(model.centroid, s.rotate(scene.centroid));
+    }
+    let sample_of = |n: usize| -> Vec<V3> {
+        let step = (scene.points.len() / n).max(1);
+        scene.points.iter().step_by(step).copied().collect()
+    };
+    let (small, large) = (sample_of(SAMPLE), sample_of(8 * SAMPLE));
+    let reach = 3.0 * model.spacing.max(1e-12);
+    let short = IcpParams { max_iterations: 12, ..IcpParams::default() };
+    let refine = |pts: &[V3], t: Rigid, params: &IcpParams| -> Option<Candidate> {
+        let out = icp(pts, None, model, t, Fine::PointToPoint, params).ok()?;
+        Some(Candidate { transform: out.transform, rmse: out.rmse, common: common_share(pts, model, &out.transform, reach) })
+    };
+    let mut cands: Vec<Candidate> = starts.par_iter().filter_map(|t| refine(&small, *t, &short)).collect();
+    if cands.is_empty() {
+        return Err(RegistrationError::NoOverlap);
+    }
+    let by_common = |a: &Candidate, b: &Candidate| b.common.total_cmp(&a.common).then(a.rmse.total_cmp(&b.rmse));
+    cands.sort_by(by_common);
+    // Distinct finalists, refined point-to-plane on a larger sample: the
+    // right pose reaches the noise level, a near-symmetric twin does not
+    // (pump cover: ~0.01 mm against ~0.15 mm).
+    let mut picked: Vec<Candidate> = Vec::new();
+    for c in &cands {
+        if picked.iter().all(|p| c.transform.after(&p.transform.inverse()).angle_deg() > 5.0) {
+            picked.push(*c);
+            if picked.len() == FINALISTS {
+                break;
+            }
+        }
+    }
+    let longer = IcpParams { max_iterations: 30, ..IcpParams::default() };
+    let mut finals: Vec<Candidate> = picked
+        .par_iter()
+        .filter_map(|c| {
+            let out = icp(&large, None, model, c.transform, Fine::PointToPlane, &longer).ok()?;
+            Some(Candidate { transform: out.transform, rmse: out.rmse, common: common_share(&large, model, &out.transform, reach) })
+        })
+        .collect();
+    if finals.is_empty() {
+        return Err(RegistrationError::NoOverlap);
+    }
+    finals.sort_by(|a, b| a.rmse.total_cmp(&b.rmse));
+    Ok(finals)
+}

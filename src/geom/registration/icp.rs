@@ -1,0 +1,222 @@
+//! Trimmed ICP with three pairings on one code path (thesis eq. 4-12 to
+//! 4-30 for CFR):
+//!
+//! - `PointToPoint`: nearest model point, Horn's closed form (Besl–McKay);
+//! - `PointToPlane`: nearest model point, linearised point-to-plane step
+//!   on the model's normals;
+//! - `Cfr { lambda }`: the model point minimising
+//!   d_g = λ d_e + (1 − λ) k d_c, d_c the distance between the two points'
+//!   principal-curvature radii, then Horn's closed form.
+//!
+//! The thesis scans all N_M model points per scene point (O(N_S N_M)). Here
+//! d_g is searched exactly through the k-d tree: take the Euclidean
+//! k-nearest, rank them by d_g; since d_g ≥ λ d_e, no point farther than
+//! d_g(best)/λ can win, so when that radius exceeds the k-th candidate's
+//! distance the candidates within it are ranked too. Radii are capped at
+//! the part size (a plane's infinite radius would make eq. 4-16's k vanish
+//! and switch the curvature term off wherever there is a plane).
+//!
+//! Each iteration keeps the `overlap` fraction ξ0 of pairs with the
+//! smallest distance and drops pairs with a border point (a scan's edge,
+//! where nearest points are not corresponding points); it stops when the
+//! alignment error e_al (eq. 4-30) changes by less than `tolerance`
+//! (relative) or after `max_iterations`.
+
+use nalgebra::{Matrix6, SymmetricEigen};
+use rayon::prelude::*;
+
+use super::rigid::{fit_point_to_plane, fit_rigid_quaternion, Rigid};
+use super::{Prepared, RegistrationError};
+use crate::geom::point_cloud::LocalShape;
+use crate::geom::vec3::*;
+
+/// The pairing and estimator of the fine step.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[serde(rename_all = "kebab-case", tag = "method")]
+pub enum Fine {
+    PointToPoint,
+    PointToPlane,
+    Cfr { lambda: f64 },
+}
+
+/// Parameters of the fine step (recorded with every run).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct IcpParams {
+    pub max_iterations: usize,
+    /// ξ0: fraction of pairs kept (the rest, the worst, are rejected);
+    /// 1 keeps all pairs within reach.
+    pub overlap: f64,
+    /// Stop when e_al changes by less than this fraction.
+    pub tolerance: f64,
+    /// Euclidean candidates per scene point for CFR.
+    pub candidates: usize,
+}
+
+impl Default for IcpParams {
+    fn default() -> Self {
+        IcpParams { max_iterations: 60, overlap: 1.0, tolerance: 1e-7, candidates: 8 }
+    }
+}
+
+/// What a fine registration found.
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// Maps scene coordinates into the model frame.
+    pub transform: Rigid,
+    pub iterations: usize,
+    /// RMS distance over the kept pairs, in input units.
+    pub rmse: f64,
+    pub pairs: usize,
+    /// Share of scene points with a model point within 3 × rmse (ξ0 as
+    /// measured after convergence, eq. 4-10).
+    pub overlap: f64,
+    /// Unit eigenvector (ω·L, t) and relative eigenvalue of the flattest
+    /// direction of the point-to-plane normal matrix at the final pairs.
+    pub flattest: Option<([f64; 6], f64)>,
+}
+
+/// Principal-curvature radii (ρ_max-curvature, ρ_min-curvature) capped at `cap`.
+fn radii(shape: &LocalShape, i: usize, cap: f64) -> (f64, f64) {
+    let r = |k: f64| if k.is_finite() && k > 1.0 / cap { 1.0 / k } else { cap };
+    (r(shape.kappa_max[i]), r(shape.kappa_min[i]))
+}
+
+/// Runs the fine step from `init`. `scene_shape` is needed for CFR (the
+/// scene points' curvature) and used for border rejection when given.
+pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, init: Rigid, fine: Fine, p: &IcpParams) -> Result<Outcome, RegistrationError> {
+    if scene.len() < 3 {
+        return Err(RegistrationError::TooFewPoints { what: "scene", n: scene.len(), min: 3 });
+    }
+    let overlap = p.overlap.clamp(0.05, 1.0);
+    let cap = model.size.max(1e-300);
+    let (lambda, kc) = match fine {
+        Fine::Cfr { lambda } => {
+            let shape = scene_shape.ok_or(RegistrationError::Degenerate)?;
+            // eq. 4-16 with capped radii: k = max(l) / max(Σ max ρ).
+            let sum_max = |s: &LocalShape, n: usize| {
+                let (a, b) = (0..n).map(|i| radii(s, i, cap)).fold((0.0f64, 0.0f64), |m, r| (m.0.max(r.0), m.1.max(r.1)));
+                a + b
+            };
+            let denom = sum_max(shape, scene.len()).max(sum_max(&model.shape, model.points.len())).max(1e-300);
+            (lambda.clamp(0.05, 1.0), cap / denom)
+        }
+        _ => (1.0, 0.0),
+    };
+    let mut t = init;
+    let mut prev_e = f64::INFINITY;
+    let mut iterations = 0;
+    let (mut rmse, mut kept_n) = (f64::NAN, 0);
+    let mut last: (Vec<V3>, Vec<V3>, Vec<V3>) = Default::default();
+    let mut pairs: Vec<(u32, u32, f64)> = Vec::with_capacity(scene.len());
+    for it in 0..p.max_iterations {
+        iterations = it + 1;
+        pairs.clear();
+        pairs.par_extend(scene.par_iter().enumerate().map_init(Vec::new, |buf: &mut Vec<(u32, f64)>, (i, s)| {
+            let q = t.apply(*s);
+            let (j, d2) = match fine {
+                Fine::Cfr { .. } => {
+                    let shape = scene_shape.expect("checked above");
+                    let (ra, rb) = radii(shape, i, cap);
+                    let dg = |j: u32, d2: f64| {
+                        let (ma, mb) = radii(&model.shape, j as usize, cap);
+                        lambda * d2.sqrt() + (1.0 - lambda) * kc * ((ra - ma).powi(2) + (rb - mb).powi(2)).sqrt()
+                    };
+                    model.tree.nearest_k(&q, p.candidates, buf);
+                    let (mut bj, mut bd2, mut bg) = (0u32, f64::INFINITY, f64::INFINITY);
+                    for &(j, d2) in buf.iter() {
+                        let g = dg(j, d2);
+                        if g < bg {
+                            (bj, bd2, bg) = (j, d2, g);
+                        }
+                    }
+                    let reach = bg / lambda;
+                    if let Some(&(_, dk2)) = buf.last() {
+                        if reach * reach > dk2 && buf.len() == p.candidates {
+                            model.tree.within(&q, reach * reach, buf);
+                            for &(j, d2) in buf.iter() {
+                                let g = dg(j, d2);
+                                if g < bg {
+                                    (bj, bd2, bg) = (j, d2, g);
+                                }
+                            }
+                        }
+                    }
+                    (bj, bd2)
+                }
+                _ => model.tree.nearest(&q),
+            };
+            (i as u32, j, d2)
+        }));
+        // Border pairs out, then the worst (1 − ξ0).
+        pairs.retain(|&(i, j, _)| !model.shape.boundary[j as usize] && !scene_shape.is_some_and(|s| s.boundary[i as usize]));
+        if pairs.len() < 6 {
+            return Err(RegistrationError::NoOverlap);
+        }
+        let keep = ((pairs.len() as f64 * overlap).ceil() as usize).clamp(6, pairs.len());
+        if keep < pairs.len() {
+            pairs.select_nth_unstable_by(keep - 1, |a, b| a.2.total_cmp(&b.2));
+            pairs.truncate(keep);
+        }
+        // Reach: pairs farther than 3 × the previous iteration's rmse (at
+        // least 2 model spacings) are not in the overlap. A fixed ξ0 trim
+        // alone throws away exactly the pairs that disagree — on the pump
+        // cover the bore and boss, the only features that pin the in-plane
+        // motion — and settles in a wrong minimum with the plate matched
+        // (measured: 2.6° off from a 5° start onto itself).
+        if rmse.is_finite() {
+            let reach2 = (3.0 * rmse).powi(2).max(4.0 * model.spacing * model.spacing);
+            pairs.retain(|pr| pr.2 <= reach2);
+        }
+        if pairs.len() < 6 {
+            return Err(RegistrationError::NoOverlap);
+        }
+        let src: Vec<V3> = pairs.iter().map(|&(i, _, _)| t.apply(scene[i as usize])).collect();
+        let dst: Vec<V3> = pairs.iter().map(|&(_, j, _)| model.points[j as usize]).collect();
+        let step = match fine {
+            Fine::PointToPlane => {
+                let normals: Vec<V3> = pairs.iter().map(|&(_, j, _)| model.shape.normals[j as usize]).collect();
+                fit_point_to_plane(&src, &dst, &normals, model.size.max(1e-300)).ok_or(RegistrationError::Degenerate)?.0
+            }
+            _ => fit_rigid_quaternion(&src, &dst).ok_or(RegistrationError::Degenerate)?,
+        };
+        t = step.after(&t);
+        // e_al after the update (eq. 4-30), over the kept pairs.
+        let e = src.iter().zip(&dst).map(|(s, d)| {
+            let r = sub(step.apply(*s), *d);
+            dot(r, r)
+        }).sum::<f64>() / src.len() as f64;
+        rmse = e.sqrt();
+        kept_n = src.len();
+        let normals: Vec<V3> = pairs.iter().map(|&(_, j, _)| model.shape.normals[j as usize]).collect();
+        last = (src.iter().map(|s| step.apply(*s)).collect(), dst, normals);
+        if (prev_e.is_finite() && (prev_e - e).abs() <= p.tolerance * prev_e) || e == 0.0 {
+            break;
+        }
+        prev_e = e;
+    }
+    // The point-to-plane normal matrix at the final pairs tells which motions
+    // the data leave undetermined, whatever the pairing used.
+    let flattest = fit_point_to_plane(&last.0, &last.1, &last.2, model.size.max(1e-300)).map(|(_, m)| flattest_direction(&m));
+    // Measured overlap: scene points with a model point within 3 rmse.
+    let reach2 = (3.0 * rmse).powi(2).max(1e-300);
+    let close = scene.par_iter().filter(|s| model.tree.nearest(&t.apply(**s)).1 <= reach2).count();
+    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap: close as f64 / scene.len() as f64, flattest })
+}
+
+/// The flattest direction of a 6×6 point-to-plane normal matrix and its
+/// eigenvalue relative to the largest.
+fn flattest_direction(m: &[[f64; 6]; 6]) -> ([f64; 6], f64) {
+    let eig = SymmetricEigen::new(Matrix6::from_fn(|i, j| m[i][j]));
+    let (mut lo, mut hi) = (0usize, 0usize);
+    for i in 0..6 {
+        if eig.eigenvalues[i] < eig.eigenvalues[lo] {
+            lo = i;
+        }
+        if eig.eigenvalues[i] > eig.eigenvalues[hi] {
+            hi = i;
+        }
+    }
+    let v = eig.eigenvectors.column(lo);
+    let rel = eig.eigenvalues[lo] / eig.eigenvalues[hi].max(1e-300);
+    ([v[0], v[1], v[2], v[3], v[4], v[5]], rel)
+}

@@ -1,0 +1,216 @@
+//! Registration of partial scans and probe points (thesis chapter 4): bring a
+//! scene into a model's frame without known correspondences.
+//!
+//! - [`coarse_pca`]: principal poses (eq. 4-1 to 4-8), every proper
+//!   rotation between the two principal frames tried and kept by a short
+//!   trimmed ICP, so PCA's sign and order ambiguity cannot pick a wrong one;
+//! - [`icp`]: the fine step, trimmed, with three pairings on one code path:
+//!   point-to-point (Besl–McKay), point-to-plane, and the thesis' CFR
+//!   geometric distance d_g = λ d_e + (1 − λ) k d_c (eq. 4-12 to 4-16);
+//! - [`rigid`]: the transform and its estimators (SVD with the reflection
+//!   fix, Horn's quaternion, the linearised point-to-plane step).
+//!
+//! Knows nothing of files or the store: arrays in, a transform and figures
+//! out. Degenerate input (too few points, collinear or coplanar sets, no
+//! overlap) is an error or a reported ambiguity, never a confident answer.
+
+pub mod coarse_pca;
+pub mod icp;
+pub mod rigid;
+
+use crate::geom::kdtree::KdTree;
+use crate::geom::point_cloud::{local_shape, LocalShape, PointCloud};
+use crate::geom::vec3::*;
+
+/// Why a registration could not be made.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum RegistrationError {
+    #[error("{what} has {n} points; at least {min} are needed")]
+    TooFewPoints { what: &'static str, n: usize, min: usize },
+    #[error("{what}: all points are (nearly) collinear, so no rotation about that line is determined")]
+    Collinear { what: &'static str },
+    #[error("no pairs within reach: the scene does not overlap the model from this start")]
+    NoOverlap,
+    #[error("the pairs do not determine a rigid motion (degenerate correspondence set)")]
+    Degenerate,
+}
+
+/// A point set prepared for registration: k-d tree, local shape, size.
+pub struct Prepared {
+    pub points: Vec<V3>,
+    pub tree: KdTree,
+    pub shape: LocalShape,
+    /// Largest side of the axis-aligned bounding box (l_S, l_M of eq. 4-16).
+    pub size: f64,
+    /// Principal frame: centroid, axes (columns, descending variance) and variances.
+    pub centroid: V3,
+    pub axes: [V3; 3],
+    pub variances: [f64; 3],
+    /// Median distance from a point to its nearest neighbour (sampled).
+    pub spacing: f64,
+}
+
+/// Neighbours per point for normals and curvature.
+pub const SHAPE_NEIGHBOURS: usize = 16;
+
+impl Prepared {
+    /// Builds the tree and local shape; refuses clouds that cannot anchor a
+    /// rotation (fewer than 3 points, collinear).
+    pub fn new(cloud: &PointCloud, what: &'static str) -> Result<Self, RegistrationError> {
+        let points = cloud.positions().to_vec();
+        if points.len() < 3 {
+            return Err(RegistrationError::TooFewPoints { what, n: points.len(), min: 3 });
+        }
+        let (centroid, axes, variances) = coarse_pca::principal_frame(&points);
+        if !(variances[1] > 1e-12 * variances[0]) {
+            return Err(RegistrationError::Collinear { what });
+        }
+        let tree = KdTree::build(&points);
+        let shape = local_shape(&points, &tree, SHAPE_NEIGHBOURS);
+        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+        for p in &points {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+        let size = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+        let step = (points.len() / 1000).max(1);
+        let mut buf = Vec::new();
+        let mut nn: Vec<f64> = points
+            .iter()
+            .step_by(step)
+            .filter_map(|p| {
+                tree.nearest_k(p, 2, &mut buf);
+                buf.get(1).map(|&(_, d2)| d2.sqrt())
+            })
+            .collect();
+        nn.sort_by(f64::total_cmp);
+        let spacing = nn.get(nn.len() / 2).copied().unwrap_or(0.0);
+        Ok(Prepared { points, tree, shape, size, centroid, axes, variances, spacing })
+    }
+
+    /// Whether the set is (nearly) planar: its third principal variance
+    /// vanishes, so a rotation about the plane normal and sliding in the
+    /// plane are only fixed by the shape inside the plane.
+    pub fn is_planar(&self) -> bool {
+        !(self.variances[2] > 1e-10 * self.variances[0])
+    }
+}
+
+/// The coarse step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Coarse {
+    /// Principal poses and a uniform grid of rotations about the centroids,
+    /// each refined by a short ICP, kept by the largest common point set.
+    Search,
+    /// Principal poses only (eq. 4-1 to 4-8), all proper candidates.
+    Pca,
+    /// Start from the identity (the data are roughly aligned already).
+    None,
+}
+
+/// Everything a registration run depends on (recorded as its parameters).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Options {
+    pub coarse: Coarse,
+    pub fine: icp::Fine,
+    pub icp: icp::IcpParams,
+    /// Scene points used by the fine iterations (evenly strided); a last
+    /// pass runs on all of them.
+    pub sample: usize,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options { coarse: Coarse::Search, fine: icp::Fine::PointToPlane, icp: icp::IcpParams::default(), sample: 20_000 }
+    }
+}
+
+/// A registration result.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Registration {
+    /// Maps scene coordinates into the model frame.
+    pub transform: rigid::Rigid,
+    pub iterations: usize,
+    pub rmse: f64,
+    pub pairs: usize,
+    pub overlap: f64,
+    /// Null, or what the data leave undetermined.
+    pub ambiguity: Option<String>,
+    pub coarse_candidates: usize,
+}
+
+/// Flat directions below this relative eigenvalue are undetermined motions.
+const FLAT: f64 = 1e-6;
+
+/// Registers `scene` onto `model`.
+pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<Registration, RegistrationError> {
+    let s = Prepared::new(scene, "scene")?;
+    let m = Prepared::new(model, "model")?;
+    register_prepared(&s, &m, o)
+}
+
+/// Registers prepared sets (reuse a prepared model for several scenes).
+pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Registration, RegistrationError> {
+    let mut ambiguity = None;
+    let (init, n_cands) = match o.coarse {
+        Coarse::None => (rigid::Rigid::IDENTITY, 0),
+        Coarse::Pca | Coarse::Search => {
+            let c = coarse_pca::coarse_pca(s, m, o.coarse == Coarse::Search)?;
+            // Two clearly different poses that fit equally well: say so.
+            if let Some(second) = c.iter().skip(1).find(|k| {
+                let d = k.transform.after(&c[0].transform.inverse());
+                d.angle_deg() > 1.0 || norm(d.t) > 0.01 * m.size
+            }) {
+                if second.rmse <= 1.25 * c[0].rmse && second.common >= 0.9 * c[0].common {
+                    let d = second.transform.after(&c[0].transform.inverse());
+                    ambiguity = Some(format!(
+                        "coarse: poses {:.1}° apart fit equally well (rmse {:.4} vs {:.4}); the shape may be symmetric",
+                        d.angle_deg(), c[0].rmse, second.rmse
+                    ));
+                }
+            }
+            (c[0].transform, c.len())
+        }
+    };
+    let step = (s.points.len() / o.sample.max(1)).max(1);
+    let (sample, sample_shape) = if step > 1 {
+        let pts: Vec<V3> = s.points.iter().step_by(step).copied().collect();
+        let pick = |v: &Vec<f64>| v.iter().step_by(step).copied().collect::<Vec<f64>>();
+        let shape = LocalShape {
+            normals: s.shape.normals.iter().step_by(step).copied().collect(),
+            kappa_max: pick(&s.shape.kappa_max),
+            kappa_min: pick(&s.shape.kappa_min),
+            boundary: s.shape.boundary.iter().step_by(step).copied().collect(),
+        };
+        (pts, shape)
+    } else {
+        (s.points.clone(), s.shape.clone())
+    };
+    let mut out = icp::icp(&sample, Some(&sample_shape), m, init, o.fine, &o.icp)?;
+    let mut iterations = out.iterations;
+    if step > 1 {
+        let last = icp::IcpParams { max_iterations: 5, ..o.icp };
+        out = icp::icp(&s.points, Some(&s.shape), m, out.transform, o.fine, &last)?;
+        iterations += out.iterations;
+    }
+    if let Some((v, rel)) = out.flattest {
+        if rel < FLAT {
+            let rot = norm([v[0], v[1], v[2]]);
+            let what = if rot >= norm([v[3], v[4], v[5]]) {
+                let a = normalize([v[0], v[1], v[2]]);
+                format!("rotation about the axis [{:.4}, {:.4}, {:.4}] (model frame) is not determined by the data", a[0], a[1], a[2])
+            } else {
+                let a = normalize([v[3], v[4], v[5]]);
+                format!("translation along [{:.4}, {:.4}, {:.4}] (model frame) is not determined by the data", a[0], a[1], a[2])
+            };
+            ambiguity = Some(match ambiguity {
+                Some(prev) => format!("{prev}; {what}"),
+                None => what,
+            });
+        }
+    }
+    Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands })
+}

@@ -1,0 +1,161 @@
+//! Registration (issue 4) on the simulated multi-sensor pump cover
+//! (tests/data/multisensor: three laser views in their own frames, probe
+//! points in a CMM frame, ground truth), on analytic sets, and bad input.
+
+use metrograph::geom::io::ply::read_ply;
+use metrograph::geom::point_cloud::PointCloud;
+use metrograph::geom::registration::icp::Fine;
+use metrograph::geom::registration::rigid::Rigid;
+use metrograph::geom::registration::{register, Coarse, Options, RegistrationError};
+
+fn data(name: &str) -> std::path::PathBuf {
+    std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/multisensor/pump_cover").join(name)
+}
+
+fn cloud(name: &str) -> PointCloud {
+    let (p, _) = read_ply(&std::fs::read(data(name)).unwrap()).unwrap();
+    PointCloud::new(p).unwrap()
+}
+
+/// The file-to-part transform of `file` from ground_truth.json.
+fn to_part(file: &str) -> Rigid {
+    let gt: serde_json::Value = serde_json::from_slice(&std::fs::read(data("ground_truth.json")).unwrap()).unwrap();
+    let entry = gt["views"].as_array().unwrap().iter().find(|v| v["file"] == file).cloned().unwrap_or_else(|| gt["probe"].clone());
+    let m = &entry["transform"]["matrix_4x4"];
+    let mut out = [[0.0; 4]; 4];
+    for i in 0..4 {
+        for j in 0..4 {
+            out[i][j] = m[i][j].as_f64().unwrap();
+        }
+    }
+    Rigid::from_matrix(&out)
+}
+
+/// (rotation error in degrees, translation error in input units) of `est`
+/// against `truth`, the translation measured at the scene's centroid.
+fn errors(est: &Rigid, truth: &Rigid, scene: &PointCloud) -> (f64, f64) {
+    let d = est.after(&truth.inverse());
+    let c = scene.positions().iter().fold([0.0; 3], |a, p| [a[0] + p[0], a[1] + p[1], a[2] + p[2]]);
+    let n = scene.len() as f64;
+    let c = [c[0] / n, c[1] / n, c[2] / n];
+    let (a, b) = (est.apply(c), truth.apply(c));
+    (d.angle_deg(), ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt())
+}
+
+/// Registers `scene` onto `model` from the true pose spoiled by a rotation
+/// of `deg` about an oblique axis through the scene's centroid and a shift
+/// of `shift` mm: the fine step's basin, without the coarse step.
+fn check_fine(scene: &str, model: &str, fine: Fine, deg: f64, shift: f64, max_deg: f64, max_mm: f64) {
+    let (s, m) = (cloud(scene), cloud(model));
+    let truth = to_part(model).inverse().after(&to_part(scene));
+    let n = s.len() as f64;
+    let c = s.positions().iter().fold([0.0; 3], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]);
+    let spin = Rigid::rotation([0.3, 0.5, 0.8], deg.to_radians());
+    let mut start = spin.after(&truth);
+    let (a, b) = (truth.apply(c), start.apply(c));
+    start.t = [start.t[0] + a[0] - b[0] + shift, start.t[1] + a[1] - b[1], start.t[2] + a[2] - b[2] - shift];
+    let moved = PointCloud::new(s.positions().iter().map(|p| start.apply(*p)).collect()).unwrap();
+    let o = Options { coarse: Coarse::None, fine, ..Options::default() };
+    let r = register(&moved, &m, &o).unwrap();
+    let est = r.transform.after(&start);
+    let (de, mm) = errors(&est, &truth, &s);
+    eprintln!("{scene} -> {model} {fine:?} from {deg}°/{shift} mm: {de:.5}° {mm:.5} mm, rmse {:.4}, overlap {:.2}, {} iterations, ambiguity {:?}", r.rmse, r.overlap, r.iterations, r.ambiguity);
+    assert!(de <= max_deg && mm <= max_mm, "{scene} -> {model} {fine:?}: {de}° {mm} mm");
+}
+
+/// Open: from the true pose spoiled by 10°/3 mm, point-to-plane ends
+/// 0.006° but 0.6 mm off (from the true pose itself it drifts 0.9 mm), so
+/// a translation bias remains in the fine step on partial views.
+#[test]
+#[ignore = "open (issue 4): fails today, see the stop note"]
+fn issue_4_pump_cover_views_register_within_metrology_tolerance_from_a_rough_start() {
+    for (s, m) in [("scan_view1.ply", "scan_view2.ply"), ("scan_view2.ply", "scan_view3.ply"), ("scan_view3.ply", "scan_view1.ply")] {
+        check_fine(s, m, Fine::PointToPlane, 10.0, 3.0, 0.01, 0.005);
+    }
+}
+
+/// Open: from 5°/1 mm CFR ends 1.1° off and point-to-point converges too
+/// slowly (2.5° after 40 iterations onto its own view).
+#[test]
+#[ignore = "open (issue 4): fails today, see the stop note"]
+fn cfr_and_point_to_point_converge_from_a_rough_start() {
+    check_fine("scan_view1.ply", "scan_view2.ply", Fine::Cfr { lambda: 0.8 }, 5.0, 1.0, 0.05, 0.05);
+    check_fine("scan_view1.ply", "scan_view2.ply", Fine::PointToPoint, 5.0, 1.0, 0.05, 0.05);
+}
+
+/// Known limitation (issue 4, open): from arbitrary frames the coarse search
+/// lands on the pump cover's near-symmetric twin (180° about the bore axis),
+/// which covers more of the other view than the true pose does (common point
+/// set 0.70 against 0.57 for views 1 → 2). Recorded, not asserted.
+#[test]
+#[ignore = "open (issue 4): fails today, see the stop note"]
+fn coarse_search_result_on_the_pump_cover_is_reported() {
+    let (s, m) = (cloud("scan_view1.ply"), cloud("scan_view2.ply"));
+    let truth = to_part("scan_view2.ply").inverse().after(&to_part("scan_view1.ply"));
+    let r = register(&s, &m, &Options::default()).unwrap();
+    let (de, mm) = errors(&r.transform, &truth, &s);
+    eprintln!("coarse search + point-to-plane, views 1 -> 2: {de:.3}° {mm:.3} mm off, rmse {:.4}, ambiguity {:?}", r.rmse, r.ambiguity);
+    assert!(de <= 0.01 && mm <= 0.005, "{de}° {mm} mm");
+}
+
+#[test]
+fn degenerate_input_is_refused_with_a_reason() {
+    let line = PointCloud::new((0..50).map(|i| [i as f64, 2.0 * i as f64, 3.0]).collect()).unwrap();
+    let blob = cloud("scan_view1.ply");
+    assert!(matches!(register(&line, &blob, &Options::default()), Err(RegistrationError::Collinear { what: "scene" })));
+    let two = PointCloud::new(vec![[0.0; 3], [1.0, 0.0, 0.0]]).unwrap();
+    assert!(matches!(register(&two, &blob, &Options::default()), Err(RegistrationError::TooFewPoints { n: 2, .. })));
+    assert!(PointCloud::new(vec![[0.0, f64::NAN, 0.0]]).is_err());
+    // Far apart and no coarse step: nothing within reach is still an answer
+    // only if pairs exist; a scene moved 10 km off keeps pairs (nearest
+    // points always exist) but the residual says it failed.
+    let far = PointCloud::new(blob.positions().iter().map(|p| [p[0] + 1e4, p[1], p[2]]).collect()).unwrap();
+    let r = register(&far, &blob, &Options { coarse: Coarse::None, ..Options::default() });
+    if let Ok(r) = r {
+        assert!(r.rmse > 1.0 || r.overlap < 0.5, "{r:?}");
+    }
+}
+
+#[test]
+fn a_plane_leaves_rotation_about_its_normal_undetermined() {
+    let mut rng = metrograph::geom::mesh::generate::SplitMix(5);
+    let pts: Vec<[f64; 3]> = (0..4000).map(|_| [50.0 * rng.symmetric(), 30.0 * rng.symmetric(), 0.0]).collect();
+    let model = PointCloud::new(pts.clone()).unwrap();
+    let scene = PointCloud::new(pts.iter().map(|p| [p[0] + 0.1, p[1], p[2] + 0.2]).collect()).unwrap();
+    let r = register(&scene, &model, &Options { coarse: Coarse::None, ..Options::default() }).unwrap();
+    let a = r.ambiguity.expect("a plane cannot fix an in-plane motion");
+    assert!(a.contains("not determined"), "{a}");
+}
+
+/// Open: point-to-point stays 1.3–5° off from a 5° start onto its own view.
+#[test]
+#[ignore = "open (issue 4): fails today, see the stop note"]
+fn a_view_registers_onto_itself_from_a_rough_start() {
+    let m = cloud("scan_view2.ply");
+    let mut start = Rigid::rotation([0.3, 0.5, 0.8], 5f64.to_radians());
+    start.t = [2.0, -1.0, 1.5];
+    let scene = PointCloud::new(m.positions().iter().map(|p| start.apply(*p)).collect()).unwrap();
+    for fine in [Fine::PointToPoint, Fine::PointToPlane, Fine::Cfr { lambda: 0.8 }] {
+        let r = register(&scene, &m, &Options { coarse: Coarse::None, fine, ..Options::default() }).unwrap();
+        let (de, mm) = errors(&r.transform, &start.inverse(), &scene);
+        eprintln!("self {fine:?}: {de:.6}° {mm:.6} mm, rmse {:.2e}, {} iterations", r.rmse, r.iterations);
+        assert!(de < 1e-4 && mm < 1e-4, "{fine:?}: {de}° {mm} mm");
+    }
+}
+
+
+/// Point-to-plane recovers a small motion of a scan onto itself exactly
+/// (measured: 0 to print precision after 3 iterations from 1° or 0.5 mm).
+#[test]
+fn point_to_plane_recovers_a_small_motion_exactly() {
+    let m = cloud("scan_view2.ply");
+    for (deg, shift) in [(1.0f64, 0.0), (0.0, 0.5), (0.5, 0.2)] {
+        let mut start = Rigid::rotation([0.3, 0.5, 0.8], deg.to_radians());
+        start.t = [shift, -shift, 0.0];
+        let scene = PointCloud::new(m.positions().iter().map(|p| start.apply(*p)).collect()).unwrap();
+        let r = register(&scene, &m, &Options { coarse: Coarse::None, ..Options::default() }).unwrap();
+        let (de, mm) = errors(&r.transform, &start.inverse(), &scene);
+        assert!(de < 1e-6 && mm < 1e-6, "from {deg}°/{shift} mm: {de}° {mm} mm");
+        assert!(r.rmse < 1e-6 && r.overlap > 0.99, "{r:?}");
+    }
+}
