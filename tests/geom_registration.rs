@@ -159,3 +159,39 @@ fn point_to_plane_recovers_a_small_motion_exactly() {
         assert!(r.rmse < 1e-6 && r.overlap > 0.99, "{r:?}");
     }
 }
+
+/// `geom register` as a user runs it: an XYZ scene, a PLY model, `--json`.
+#[test]
+fn geom_register_command_prints_the_documented_json() {
+    let m = cloud("scan_view2.ply");
+    let mut start = Rigid::rotation([0.0, 0.0, 1.0], 0.5f64.to_radians());
+    start.t = [0.3, 0.0, -0.2];
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("scene.xyz");
+    let text: String = m.positions().iter().map(|p| { let q = start.apply(*p); format!("{} {} {}\n", q[0], q[1], q[2]) }).collect();
+    std::fs::write(&scene, text).unwrap();
+    let out = dir.path().join("moved.ply");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+        .args(["--json", "geom", "register", "--coarse", "none", "--scene"]).arg(&scene)
+        .arg("--model").arg(data("scan_view2.ply")).arg("--out").arg(&out)
+        .output().unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let inv = start.inverse().matrix();
+    for i in 0..4 {
+        for j in 0..4 {
+            let got = v["matrix"][i][j].as_f64().unwrap();
+            assert!((got - inv[i][j]).abs() < 1e-6, "matrix[{i}][{j}] {got} vs {}", inv[i][j]);
+        }
+    }
+    for key in ["iterations", "rmse", "overlap", "pairs", "seconds", "ambiguity"] {
+        assert!(v.get(key).is_some(), "{key} missing: {v}");
+    }
+    assert!(std::fs::metadata(&out).unwrap().len() > 1000);
+    std::fs::write(&scene, "0 0 0\n1 0 0\n").unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+        .args(["geom", "register", "--scene"]).arg(&scene).arg("--model").arg(data("scan_view2.ply"))
+        .output().unwrap();
+    assert_eq!(run.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("scene has 2 points"), "{}", String::from_utf8_lossy(&run.stderr));
+}

@@ -110,6 +110,27 @@ pub enum Command {
 
 #[derive(Debug, Subcommand)]
 pub enum GeomCommand {
+    /// Rigid registration of a scene point set onto a model (in progress, issue 4).
+    Register {
+        /// Scene: a point cloud (.ply, .xyz) or mesh (.ply, .stl, .off, .obj; its vertices).
+        #[arg(long)]
+        scene: PathBuf,
+        /// Model, as the scene.
+        #[arg(long)]
+        model: PathBuf,
+        /// Coarse step: search (principal poses and a rotation grid), pca, or none.
+        #[arg(long, value_enum, default_value_t = CoarseMethod::Search)]
+        coarse: CoarseMethod,
+        /// Fine step: point-to-plane, icp (point-to-point) or cfr (thesis' curvature-aided).
+        #[arg(long, value_enum, default_value_t = FineMethod::PointToPlane)]
+        fine: FineMethod,
+        /// CFR's λ (weight of the Euclidean distance, 0–1).
+        #[arg(long, default_value_t = 0.8)]
+        lambda: f64,
+        /// Write the scene moved into the model frame (PLY, points only).
+        #[arg(long, value_name = "MOVED.ply")]
+        out: Option<PathBuf>,
+    },
     /// Principal curvatures, shape index, curvedness and surface type per vertex.
     Curvature {
         /// A triangle mesh (.ply, .stl, .off, .obj).
@@ -128,6 +149,20 @@ pub enum GeomCommand {
         #[arg(long, value_name = "C")]
         plane_curvedness: Option<f64>,
     },
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum CoarseMethod {
+    Search,
+    Pca,
+    None,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum FineMethod {
+    PointToPlane,
+    Icp,
+    Cfr,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

@@ -5,6 +5,7 @@ use std::time::Instant;
 
 use crate::error::{exit, Error};
 use crate::geom::curvature::{estimate_with, shape_index, Method, Params};
+use super::args::{CoarseMethod, FineMethod};
 use crate::geom::io::ply::{read_ply, write_ply, VertexProperty};
 use crate::geom::mesh::{build_mesh, BuildOptions, Mesh, RepairReport};
 
@@ -97,6 +98,76 @@ pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, ring
     } else {
         println!("{}: {} vertices, {} faces; {} in {:.3} s", input.display(), n, mesh.n_faces(), method.name(), seconds);
         println!("interior k1: {k1}\ninterior k2: {k2}");
+    }
+    Ok(exit::OK)
+}
+
+/// The points of a cloud or mesh file.
+fn read_points(path: &Path) -> Result<crate::geom::point_cloud::PointCloud, Error> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let points = match ext.as_str() {
+        "xyz" | "txt" => {
+            let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
+            let text = std::str::from_utf8(&bytes).map_err(|_| Error::Input(format!("{}: not UTF-8 text", path.display())))?;
+            crate::geom::io::xyz::read_xyz(text).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?
+        }
+        "ply" => {
+            let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
+            read_ply(&bytes).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?.0
+        }
+        _ => read_mesh(path)?.0.positions().to_vec(),
+    };
+    crate::geom::point_cloud::PointCloud::new(points).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
+}
+
+pub fn register(scene: &Path, model: &Path, coarse: CoarseMethod, fine: FineMethod, lambda: f64, out: Option<&Path>, json: bool) -> Result<u8, Error> {
+    use crate::geom::registration::{icp::Fine, register as run, Coarse, Options};
+    if !(0.0..=1.0).contains(&lambda) || lambda == 0.0 {
+        return Err(Error::Usage(format!("--lambda must be in (0, 1], not {lambda}")));
+    }
+    let progress = super::progress::Progress::start(format!("reading {} and {}", scene.display(), model.display()));
+    let (s, m) = (read_points(scene)?, read_points(model)?);
+    let options = Options {
+        coarse: match coarse {
+            CoarseMethod::Search => Coarse::Search,
+            CoarseMethod::Pca => Coarse::Pca,
+            CoarseMethod::None => Coarse::None,
+        },
+        fine: match fine {
+            FineMethod::PointToPlane => Fine::PointToPlane,
+            FineMethod::Icp => Fine::PointToPoint,
+            FineMethod::Cfr => Fine::Cfr { lambda },
+        },
+        ..Options::default()
+    };
+    progress.phase(format!("registering {} onto {} points", s.len(), m.len()));
+    let t0 = Instant::now();
+    let r = run(&s, &m, &options).map_err(|e| Error::Input(format!("{} onto {}: {e}", scene.display(), model.display())))?;
+    let seconds = t0.elapsed().as_secs_f64();
+    if let Some(path) = out {
+        progress.phase(format!("writing {}", path.display()));
+        let moved: Vec<[f64; 3]> = s.positions().iter().map(|p| r.transform.apply(*p)).collect();
+        let file = std::fs::File::create(path).map_err(|e| Error::Output(format!("{}: {e}", path.display())))?;
+        let mut w = std::io::BufWriter::new(file);
+        write_ply(&mut w, &moved, &[], &[]).map_err(|e| Error::Output(format!("{}: {e}", path.display())))?;
+    }
+    progress.finish();
+    let summary = serde_json::json!({
+        "scene": scene.display().to_string(), "model": model.display().to_string(),
+        "matrix": r.transform.matrix(), "iterations": r.iterations, "rmse": r.rmse, "overlap": r.overlap,
+        "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "options": options,
+    });
+    if json {
+        super::print_json(&summary)?;
+    } else {
+        let m4 = r.transform.matrix();
+        for row in m4 {
+            println!("{:>14.9} {:>14.9} {:>14.9} {:>14.6}", row[0], row[1], row[2], row[3]);
+        }
+        println!("rmse {:.6}, overlap {:.3}, {} pairs, {} iterations, {:.3} s", r.rmse, r.overlap, r.pairs, r.iterations, seconds);
+        if let Some(a) = &r.ambiguity {
+            println!("ambiguity: {a}");
+        }
     }
     Ok(exit::OK)
 }
