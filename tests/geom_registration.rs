@@ -46,6 +46,11 @@ fn errors(est: &Rigid, truth: &Rigid, scene: &PointCloud) -> (f64, f64) {
 /// of `deg` about an oblique axis through the scene's centroid and a shift
 /// of `shift` mm: the fine step's basin, without the coarse step.
 fn check_fine(scene: &str, model: &str, fine: Fine, deg: f64, shift: f64, max_deg: f64, max_mm: f64) {
+    let (de, mm) = fine_errors(scene, model, fine, deg, shift);
+    assert!(de <= max_deg && mm <= max_mm, "{scene} -> {model} {fine:?}: {de}° {mm} mm");
+}
+
+fn fine_errors(scene: &str, model: &str, fine: Fine, deg: f64, shift: f64) -> (f64, f64) {
     let (s, m) = (cloud(scene), cloud(model));
     let truth = to_part(model).inverse().after(&to_part(scene));
     let n = s.len() as f64;
@@ -60,22 +65,27 @@ fn check_fine(scene: &str, model: &str, fine: Fine, deg: f64, shift: f64, max_de
     let est = r.transform.after(&start);
     let (de, mm) = errors(&est, &truth, &s);
     eprintln!("{scene} -> {model} {fine:?} from {deg}°/{shift} mm: {de:.5}° {mm:.5} mm, rmse {:.4}, overlap {:.2}, {} iterations, ambiguity {:?}", r.rmse, r.overlap, r.iterations, r.ambiguity);
-    assert!(de <= max_deg && mm <= max_mm, "{scene} -> {model} {fine:?}: {de}° {mm} mm");
+    (de, mm)
 }
 
 /// Open: from the true pose spoiled by 10°/3 mm, point-to-plane ends
-/// 0.006° but 0.6 mm off (from the true pose itself it drifts 0.9 mm), so
-/// a translation bias remains in the fine step on partial views.
+/// 0.0048° / 0.011 mm (1 → 2), 0.0050° / 0.070 mm (2 → 3), 0.0102° /
+/// 0.049 mm (3 → 1): the rotation goal is met on two pairs, the
+/// translation goal (0.005 mm) on none; the fixed point of the fine step is
+/// biased on partial views (a single step at the true pose moves 0.011 mm).
 #[test]
 #[ignore = "open (issue 4): fails today, see the stop note"]
 fn issue_4_pump_cover_views_register_within_metrology_tolerance_from_a_rough_start() {
-    for (s, m) in [("scan_view1.ply", "scan_view2.ply"), ("scan_view2.ply", "scan_view3.ply"), ("scan_view3.ply", "scan_view1.ply")] {
-        check_fine(s, m, Fine::PointToPlane, 10.0, 3.0, 0.01, 0.005);
+    let pairs = [("scan_view1.ply", "scan_view2.ply"), ("scan_view2.ply", "scan_view3.ply"), ("scan_view3.ply", "scan_view1.ply")];
+    let errs: Vec<(f64, f64)> = pairs.iter().map(|(s, m)| fine_errors(s, m, Fine::PointToPlane, 10.0, 3.0)).collect();
+    for ((s, m), (de, mm)) in pairs.iter().zip(&errs) {
+        assert!(*de <= 0.01 && *mm <= 0.005, "{s} -> {m}: {de}° {mm} mm");
     }
 }
 
-/// Open: from 5°/1 mm CFR ends 1.1° off and point-to-point converges too
-/// slowly (2.5° after 40 iterations onto its own view).
+/// Open: from 5°/1 mm CFR ends 0.6° / 3.1 mm off and point-to-point
+/// converges too slowly (5° start onto its own view: still 5° off after 60
+/// iterations).
 #[test]
 #[ignore = "open (issue 4): fails today, see the stop note"]
 fn cfr_and_point_to_point_converge_from_a_rough_start() {
@@ -195,3 +205,4 @@ fn geom_register_command_prints_the_documented_json() {
     assert_eq!(run.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&run.stderr).contains("scene has 2 points"), "{}", String::from_utf8_lossy(&run.stderr));
 }
+

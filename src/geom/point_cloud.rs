@@ -60,19 +60,26 @@ pub struct LocalShape {
     /// |κ| larger and smaller, in 1/(length unit).
     pub kappa_max: Vec<f64>,
     pub kappa_min: Vec<f64>,
-    /// On the cloud's border: the neighbours' centroid is off the point by
-    /// more than `BOUNDARY_OFFSET` of their mean distance.
+    /// On the cloud's border: the neighbours, seen in the tangent plane,
+    /// leave an angular gap wider than `BORDER_GAP`. (A centroid-offset test
+    /// also flagged points along sharp edges and sparse patches; rejecting
+    /// those biased a point-to-plane step at the true pose of two pump-cover
+    /// views by 0.17 mm, against 0.011 mm with no rejection.)
     pub boundary: Vec<bool>,
+    /// The local height quadric z = A x² + B xy + C y² + D x + E y in the
+    /// frame `tangent_frame(normal)` at the point, world units (zeros where
+    /// the fit failed): lets registration measure distances to the surface
+    /// rather than to its tangent plane.
+    pub quadric: Vec<[f64; 5]>,
 }
 
-/// Centroid offset (relative to the mean neighbour distance) above which a
-/// point is on the border: ~0.05–0.15 inside a scan, ~0.5 on its edge.
-const BOUNDARY_OFFSET: f64 = 0.3;
+/// Widest angular gap between neighbours (tangent plane) of an inner point.
+const BORDER_GAP: f64 = std::f64::consts::FRAC_PI_2 * 1.5;
 
 /// Local shape of every point from its `k` nearest neighbours (k ≥ 6).
 pub fn local_shape(points: &[V3], tree: &KdTree, k: usize) -> LocalShape {
     let k = k.max(6);
-    let per: Vec<(V3, f64, f64, bool)> = points
+    let per: Vec<(V3, f64, f64, bool, [f64; 5])> = points
         .par_iter()
         .map_init(
             || (Vec::new(), Vec::new(), Vec::new()),
@@ -81,11 +88,10 @@ pub fn local_shape(points: &[V3], tree: &KdTree, k: usize) -> LocalShape {
                 nb.clear();
                 nb.extend(knn.iter().map(|&(i, _)| i).filter(|&i| points[i as usize] != *p));
                 if nb.len() < 5 {
-                    return ([0.0, 0.0, 1.0], f64::NAN, f64::NAN, true);
+                    return ([0.0, 0.0, 1.0], f64::NAN, f64::NAN, true, [0.0; 5]);
                 }
                 let c = scale(nb.iter().fold([0.0; 3], |a, &i| add(a, points[i as usize])), 1.0 / nb.len() as f64);
                 let mut cov = Matrix3::zeros();
-                let mut mean_d = 0.0;
                 for &i in nb.iter() {
                     let d = sub(points[i as usize], c);
                     for a in 0..3 {
@@ -93,37 +99,43 @@ pub fn local_shape(points: &[V3], tree: &KdTree, k: usize) -> LocalShape {
                             cov[(a, b)] += d[a] * d[b];
                         }
                     }
-                    mean_d += norm(sub(points[i as usize], *p));
                 }
-                mean_d /= nb.len() as f64;
                 let eig: SymmetricEigen<f64, nalgebra::U3> = SymmetricEigen::new(cov);
                 let imin = (0..3usize).min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b])).unwrap_or(2);
                 let n = normalize([eig.eigenvectors[(0, imin)], eig.eigenvectors[(1, imin)], eig.eigenvectors[(2, imin)]]);
-                let boundary = norm(sub(c, *p)) > BOUNDARY_OFFSET * mean_d;
                 let (t1, t2) = tangent_frame(n);
+                let mut angles: Vec<f64> = nb.iter().map(|&i| {
+                    let d = sub(points[i as usize], *p);
+                    dot(d, t2).atan2(dot(d, t1))
+                }).collect();
+                angles.sort_by(f64::total_cmp);
+                let wrap = angles[0] + 2.0 * std::f64::consts::PI - angles[angles.len() - 1];
+                let gap = angles.windows(2).map(|w| w[1] - w[0]).fold(wrap, f64::max);
+                let boundary = gap > BORDER_GAP;
                 let s = local_coordinates(points, *p, nb, t1, t2, n, xyz);
                 let mut ne = NormalEquations::<5>::new();
                 for &[x, y, z] in xyz.iter() {
                     ne.add(&monomials(x, y), z);
                 }
-                let (kmax, kmin) = match ne.solve(1e-14) {
+                let (kmax, kmin, quad) = match ne.solve(1e-14) {
                     Some(h) => {
                         let (k1, k2, _, _) = curvature_at_origin(&[h[0], h[1], h[2], h[3], h[4], 0.0, 0.0, 0.0]);
                         let (a, b) = ((k1 / s).abs(), (k2 / s).abs());
-                        (a.max(b), a.min(b))
+                        (a.max(b), a.min(b), [h[0] / s, h[1] / s, h[2] / s, h[3], h[4]])
                     }
-                    None => (f64::NAN, f64::NAN),
+                    None => (f64::NAN, f64::NAN, [0.0; 5]),
                 };
-                (n, kmax, kmin, boundary)
+                (n, kmax, kmin, boundary, quad)
             },
         )
         .collect();
     let mut out = LocalShape::default();
-    for (n, a, b, bd) in per {
+    for (n, a, b, bd, q) in per {
         out.normals.push(n);
         out.kappa_max.push(a);
         out.kappa_min.push(b);
         out.boundary.push(bd);
+        out.quadric.push(q);
     }
     out
 }

@@ -50,11 +50,17 @@ pub struct IcpParams {
     pub tolerance: f64,
     /// Euclidean candidates per scene point for CFR.
     pub candidates: usize,
+    /// Point-to-plane only: also drop pairs whose residual exceeds 3 σ (σ
+    /// from the median absolute residual). Only safe near convergence: while
+    /// misaligned, the few pairs that fix the in-plane motion (bore, boss,
+    /// holes on the pump cover) have the largest residuals, and cutting them
+    /// lets the plate slide (measured: 1 mm off from a 1° start).
+    pub residual_cut: bool,
 }
 
 impl Default for IcpParams {
     fn default() -> Self {
-        IcpParams { max_iterations: 60, overlap: 1.0, tolerance: 1e-7, candidates: 8 }
+        IcpParams { max_iterations: 60, overlap: 1.0, tolerance: 1e-7, candidates: 8, residual_cut: false }
     }
 }
 
@@ -148,7 +154,11 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
             (i as u32, j, d2)
         }));
         // Border pairs out, then the worst (1 − ξ0).
-        pairs.retain(|&(i, j, _)| !model.shape.boundary[j as usize] && !scene_shape.is_some_and(|s| s.boundary[i as usize]));
+        // Only the model's border: a scene point whose nearest model point
+        // lies on the model's border has its counterpart missing. Rejecting
+        // the scene's own border points too biased the step at the true pose
+        // (0.088 mm against 0.011 mm for the pump cover views 1 → 2).
+        pairs.retain(|&(_, j, _)| !model.shape.boundary[j as usize]);
         if pairs.len() < 6 {
             return Err(RegistrationError::NoOverlap);
         }
@@ -169,6 +179,23 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
         }
         if pairs.len() < 6 {
             return Err(RegistrationError::NoOverlap);
+        }
+        if p.residual_cut && fine == Fine::PointToPlane {
+            let res: Vec<f64> = pairs
+                .iter()
+                .map(|&(i, j, _)| dot(sub(t.apply(scene[i as usize]), model.points[j as usize]), model.shape.normals[j as usize]).abs())
+                .collect();
+            let mut sorted = res.clone();
+            let mid = sorted.len() / 2;
+            let cut = 3.0 * 1.4826 * *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
+            let mut k = 0;
+            pairs.retain(|_| {
+                k += 1;
+                res[k - 1] <= cut
+            });
+            if pairs.len() < 6 {
+                return Err(RegistrationError::NoOverlap);
+            }
         }
         let src: Vec<V3> = pairs.iter().map(|&(i, _, _)| t.apply(scene[i as usize])).collect();
         let dst: Vec<V3> = pairs.iter().map(|&(_, j, _)| model.points[j as usize]).collect();

@@ -184,6 +184,7 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
             kappa_max: pick(&s.shape.kappa_max),
             kappa_min: pick(&s.shape.kappa_min),
             boundary: s.shape.boundary.iter().step_by(step).copied().collect(),
+            quadric: s.shape.quadric.iter().step_by(step).copied().collect(),
         };
         (pts, shape)
     } else {
@@ -192,7 +193,10 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
     let mut out = icp::icp(&sample, Some(&sample_shape), m, init, o.fine, &o.icp)?;
     let mut iterations = out.iterations;
     if step > 1 {
-        let last = icp::IcpParams { max_iterations: 5, ..o.icp };
+        // A last pass on every scene point. (A 3σ cut on the point-to-plane
+        // residual here made the pump-cover views worse: 0.025 mm against
+        // 0.011 mm; `IcpParams::residual_cut` stays off by default.)
+        let last = icp::IcpParams { max_iterations: 10, ..o.icp };
         out = icp::icp(&s.points, Some(&s.shape), m, out.transform, o.fine, &last)?;
         iterations += out.iterations;
     }
