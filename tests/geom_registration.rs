@@ -206,3 +206,4 @@ fn geom_register_command_prints_the_documented_json() {
     assert!(String::from_utf8_lossy(&run.stderr).contains("scene has 2 points"), "{}", String::from_utf8_lossy(&run.stderr));
 }
 
+

@@ -86,6 +86,36 @@ fn uniform_rotations(n: usize, seed: u64) -> Vec<Rigid> {
         .collect()
 }
 
+/// Share of the scene's curved points (every `step`-th point with
+/// κ_max above `CURVED` × the median) whose nearest model point after `t`
+/// lies within `reach` and has κ_max within 30 %.
+fn curvature_agreement(scene: &Prepared, model: &Prepared, t: &Rigid, step: usize, reach: f64) -> f64 {
+    let mut ks: Vec<f64> = scene.shape.kappa_max.iter().step_by(step).copied().filter(|k| k.is_finite()).collect();
+    if ks.is_empty() {
+        return 0.0;
+    }
+    let mid = ks.len() / 2;
+    let median = *ks.select_nth_unstable_by(mid, f64::total_cmp).1;
+    let curved = (CURVED * median).max(1.0 / scene.size.max(1e-300));
+    let (mut n, mut agree) = (0usize, 0usize);
+    for i in (0..scene.points.len()).step_by(step) {
+        let k = scene.shape.kappa_max[i];
+        if !(k > curved) {
+            continue;
+        }
+        n += 1;
+        let (j, d2) = model.tree.nearest(&t.apply(scene.points[i]));
+        let km = model.shape.kappa_max[j as usize];
+        if d2 <= reach * reach && (km - k).abs() <= 0.3 * k {
+            agree += 1;
+        }
+    }
+    agree as f64 / n.max(1) as f64
+}
+
+/// Curved points: κ_max above this multiple of the median κ_max.
+const CURVED: f64 = 4.0;
+
 /// Share of `sample` within `reach` of the model after `t`.
 fn common_share(sample: &[V3], model: &Prepared, t: &Rigid, reach: f64) -> f64 {
     let r2 = reach * reach;
@@ -142,11 +172,17 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool) -> Result<Ve
         scene.points.iter().step_by(step).copied().collect()
     };
     let (small, large) = (sample_of(SAMPLE), sample_of(8 * SAMPLE));
+    let large_step = (scene.points.len() / (8 * SAMPLE)).max(1);
     let reach = 3.0 * model.spacing.max(1e-12);
     let short = IcpParams { max_iterations: 12, ..IcpParams::default() };
+    let small_step = (scene.points.len() / SAMPLE).max(1);
     let refine = |pts: &[V3], t: Rigid, params: &IcpParams| -> Option<Candidate> {
         let out = icp(pts, None, model, t, Fine::PointToPoint, params).ok()?;
-        Some(Candidate { transform: out.transform, rmse: out.rmse, common: common_share(pts, model, &out.transform, reach) })
+        let agree = curvature_agreement(scene, model, &out.transform, small_step, reach);
+        let cover = common_share(pts, model, &out.transform, reach);
+        // Coverage picks poses that put the scene on the model at all;
+        // curvature agreement separates a near-symmetric twin from the truth.
+        Some(Candidate { transform: out.transform, rmse: out.rmse, common: agree * cover.sqrt() })
     };
     let mut cands: Vec<Candidate> = starts.par_iter().filter_map(|t| refine(&small, *t, &short)).collect();
     if cands.is_empty() {
@@ -154,9 +190,12 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool) -> Result<Ve
     }
     let by_common = |a: &Candidate, b: &Candidate| b.common.total_cmp(&a.common).then(a.rmse.total_cmp(&b.rmse));
     cands.sort_by(by_common);
-    // Distinct finalists, refined point-to-plane on a larger sample: the
-    // right pose reaches the noise level, a near-symmetric twin does not
-    // (pump cover: ~0.01 mm against ~0.15 mm).
+    // Distinct finalists, refined point-to-plane on a larger sample, ranked
+    // by curvature agreement: the share of the sample's curved points
+    // (holes, bosses, fillets) whose nearest model point has a similar
+    // curvature. A near-symmetric twin matches the plate and the symmetric
+    // features as well as the true pose does — the residual cannot tell them
+    // apart — but not the asymmetric ones.
     let mut picked: Vec<Candidate> = Vec::new();
     for c in &cands {
         if picked.iter().all(|p| c.transform.after(&p.transform.inverse()).angle_deg() > 5.0) {
@@ -171,12 +210,13 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool) -> Result<Ve
         .par_iter()
         .filter_map(|c| {
             let out = icp(&large, None, model, c.transform, Fine::PointToPlane, &longer).ok()?;
-            Some(Candidate { transform: out.transform, rmse: out.rmse, common: common_share(&large, model, &out.transform, reach) })
+            let agree = curvature_agreement(scene, model, &out.transform, large_step, reach);
+            Some(Candidate { transform: out.transform, rmse: out.rmse, common: agree })
         })
         .collect();
     if finals.is_empty() {
         return Err(RegistrationError::NoOverlap);
     }
-    finals.sort_by(|a, b| a.rmse.total_cmp(&b.rmse));
+    finals.sort_by(|a, b| b.common.total_cmp(&a.common).then(a.rmse.total_cmp(&b.rmse)));
     Ok(finals)
 }
