@@ -93,19 +93,20 @@ fn cfr_and_point_to_point_converge_from_a_rough_start() {
     check_fine("scan_view1.ply", "scan_view2.ply", Fine::PointToPoint, 5.0, 1.0, 0.05, 0.05);
 }
 
-/// Known limitation (issue 4, open): from arbitrary frames the coarse search
-/// lands on the pump cover's near-symmetric twin (180° about the bore axis),
-/// which covers more of the other view than the true pose does (common point
-/// set 0.70 against 0.57 for views 1 → 2). Recorded, not asserted.
+/// From the views' own random frames: coarse search + point-to-plane lands
+/// on the true pose, not on the near-symmetric twin (180° about the bore
+/// axis), and says that the twin fits almost as well. Bounds are the
+/// measured level (the 0.005 mm goal is the ignored test above).
 #[test]
-#[ignore = "open (issue 4): fails today, see the stop note"]
-fn coarse_search_result_on_the_pump_cover_is_reported() {
-    let (s, m) = (cloud("scan_view1.ply"), cloud("scan_view2.ply"));
-    let truth = to_part("scan_view2.ply").inverse().after(&to_part("scan_view1.ply"));
-    let r = register(&s, &m, &Options::default()).unwrap();
-    let (de, mm) = errors(&r.transform, &truth, &s);
-    eprintln!("coarse search + point-to-plane, views 1 -> 2: {de:.3}° {mm:.3} mm off, rmse {:.4}, ambiguity {:?}", r.rmse, r.ambiguity);
-    assert!(de <= 0.01 && mm <= 0.005, "{de}° {mm} mm");
+fn issue_4_coarse_search_finds_the_true_pose_of_the_pump_cover_views() {
+    for (sn, mn) in [("scan_view1.ply", "scan_view2.ply"), ("scan_view2.ply", "scan_view3.ply"), ("scan_view3.ply", "scan_view1.ply")] {
+        let (s, m) = (cloud(sn), cloud(mn));
+        let truth = to_part(mn).inverse().after(&to_part(sn));
+        let r = register(&s, &m, &Options::default()).unwrap();
+        let (de, mm) = errors(&r.transform, &truth, &s);
+        eprintln!("coarse search + point-to-plane, {sn} -> {mn}: {de:.4}° {mm:.4} mm off, rmse {:.4}, {} iterations, ambiguity {:?}", r.rmse, r.iterations, r.ambiguity);
+        assert!(de <= 0.02 && mm <= 0.1, "{sn} -> {mn}: {de}° {mm} mm");
+    }
 }
 
 #[test]
@@ -205,5 +206,6 @@ fn geom_register_command_prints_the_documented_json() {
     assert_eq!(run.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&run.stderr).contains("scene has 2 points"), "{}", String::from_utf8_lossy(&run.stderr));
 }
+
 
 

@@ -113,6 +113,23 @@ fn curvature_agreement(scene: &Prepared, model: &Prepared, t: &Rigid, step: usiz
     agree as f64 / n.max(1) as f64
 }
 
+/// The most common normal direction of the model (a sample of 500 normals,
+/// each counted by how many others lie within 5° of it, sign ignored): the
+/// flange plate's normal on a plate-like part, the axis of its near-symmetry.
+fn dominant_normal(model: &Prepared) -> V3 {
+    let step = (model.points.len() / 500).max(1);
+    let ns: Vec<V3> = model.shape.normals.iter().step_by(step).copied().collect();
+    let cos5 = 5f64.to_radians().cos();
+    let mut best = (0usize, [0.0, 0.0, 1.0]);
+    for a in &ns {
+        let c = ns.iter().filter(|b| dot(*a, **b).abs() >= cos5).count();
+        if c > best.0 {
+            best = (c, *a);
+        }
+    }
+    best.1
+}
+
 /// Curved points: κ_max above this multiple of the median κ_max.
 const CURVED: f64 = 4.0;
 
@@ -190,18 +207,36 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool) -> Result<Ve
     }
     let by_common = |a: &Candidate, b: &Candidate| b.common.total_cmp(&a.common).then(a.rmse.total_cmp(&b.rmse));
     cands.sort_by(by_common);
-    // Distinct finalists, refined point-to-plane on a larger sample, ranked
-    // by curvature agreement: the share of the sample's curved points
-    // (holes, bosses, fillets) whose nearest model point has a similar
-    // curvature. A near-symmetric twin matches the plate and the symmetric
-    // features as well as the true pose does — the residual cannot tell them
-    // apart — but not the asymmetric ones.
+    // Distinct finalists (first-stage rank: coverage × curvature agreement of
+    // the curved points), refined point-to-plane on a larger sample.
     let mut picked: Vec<Candidate> = Vec::new();
     for c in &cands {
         if picked.iter().all(|p| c.transform.after(&p.transform.inverse()).angle_deg() > 5.0) {
             picked.push(*c);
             if picked.len() == FINALISTS {
                 break;
+            }
+        }
+    }
+    // Near-symmetric parts: the twin of a pose is a half turn about one of
+    // the model's principal axes (for a plate, the normal — the pump cover's
+    // bore axis). Its basin is as large as the truth's, but the rotation grid
+    // fell into the twin's every time; so each leading pose's three half-turn
+    // twins are tried too, translation re-aligned on the centroids (from the
+    // true rotation so aligned, ICP reaches the true pose: measured 0.04°).
+    let leaders: Vec<Candidate> = picked.iter().take(2).copied().collect();
+    let axes = [model.axes[0], model.axes[1], model.axes[2], dominant_normal(model)];
+    for c in leaders {
+        for axis in axes {
+            let turn = Rigid::rotation(axis, std::f64::consts::PI);
+            let mut t = Rigid { r: turn.after(&c.transform).r, t: [0.0; 3] };
+            t.t = sub(model.centroid, t.rotate(scene.centroid));
+            // The principal axis is only near the symmetry axis (5.7° off on
+            // pump-cover view 2), so the turned pose starts ~10° off and far
+            // in translation: point-to-plane, which converges from there.
+            let twin = IcpParams { max_iterations: 30, ..IcpParams::default() };
+            if let Ok(out) = icp(&small, None, model, t, Fine::PointToPlane, &twin) {
+                picked.push(Candidate { transform: out.transform, rmse: out.rmse, common: 0.0 });
             }
         }
     }
@@ -217,6 +252,9 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool) -> Result<Ve
     if finals.is_empty() {
         return Err(RegistrationError::NoOverlap);
     }
-    finals.sort_by(|a, b| b.common.total_cmp(&a.common).then(a.rmse.total_cmp(&b.rmse)));
+    // Ranked by the point-to-plane residual. (Curvature agreement, tried as
+    // the rank, preferred the twin: 0.25 against 0.10 for the true pose on
+    // pump-cover views 1 → 2, whose residuals are 0.1689 against 0.1664.)
+    finals.sort_by(|a, b| a.rmse.total_cmp(&b.rmse));
     Ok(finals)
 }

@@ -164,7 +164,7 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
                 let d = k.transform.after(&c[0].transform.inverse());
                 d.angle_deg() > 1.0 || norm(d.t) > 0.01 * m.size
             }) {
-                if second.rmse <= 1.25 * c[0].rmse && second.common >= 0.95 * c[0].common {
+                if second.rmse <= 1.02 * c[0].rmse {
                     let d = second.transform.after(&c[0].transform.inverse());
                     ambiguity = Some(format!(
                         "coarse: poses {:.1}° apart fit equally well (rmse {:.4} vs {:.4}, curvature agreement {:.2} vs {:.2}); the shape may be symmetric",
