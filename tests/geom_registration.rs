@@ -209,3 +209,36 @@ fn geom_register_command_prints_the_documented_json() {
 
 
 
+
+/// Robustness: view 1 under random rotations (uniform over SO(3), Shoemake)
+/// and shifts, registered onto view 2 with the defaults. Principal poses
+/// turn with the data, so the coarse step does not depend on the start.
+/// `METROGRAPH_TRIALS=100 cargo test --release --test geom_registration
+/// random_starts -- --nocapture` gives the benchmark figure; CI runs 6.
+#[test]
+fn issue_4_random_initial_rotations_converge() {
+    let n: usize = std::env::var("METROGRAPH_TRIALS").ok().and_then(|v| v.parse().ok()).unwrap_or(6);
+    let (s, m) = (cloud("scan_view1.ply"), cloud("scan_view2.ply"));
+    let truth = to_part("scan_view2.ply").inverse().after(&to_part("scan_view1.ply"));
+    let mut rng = metrograph::geom::mesh::generate::SplitMix(2024);
+    let mut u = || 0.5 * (rng.symmetric() + 1.0);
+    let mut ok = 0;
+    for trial in 0..n {
+        let (u1, u2, u3) = (u(), u(), u());
+        let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
+        let tau = 2.0 * std::f64::consts::PI;
+        let (w, x, y, z) = (a * (tau * u2).sin(), a * (tau * u2).cos(), b * (tau * u3).sin(), b * (tau * u3).cos());
+        let angle = 2.0 * w.abs().min(1.0).acos();
+        let axis = if w < 0.0 { [-x, -y, -z] } else { [x, y, z] };
+        let mut spin = if angle > 1e-9 { Rigid::rotation(axis, angle) } else { Rigid::IDENTITY };
+        spin.t = [200.0 * (u() - 0.5), 200.0 * (u() - 0.5), 200.0 * (u() - 0.5)];
+        let moved = PointCloud::new(s.positions().iter().map(|p| spin.apply(*p)).collect()).unwrap();
+        let r = register(&moved, &m, &Options::default()).unwrap();
+        let (de, mm) = errors(&r.transform.after(&spin), &truth, &s);
+        let good = de <= 0.02 && mm <= 0.1;
+        ok += good as usize;
+        eprintln!("trial {trial}: start {:.1}°, result {de:.4}° {mm:.4} mm {}", spin.angle_deg(), if good { "ok" } else { "FAILED" });
+    }
+    eprintln!("{ok} of {n} trials converged");
+    assert!(ok as f64 >= 0.95 * n as f64, "{ok} of {n}");
+}

@@ -118,8 +118,9 @@ pub enum GeomCommand {
         /// Model, as the scene.
         #[arg(long)]
         model: PathBuf,
-        /// Coarse step: search (principal poses and a rotation grid), pca, or none.
-        #[arg(long, value_enum, default_value_t = CoarseMethod::Search)]
+        /// Coarse step: pca (principal poses and their half-turn twins; default), search
+        /// (adds a grid of 240 rotations; slower), or none.
+        #[arg(long, value_enum, default_value_t = CoarseMethod::Pca)]
         coarse: CoarseMethod,
         /// Fine step: point-to-plane, icp (point-to-point) or cfr (thesis' curvature-aided).
         #[arg(long, value_enum, default_value_t = FineMethod::PointToPlane)]

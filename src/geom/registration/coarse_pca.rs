@@ -240,6 +240,8 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool) -> Result<Ve
             }
         }
     }
+    // (4,000 points and 20 iterations measured faster but picked the twin on
+    // views 1 → 2: the residuals differ by 1.5 %.)
     let longer = IcpParams { max_iterations: 30, ..IcpParams::default() };
     let mut finals: Vec<Candidate> = picked
         .par_iter()

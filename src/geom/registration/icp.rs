@@ -216,7 +216,15 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
         kept_n = src.len();
         let normals: Vec<V3> = pairs.iter().map(|&(_, j, _)| model.shape.normals[j as usize]).collect();
         last = (src.iter().map(|s| step.apply(*s)).collect(), dst, normals);
-        if (prev_e.is_finite() && (prev_e - e).abs() <= p.tolerance * prev_e) || e == 0.0 {
+        // Also stop once the step is below what can matter: pair sets keep
+        // changing near the optimum, so e_al alone rarely settles (the pump
+        // cover views ran to the iteration cap before this).
+        let moved = {
+            let c = scale(src.iter().fold([0.0; 3], |a, q| add(a, *q)), 1.0 / src.len() as f64);
+            norm(sub(step.apply(c), c))
+        };
+        let negligible = step.angle_deg() < 1e-4 && moved < 1e-3 * model.spacing;
+        if (prev_e.is_finite() && (prev_e - e).abs() <= p.tolerance * prev_e) || e == 0.0 || negligible {
             break;
         }
         prev_e = e;

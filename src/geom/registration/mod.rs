@@ -124,7 +124,7 @@ pub struct Options {
 
 impl Default for Options {
     fn default() -> Self {
-        Options { coarse: Coarse::Search, fine: icp::Fine::PointToPlane, icp: icp::IcpParams::default(), sample: 20_000 }
+        Options { coarse: Coarse::Pca, fine: icp::Fine::PointToPlane, icp: icp::IcpParams::default(), sample: 20_000 }
     }
 }
 
@@ -147,14 +147,24 @@ const FLAT: f64 = 1e-6;
 
 /// Registers `scene` onto `model`.
 pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<Registration, RegistrationError> {
+    let t0 = std::time::Instant::now();
     let s = Prepared::new(scene, "scene")?;
     let m = Prepared::new(model, "model")?;
+    phase("prepare (trees, local shape)", t0);
     register_prepared(&s, &m, o)
+}
+
+/// Phase timing on stderr when METROGRAPH_TIMING=1 (profiling only).
+fn phase(name: &str, since: std::time::Instant) {
+    if std::env::var("METROGRAPH_TIMING").as_deref() == Ok("1") {
+        eprintln!("[timing] {name}: {:.3} s", since.elapsed().as_secs_f64());
+    }
 }
 
 /// Registers prepared sets (reuse a prepared model for several scenes).
 pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Registration, RegistrationError> {
     let mut ambiguity = None;
+    let t0 = std::time::Instant::now();
     let (init, n_cands) = match o.coarse {
         Coarse::None => (rigid::Rigid::IDENTITY, 0),
         Coarse::Pca | Coarse::Search => {
@@ -175,6 +185,8 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
             (c[0].transform, c.len())
         }
     };
+    phase("coarse", t0);
+    let t0 = std::time::Instant::now();
     let step = (s.points.len() / o.sample.max(1)).max(1);
     let (sample, sample_shape) = if step > 1 {
         let pts: Vec<V3> = s.points.iter().step_by(step).copied().collect();
@@ -200,6 +212,7 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
         out = icp::icp(&s.points, Some(&s.shape), m, out.transform, o.fine, &last)?;
         iterations += out.iterations;
     }
+    phase("fine", t0);
     if let Some((v, rel)) = out.flattest {
         if rel < FLAT {
             let rot = norm([v[0], v[1], v[2]]);
