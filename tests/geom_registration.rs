@@ -104,7 +104,7 @@ fn issue_4_coarse_search_finds_the_true_pose_of_the_pump_cover_views() {
         let truth = to_part(mn).inverse().after(&to_part(sn));
         let r = register(&s, &m, &Options::default()).unwrap();
         let (de, mm) = errors(&r.transform, &truth, &s);
-        eprintln!("coarse search + point-to-plane, {sn} -> {mn}: {de:.4}° {mm:.4} mm off, rmse {:.4}, {} iterations, ambiguity {:?}", r.rmse, r.iterations, r.ambiguity);
+        eprintln!("coarse search + point-to-plane, {sn} -> {mn}: {de:.4}° {mm:.4} mm off, rmse {:.4}, {} iterations, conditioning {:.3e}, ambiguity {:?}", r.rmse, r.iterations, r.conditioning, r.ambiguity);
         assert!(de <= 0.02 && mm <= 0.1, "{sn} -> {mn}: {de}° {mm} mm");
     }
 }
@@ -241,4 +241,162 @@ fn issue_4_random_initial_rotations_converge() {
     }
     eprintln!("{ok} of {n} trials converged");
     assert!(ok as f64 >= 0.95 * n as f64, "{ok} of {n}");
+}
+
+/// The three pump-cover views into view 1's frame from their own random
+/// frames: sequential accumulation, then global refinement. Every view's
+/// pose is checked against the truth, before and after the refinement.
+#[test]
+fn issue_4_three_views_register_into_one_frame() {
+    use metrograph::geom::registration::multi_view::register_views;
+    let names = ["scan_view1.ply", "scan_view2.ply", "scan_view3.ply"];
+    let clouds: Vec<PointCloud> = names.iter().map(|n| cloud(n)).collect();
+    let r = register_views(&clouds, &Options::default(), 3).unwrap();
+    assert_eq!(r.views.len(), 3);
+    let (mut worst_seq, mut worst) = ((0.0f64, 0.0f64), (0.0f64, 0.0f64));
+    for k in 1..3 {
+        let truth = to_part(names[0]).inverse().after(&to_part(names[k]));
+        let (sd, sm) = errors(&r.sequential[k], &truth, &clouds[k]);
+        let (de, mm) = errors(&r.views[k].transform, &truth, &clouds[k]);
+        eprintln!("{}: sequential {sd:.4}° {sm:.4} mm, refined {de:.4}° {mm:.4} mm, rmse {:.4}", names[k], r.views[k].rmse);
+        worst_seq = (worst_seq.0.max(sd), worst_seq.1.max(sm));
+        worst = (worst.0.max(de), worst.1.max(mm));
+    }
+    // Relative pose of views 2 and 3 (the pair the chain never registered directly).
+    let truth23 = to_part(names[2]).inverse().after(&to_part(names[1]));
+    let est23 = r.views[2].transform.inverse().after(&r.views[1].transform);
+    let (d23, m23) = errors(&est23, &truth23, &clouds[1]);
+    eprintln!("view 2 -> view 3 through the common frame: {d23:.4}° {m23:.4} mm; {} rounds, last change {:?}", r.rounds, r.last_change);
+    // Bounds at the measured level (sequential ≤ 0.0053° / 0.0105 mm,
+    // refined ≤ 0.0030° / 0.0139 mm): the refinement pulls rotations in but
+    // inherits the fine step's translation bias (docs/registration.md).
+    assert!(worst_seq.0 <= 0.02 && worst_seq.1 <= 0.05, "sequential {worst_seq:?}");
+    assert!(worst.0 <= 0.02 && worst.1 <= 0.05, "refined {worst:?}");
+    assert!(d23 <= 0.02 && m23 <= 0.05, "2 -> 3: {d23}° {m23} mm");
+}
+
+/// `--coarse overlap` (eq. 4-9 to 4-11): principal poses refined on
+/// (surface class, curvedness) matches reach the true pose, with ξ0, ξ1 in
+/// (0, 1].
+#[test]
+fn issue_4_overlap_alignment_finds_the_true_pose() {
+    let (s, m) = (cloud("scan_view1.ply"), cloud("scan_view2.ply"));
+    let truth = to_part("scan_view2.ply").inverse().after(&to_part("scan_view1.ply"));
+    let r = register(&s, &m, &Options { coarse: Coarse::Overlap, ..Options::default() }).unwrap();
+    let (de, mm) = errors(&r.transform, &truth, &s);
+    let (xi0, xi1) = r.coarse_overlap.expect("overlap coarse reports ξ0, ξ1");
+    eprintln!("overlap + point-to-plane, 1 -> 2: {de:.4}° {mm:.4} mm, ξ0 {xi0:.3}, ξ1 {xi1:.3}, ambiguity {:?}", r.ambiguity);
+    assert!(xi0 > 0.0 && xi0 <= 1.0 && xi1 > 0.0 && xi1 <= 1.0, "ξ0 {xi0} ξ1 {xi1}");
+    assert!(de <= 0.02 && mm <= 0.1, "{de}° {mm} mm");
+}
+
+fn cad_vertices(name: &str) -> PointCloud {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad").join(name);
+    let (p, _) = read_ply(&std::fs::read(path).unwrap()).unwrap();
+    PointCloud::new(p).unwrap()
+}
+
+/// Symmetric parts: the turned part (revolved about +z) maps onto itself
+/// under any rotation about its axis, so a partial copy moved by a rigid
+/// motion has no unique alignment; the result must say so and name the
+/// axis, while the non-symmetric pump cover must not be flagged.
+#[test]
+fn issue_4_a_turned_part_reports_its_undetermined_axis() {
+    let check = |name: &str, expect_axis: Option<[f64; 3]>| {
+        let model = cad_vertices(name);
+        let motion = {
+            let mut r = Rigid::rotation([0.2, -0.7, 0.4], 1.1);
+            r.t = [40.0, -25.0, 60.0];
+            r
+        };
+        // The turned part: a partial copy (the half with x > −5), moved. The
+        // pump cover: the whole part, moved (its half x > −5 onto the whole
+        // ended 96° off: the coarse step does not handle a half part onto
+        // the full one yet; docs/registration.md).
+        let keep = |p: &[f64; 3]| expect_axis.is_none() || p[0] > -5.0;
+        let scene = PointCloud::new(model.positions().iter().filter(|p| keep(p)).map(|p| motion.apply(*p)).collect()).unwrap();
+        let r = register(&scene, &model, &Options::default()).unwrap();
+        eprintln!("{name}: rmse {:.5}, conditioning {:.3e}, ambiguity {:?}", r.rmse, r.conditioning, r.ambiguity);
+        match expect_axis {
+            Some(axis) => {
+                let text = r.ambiguity.clone().unwrap_or_default();
+                assert!(text.contains("rotation about the axis"), "{name}: no axis reported: {text:?}");
+                let nums: Vec<f64> = text[text.find('[').unwrap() + 1..text.find(']').unwrap()].split(',').map(|v| v.trim().parse().unwrap()).collect();
+                let c = (nums[0] * axis[0] + nums[1] * axis[1] + nums[2] * axis[2]).abs();
+                assert!(c > 0.999, "{name}: axis {nums:?}, expected {axis:?}");
+            }
+            None => {
+                assert!(r.ambiguity.as_deref().is_none_or(|a| !a.contains("rotation about the axis")), "{name}: {:?}", r.ambiguity);
+                // And the answer is the motion's inverse.
+                let (de, _) = errors(&r.transform, &motion.inverse(), &scene);
+                assert!(de < 0.05, "{name}: {de}°");
+            }
+        }
+    };
+    check("turned_20k.ply", Some([0.0, 0.0, 1.0]));
+    check("pump_cover_20k.ply", None);
+}
+
+/// Sensor to model: the 208 touch-probe points (CMM frame) onto the CAD
+/// mesh's vertices (part frame).
+#[test]
+fn issue_4_probe_points_register_onto_the_cad_model() {
+    let probe = cloud("probe.ply");
+    let model = cad_vertices("pump_cover_20k.ply");
+    let truth = to_part("probe.ply");
+    let r = register(&probe, &model, &Options::default()).unwrap();
+    let (de, mm) = errors(&r.transform, &truth, &probe);
+    eprintln!("probe -> CAD: {de:.4}° {mm:.4} mm, rmse {:.5}, pairs {}, conditioning {:.3e}, ambiguity {:?}", r.rmse, r.pairs, r.conditioning, r.ambiguity);
+    assert!(de <= 0.05 && mm <= 0.05, "{de}° {mm} mm");
+}
+
+/// Sensor to sensor: the probe points onto laser view 1. The scan never saw
+/// the flange bottom (80 of the 208 probe points) and holds only 8–31 points
+/// of each small hole, so the bore is nearly all they share.
+#[test]
+fn probe_points_onto_a_scan() {
+    let probe = cloud("probe.ply");
+    let scan = cloud("scan_view1.ply");
+    let truth = to_part("scan_view1.ply").inverse().after(&to_part("probe.ply"));
+    match register(&probe, &scan, &Options::default()) {
+        Ok(r) => {
+            let (de, mm) = errors(&r.transform, &truth, &probe);
+            eprintln!("probe -> view 1: {de:.4}° {mm:.4} mm, rmse {:.5}, pairs {}, conditioning {:.3e}, ambiguity {:?}", r.rmse, r.pairs, r.conditioning, r.ambiguity);
+            assert!((de <= 0.05 && mm <= 0.05) || r.ambiguity.is_some(), "confident and wrong: {de}° {mm} mm");
+        }
+        Err(e) => eprintln!("probe -> view 1 refused: {e}"),
+    }
+}
+
+/// `geom register-views --json`: one entry per view, the first the
+/// identity, a merged PLY with a `view` property; a bad option value is a
+/// usage error (exit 2) naming the option.
+#[test]
+fn geom_register_views_command_prints_one_pose_per_view() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("merged.ply");
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+        .args(["--json", "geom", "register-views", "--rounds", "1"])
+        .arg(data("scan_view1.ply")).arg(data("scan_view2.ply"))
+        .arg("--out").arg(&out)
+        .output().unwrap();
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let views = v["views"].as_array().unwrap();
+    assert_eq!(views.len(), 2);
+    assert_eq!(views[0]["matrix"][0][0].as_f64(), Some(1.0));
+    let truth = to_part("scan_view1.ply").inverse().after(&to_part("scan_view2.ply")).matrix();
+    for i in 0..3 {
+        for j in 0..3 {
+            let got = views[1]["matrix"][i][j].as_f64().unwrap();
+            assert!((got - truth[i][j]).abs() < 1e-3, "view 2 matrix[{i}][{j}] {got} vs {}", truth[i][j]);
+        }
+    }
+    let header = std::fs::read(&out).unwrap();
+    assert!(String::from_utf8_lossy(&header[..400.min(header.len())]).contains("property int view"));
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+        .args(["geom", "register-views", "--lambda", "1.5"]).arg(data("scan_view1.ply")).arg(data("scan_view2.ply"))
+        .output().unwrap();
+    assert_eq!(run.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&run.stderr).contains("--lambda"), "{}", String::from_utf8_lossy(&run.stderr));
 }

@@ -110,7 +110,7 @@ pub enum Command {
 
 #[derive(Debug, Subcommand)]
 pub enum GeomCommand {
-    /// Rigid registration of a scene point set onto a model (in progress, issue 4).
+    /// Rigid registration of a scene point set onto a model.
     Register {
         /// Scene: a point cloud (.ply, .xyz) or mesh (.ply, .stl, .off, .obj; its vertices).
         #[arg(long)]
@@ -118,18 +118,25 @@ pub enum GeomCommand {
         /// Model, as the scene.
         #[arg(long)]
         model: PathBuf,
-        /// Coarse step: pca (principal poses and their half-turn twins; default), search
-        /// (adds a grid of 240 rotations; slower), or none.
-        #[arg(long, value_enum, default_value_t = CoarseMethod::Pca)]
-        coarse: CoarseMethod,
-        /// Fine step: point-to-plane, icp (point-to-point) or cfr (thesis' curvature-aided).
-        #[arg(long, value_enum, default_value_t = FineMethod::PointToPlane)]
-        fine: FineMethod,
-        /// CFR's λ (weight of the Euclidean distance, 0–1).
-        #[arg(long, default_value_t = 0.8)]
-        lambda: f64,
+        #[command(flatten)]
+        method: RegisterMethod,
         /// Write the scene moved into the model frame (PLY, points only).
         #[arg(long, value_name = "MOVED.ply")]
+        out: Option<PathBuf>,
+    },
+    /// Several views into the frame of the first: sequential accumulation,
+    /// then a global refinement of every view against all the others.
+    RegisterViews {
+        /// Two or more point clouds or meshes; the first fixes the frame.
+        #[arg(required = true, num_args = 2..)]
+        views: Vec<PathBuf>,
+        #[command(flatten)]
+        method: RegisterMethod,
+        /// Global refinement rounds after the sequential pass (0 = none).
+        #[arg(long, default_value_t = 2)]
+        rounds: usize,
+        /// Write all views, merged in the first view's frame (PLY with a per-point int `view`).
+        #[arg(long, value_name = "MERGED.ply")]
         out: Option<PathBuf>,
     },
     /// Principal curvatures, shape index, curvedness and surface type per vertex.
@@ -152,10 +159,30 @@ pub enum GeomCommand {
     },
 }
 
+/// How a registration runs (shared by `register` and `register-views`).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct RegisterMethod {
+    /// Coarse step: pca (principal poses and their half-turn twins; default), overlap
+    /// (principal poses refined on surface-type/curvedness matches, thesis eq. 4-9),
+    /// search (adds a grid of 240 rotations; slower), or none.
+    #[arg(long, value_enum, default_value_t = CoarseMethod::Pca)]
+    pub coarse: CoarseMethod,
+    /// Fine step: point-to-plane, icp (point-to-point) or cfr (thesis' curvature-aided).
+    #[arg(long, value_enum, default_value_t = FineMethod::PointToPlane)]
+    pub fine: FineMethod,
+    /// CFR's λ (weight of the Euclidean distance, 0–1).
+    #[arg(long, default_value_t = 0.8)]
+    pub lambda: f64,
+    /// Overlapping alignment's feature threshold th_dF, relative to the larger curvedness.
+    #[arg(long, default_value_t = 0.3, value_name = "TH")]
+    pub feature_threshold: f64,
+}
+
 #[derive(Debug, Clone, Copy, ValueEnum)]
 pub enum CoarseMethod {
     Search,
     Pca,
+    Overlap,
     None,
 }
 

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use crate::error::{exit, Error};
 use crate::geom::curvature::{estimate_with, shape_index, Method, Params};
-use super::args::{CoarseMethod, FineMethod};
+use super::args::{CoarseMethod, FineMethod, RegisterMethod};
 use crate::geom::io::ply::{read_ply, write_ply, VertexProperty};
 use crate::geom::mesh::{build_mesh, BuildOptions, Mesh, RepairReport};
 
@@ -120,26 +120,37 @@ fn read_points(path: &Path) -> Result<crate::geom::point_cloud::PointCloud, Erro
     crate::geom::point_cloud::PointCloud::new(points).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
 }
 
-pub fn register(scene: &Path, model: &Path, coarse: CoarseMethod, fine: FineMethod, lambda: f64, out: Option<&Path>, json: bool) -> Result<u8, Error> {
-    use crate::geom::registration::{icp::Fine, register as run, Coarse, Options};
-    if !(0.0..=1.0).contains(&lambda) || lambda == 0.0 {
-        return Err(Error::Usage(format!("--lambda must be in (0, 1], not {lambda}")));
+/// Validated registration options from the command line.
+fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Options, Error> {
+    use crate::geom::registration::{coarse_overlap::OverlapParams, icp::Fine, Coarse, Options};
+    if !(m.lambda > 0.0 && m.lambda <= 1.0) {
+        return Err(Error::Usage(format!("--lambda must be in (0, 1], not {}", m.lambda)));
     }
-    let progress = super::progress::Progress::start(format!("reading {} and {}", scene.display(), model.display()));
-    let (s, m) = (read_points(scene)?, read_points(model)?);
-    let options = Options {
-        coarse: match coarse {
+    if !(m.feature_threshold > 0.0 && m.feature_threshold.is_finite()) {
+        return Err(Error::Usage(format!("--feature-threshold must be a positive number, not {}", m.feature_threshold)));
+    }
+    Ok(Options {
+        coarse: match m.coarse {
             CoarseMethod::Search => Coarse::Search,
             CoarseMethod::Pca => Coarse::Pca,
+            CoarseMethod::Overlap => Coarse::Overlap,
             CoarseMethod::None => Coarse::None,
         },
-        fine: match fine {
+        fine: match m.fine {
             FineMethod::PointToPlane => Fine::PointToPlane,
             FineMethod::Icp => Fine::PointToPoint,
-            FineMethod::Cfr => Fine::Cfr { lambda },
+            FineMethod::Cfr => Fine::Cfr { lambda: m.lambda },
         },
+        overlap: OverlapParams { threshold: m.feature_threshold, ..OverlapParams::default() },
         ..Options::default()
-    };
+    })
+}
+
+pub fn register(scene: &Path, model: &Path, method: &RegisterMethod, out: Option<&Path>, json: bool) -> Result<u8, Error> {
+    use crate::geom::registration::register as run;
+    let options = register_options(method)?;
+    let progress = super::progress::Progress::start(format!("reading {} and {}", scene.display(), model.display()));
+    let (s, m) = (read_points(scene)?, read_points(model)?);
     progress.phase(format!("registering {} onto {} points", s.len(), m.len()));
     let t0 = Instant::now();
     let r = run(&s, &m, &options).map_err(|e| Error::Input(format!("{} onto {}: {e}", scene.display(), model.display())))?;
@@ -156,6 +167,7 @@ pub fn register(scene: &Path, model: &Path, coarse: CoarseMethod, fine: FineMeth
         "scene": scene.display().to_string(), "model": model.display().to_string(),
         "matrix": r.transform.matrix(), "iterations": r.iterations, "rmse": r.rmse, "overlap": r.overlap,
         "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "options": options,
+        "coarse_overlap": r.coarse_overlap.map(|(xi0, xi1)| serde_json::json!({"xi0": xi0, "xi1": xi1})),
     });
     if json {
         super::print_json(&summary)?;
@@ -168,6 +180,65 @@ pub fn register(scene: &Path, model: &Path, coarse: CoarseMethod, fine: FineMeth
         if let Some(a) = &r.ambiguity {
             println!("ambiguity: {a}");
         }
+    }
+    Ok(exit::OK)
+}
+
+/// `geom register-views`: all views into the first one's frame.
+pub fn register_views(views: &[std::path::PathBuf], method: &RegisterMethod, rounds: usize, out: Option<&Path>, json: bool) -> Result<u8, Error> {
+    use crate::geom::registration::multi_view::register_views as run;
+    let options = register_options(method)?;
+    let progress = super::progress::Progress::start(format!("reading {} views", views.len()));
+    let clouds = views.iter().map(|v| read_points(v)).collect::<Result<Vec<_>, _>>()?;
+    progress.phase(format!("registering {} views", views.len()));
+    let t0 = Instant::now();
+    let r = run(&clouds, &options, rounds).map_err(|e| {
+        let name = views.get(e.index).map(|p| p.display().to_string()).unwrap_or_else(|| "views".into());
+        Error::Input(format!("{name}: {}", e.source))
+    })?;
+    let seconds = t0.elapsed().as_secs_f64();
+    if let Some(path) = out {
+        progress.phase(format!("writing {}", path.display()));
+        let mut merged = Vec::new();
+        let mut view_id = Vec::new();
+        for (k, (c, v)) in clouds.iter().zip(&r.views).enumerate() {
+            merged.extend(c.positions().iter().map(|p| v.transform.apply(*p)));
+            view_id.extend(std::iter::repeat_n(k as i32, c.len()));
+        }
+        let file = std::fs::File::create(path).map_err(|e| Error::Output(format!("{}: {e}", path.display())))?;
+        let mut w = std::io::BufWriter::new(file);
+        let props = [VertexProperty::Int("view", &view_id)];
+        write_ply(&mut w, &merged, &[], &props).map_err(|e| Error::Output(format!("{}: {e}", path.display())))?;
+    }
+    progress.finish();
+    let per: Vec<serde_json::Value> = views
+        .iter()
+        .zip(&r.views)
+        .zip(&r.sequential)
+        .map(|((path, v), seq)| {
+            serde_json::json!({
+                "file": path.display().to_string(), "matrix": v.transform.matrix(), "sequential_matrix": seq.matrix(),
+                "rmse": v.rmse, "pairs": v.pairs, "overlap": v.overlap, "ambiguity": v.ambiguity,
+            })
+        })
+        .collect();
+    let summary = serde_json::json!({
+        "views": per, "rounds": r.rounds, "last_change_deg": r.last_change.0, "last_change_length": r.last_change.1,
+        "seconds": seconds, "options": options,
+    });
+    if json {
+        super::print_json(&summary)?;
+    } else {
+        for (path, v) in views.iter().zip(&r.views) {
+            println!("{}: rmse {:.6}, overlap {:.3}, {} pairs", path.display(), v.rmse, v.overlap, v.pairs);
+            for row in v.transform.matrix() {
+                println!("  {:>14.9} {:>14.9} {:>14.9} {:>14.6}", row[0], row[1], row[2], row[3]);
+            }
+            if let Some(a) = &v.ambiguity {
+                println!("  ambiguity: {a}");
+            }
+        }
+        println!("{} refinement rounds, last change {:.2e}° / {:.2e}, {:.3} s", r.rounds, r.last_change.0, r.last_change.1, seconds);
     }
     Ok(exit::OK)
 }

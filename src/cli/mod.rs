@@ -176,8 +176,11 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
             }
             Ok(exit::OK)
         }
-        Command::Geom(args::GeomCommand::Register { scene, model, coarse, fine, lambda, out }) => {
-            geom::register(&scene, &model, coarse, fine, lambda, out.as_deref(), json)
+        Command::Geom(args::GeomCommand::Register { scene, model, method, out }) => {
+            geom::register(&scene, &model, &method, out.as_deref(), json)
+        }
+        Command::Geom(args::GeomCommand::RegisterViews { views, method, rounds, out }) => {
+            geom::register_views(&views, &method, rounds, out.as_deref(), json)
         }
         Command::Geom(args::GeomCommand::Curvature { input, method, out, rings, plane_curvedness }) => {
             geom::curvature(&input, method, out.as_deref(), rings, plane_curvedness, json)

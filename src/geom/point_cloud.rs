@@ -66,11 +66,40 @@ pub struct LocalShape {
     /// those biased a point-to-plane step at the true pose of two pump-cover
     /// views by 0.17 mm, against 0.011 mm with no rejection.)
     pub boundary: Vec<bool>,
-    /// The local height quadric z = A x² + B xy + C y² + D x + E y in the
-    /// frame `tangent_frame(normal)` at the point, world units (zeros where
-    /// the fit failed): lets registration measure distances to the surface
-    /// rather than to its tangent plane.
-    pub quadric: Vec<[f64; 5]>,
+    /// |s|, the shape index (eq. 3-35) up to its sign: the normal's sign is
+    /// arbitrary in a cloud, and flipping it negates s (NaN where the fit
+    /// failed). With curvedness (from `kappa_max`, `kappa_min`) it is the
+    /// feature of the overlapping alignment (eq. 4-9).
+    pub abs_shape_index: Vec<f64>,
+}
+
+impl LocalShape {
+    /// Curvedness c = √((κ1² + κ2²)/2) of point `i` (eq. 3-36), sign-free.
+    pub fn curvedness(&self, i: usize) -> f64 {
+        crate::geom::curvature::shape_index::curvedness(self.kappa_max[i], self.kappa_min[i])
+    }
+
+    /// The points `step`, 2·`step`, … only (a sample with its shape).
+    /// Appends `other`, its normals turned by `rotate` (curvatures and
+    /// shape index are invariant; border flags stay those of each part).
+    pub fn append_rotated(&mut self, other: &LocalShape, rotate: impl Fn(V3) -> V3) {
+        self.normals.extend(other.normals.iter().map(|n| rotate(*n)));
+        self.kappa_max.extend_from_slice(&other.kappa_max);
+        self.kappa_min.extend_from_slice(&other.kappa_min);
+        self.boundary.extend_from_slice(&other.boundary);
+        self.abs_shape_index.extend_from_slice(&other.abs_shape_index);
+    }
+
+    pub fn strided(&self, step: usize) -> LocalShape {
+        let step = step.max(1);
+        LocalShape {
+            normals: self.normals.iter().step_by(step).copied().collect(),
+            kappa_max: self.kappa_max.iter().step_by(step).copied().collect(),
+            kappa_min: self.kappa_min.iter().step_by(step).copied().collect(),
+            boundary: self.boundary.iter().step_by(step).copied().collect(),
+            abs_shape_index: self.abs_shape_index.iter().step_by(step).copied().collect(),
+        }
+    }
 }
 
 /// Widest angular gap between neighbours (tangent plane) of an inner point.
@@ -79,7 +108,7 @@ const BORDER_GAP: f64 = std::f64::consts::FRAC_PI_2 * 1.5;
 /// Local shape of every point from its `k` nearest neighbours (k ≥ 6).
 pub fn local_shape(points: &[V3], tree: &KdTree, k: usize) -> LocalShape {
     let k = k.max(6);
-    let per: Vec<(V3, f64, f64, bool, [f64; 5])> = points
+    let per: Vec<(V3, f64, f64, bool, f64)> = points
         .par_iter()
         .map_init(
             || (Vec::new(), Vec::new(), Vec::new()),
@@ -88,7 +117,7 @@ pub fn local_shape(points: &[V3], tree: &KdTree, k: usize) -> LocalShape {
                 nb.clear();
                 nb.extend(knn.iter().map(|&(i, _)| i).filter(|&i| points[i as usize] != *p));
                 if nb.len() < 5 {
-                    return ([0.0, 0.0, 1.0], f64::NAN, f64::NAN, true, [0.0; 5]);
+                    return ([0.0, 0.0, 1.0], f64::NAN, f64::NAN, true, f64::NAN);
                 }
                 let c = scale(nb.iter().fold([0.0; 3], |a, &i| add(a, points[i as usize])), 1.0 / nb.len() as f64);
                 let mut cov = Matrix3::zeros();
@@ -117,25 +146,26 @@ pub fn local_shape(points: &[V3], tree: &KdTree, k: usize) -> LocalShape {
                 for &[x, y, z] in xyz.iter() {
                     ne.add(&monomials(x, y), z);
                 }
-                let (kmax, kmin, quad) = match ne.solve(1e-14) {
+                let (kmax, kmin, si) = match ne.solve(1e-14) {
                     Some(h) => {
                         let (k1, k2, _, _) = curvature_at_origin(&[h[0], h[1], h[2], h[3], h[4], 0.0, 0.0, 0.0]);
                         let (a, b) = ((k1 / s).abs(), (k2 / s).abs());
-                        (a.max(b), a.min(b), [h[0] / s, h[1] / s, h[2] / s, h[3], h[4]])
+                        let si = crate::geom::curvature::shape_index::shape_index(k1.max(k2), k1.min(k2)).abs();
+                        (a.max(b), a.min(b), si)
                     }
-                    None => (f64::NAN, f64::NAN, [0.0; 5]),
+                    None => (f64::NAN, f64::NAN, f64::NAN),
                 };
-                (n, kmax, kmin, boundary, quad)
+                (n, kmax, kmin, boundary, si)
             },
         )
         .collect();
     let mut out = LocalShape::default();
-    for (n, a, b, bd, q) in per {
+    for (n, a, b, bd, si) in per {
+        out.abs_shape_index.push(si);
         out.normals.push(n);
         out.kappa_max.push(a);
         out.kappa_min.push(b);
         out.boundary.push(bd);
-        out.quadric.push(q);
     }
     out
 }

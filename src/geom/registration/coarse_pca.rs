@@ -17,6 +17,7 @@
 use nalgebra::{Matrix3, SymmetricEigen};
 use rayon::prelude::*;
 
+use super::coarse_overlap::{overlap_alignment, Features, OverlapParams};
 use super::icp::{icp, Fine, IcpParams};
 use super::rigid::Rigid;
 use super::{Prepared, RegistrationError};
@@ -28,6 +29,8 @@ const NEAR_EQUAL: f64 = 0.85;
 const SAMPLE: usize = 1000;
 /// Rotations of the search grid.
 const GRID: usize = 240;
+/// Rotations of the grid for a sparse scene (fewer than `SAMPLE` points).
+const SPARSE_GRID: usize = 240;
 /// Distinct candidates (more than 5° apart) refined again, point-to-plane,
 /// on a larger sample and ranked by their residual.
 const FINALISTS: usize = 6;
@@ -62,6 +65,33 @@ pub struct Candidate {
     pub rmse: f64,
     /// Share of the scored sample within reach of the model (largest common point set).
     pub common: f64,
+    /// Finalists: RMS point-to-plane residual over the sample points within
+    /// two model spacings of the model, and their share (see [`plane_score`]);
+    /// 0 before.
+    pub score: f64,
+    pub share: f64,
+}
+
+/// (RMS of r, share of `sample`) over the moved sample points whose nearest
+/// model point is within `cap`, r the distance to that point's tangent
+/// plane. (Tried as the rank of partial views, neither the share nor the
+/// RMS separates the pump cover's true pose from its 180° twin: the twin
+/// covers more of the other view, 0.71 against 0.58 of view 1 on view 2.)
+pub fn plane_score(sample: &[V3], model: &Prepared, t: &Rigid, cap: f64) -> (f64, f64) {
+    let c2 = cap * cap;
+    let (sum, n) = sample
+        .par_iter()
+        .map(|p| {
+            let q = t.apply(*p);
+            let (j, d2) = model.tree.nearest(&q);
+            if d2 > c2 {
+                return (0.0, 0usize);
+            }
+            let r = dot(sub(q, model.points[j as usize]), model.shape.normals[j as usize]);
+            (r * r, 1)
+        })
+        .reduce(|| (0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    ((sum / n.max(1) as f64).sqrt(), n as f64 / sample.len().max(1) as f64)
 }
 
 /// `n` rotations uniform over SO(3) (Shoemake), deterministic.
@@ -130,6 +160,9 @@ fn dominant_normal(model: &Prepared) -> V3 {
     best.1
 }
 
+/// A share of the scene this close to the model means the scene lies inside it.
+const FULL_OVERLAP: f64 = 0.9;
+
 /// Curved points: κ_max above this multiple of the median κ_max.
 const CURVED: f64 = 4.0;
 
@@ -161,7 +194,11 @@ fn axis_maps(all: bool) -> Vec<[[f64; 3]; 3]> {
 
 /// Every candidate, best (largest common point set) first, each refined by
 /// a short trimmed ICP; `search` adds the rotation grid to the principal poses.
-pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool) -> Result<Vec<Candidate>, RegistrationError> {
+///
+/// With `overlap` (features of scene and model, parameters), the first
+/// stage refines each pose by the overlapping alignment (eq. 4-9) instead of
+/// point-to-point ICP.
+pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Option<(&Features, &Features, &OverlapParams)>) -> Result<Vec<Candidate>, RegistrationError> {
     let near = |v: &[f64; 3]| v[1] > NEAR_EQUAL * v[0] || v[2] > NEAR_EQUAL * v[1];
     let maps = axis_maps(search || near(&scene.variances) || near(&model.variances));
     let (es, em) = (scene.axes, model.axes);
@@ -178,8 +215,12 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool) -> Result<Ve
             Rigid { r, t: [0.0; 3] }
         })
         .collect();
-    if search {
-        starts.extend(uniform_rotations(GRID, 0x5EED));
+    // A sparse scene (probe points: hundreds) has no principal frame worth
+    // trusting against a dense model, and each start costs little: always
+    // search, on a denser grid, refined point-to-plane.
+    let sparse = scene.points.len() < SAMPLE;
+    if search || sparse {
+        starts.extend(uniform_rotations(if sparse { SPARSE_GRID } else { GRID }, 0x5EED));
     }
     for s in starts.iter_mut() {
         s.t = sub(model.centroid, s.rotate(scene.centroid));
@@ -191,15 +232,25 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool) -> Result<Ve
     let (small, large) = (sample_of(SAMPLE), sample_of(8 * SAMPLE));
     let large_step = (scene.points.len() / (8 * SAMPLE)).max(1);
     let reach = 3.0 * model.spacing.max(1e-12);
-    let short = IcpParams { max_iterations: 12, ..IcpParams::default() };
+    let short = IcpParams { max_iterations: if sparse { 30 } else { 12 }, ..IcpParams::default() };
+    let first_fine = if sparse { Fine::PointToPlane } else { Fine::PointToPoint };
     let small_step = (scene.points.len() / SAMPLE).max(1);
     let refine = |pts: &[V3], t: Rigid, params: &IcpParams| -> Option<Candidate> {
-        let out = icp(pts, None, model, t, Fine::PointToPoint, params).ok()?;
-        let agree = curvature_agreement(scene, model, &out.transform, small_step, reach);
-        let cover = common_share(pts, model, &out.transform, reach);
+        let (transform, rmse) = match overlap {
+            Some((fs, fm, op)) => {
+                let out = overlap_alignment(scene, fs, model, fm, t, small_step, op)?;
+                (out.transform, out.rmse)
+            }
+            None => {
+                let out = icp(pts, None, model, t, first_fine, params).ok()?;
+                (out.transform, out.rmse)
+            }
+        };
+        let agree = curvature_agreement(scene, model, &transform, small_step, reach);
+        let cover = common_share(pts, model, &transform, reach);
         // Coverage picks poses that put the scene on the model at all;
         // curvature agreement separates a near-symmetric twin from the truth.
-        Some(Candidate { transform: out.transform, rmse: out.rmse, common: agree * cover.sqrt() })
+        Some(Candidate { transform, rmse, common: agree * cover.sqrt(), score: 0.0, share: 0.0 })
     };
     let mut cands: Vec<Candidate> = starts.par_iter().filter_map(|t| refine(&small, *t, &short)).collect();
     if cands.is_empty() {
@@ -236,7 +287,7 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool) -> Result<Ve
             // in translation: point-to-plane, which converges from there.
             let twin = IcpParams { max_iterations: 30, ..IcpParams::default() };
             if let Ok(out) = icp(&small, None, model, t, Fine::PointToPlane, &twin) {
-                picked.push(Candidate { transform: out.transform, rmse: out.rmse, common: 0.0 });
+                picked.push(Candidate { transform: out.transform, rmse: out.rmse, common: 0.0, score: 0.0, share: 0.0 });
             }
         }
     }
@@ -248,7 +299,11 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool) -> Result<Ve
         .filter_map(|c| {
             let out = icp(&large, None, model, c.transform, Fine::PointToPlane, &longer).ok()?;
             let agree = curvature_agreement(scene, model, &out.transform, large_step, reach);
-            Some(Candidate { transform: out.transform, rmse: out.rmse, common: agree })
+            let (score, share) = plane_score(&large, model, &out.transform, 2.0 * model.spacing.max(1e-12));
+            if std::env::var("METROGRAPH_TIMING").as_deref() == Ok("1") {
+                eprintln!("[coarse] candidate: plane rms {score:.4e} over {share:.3}, rmse {:.4}, agreement {agree:.2}, angle {:.2}", out.rmse, out.transform.angle_deg());
+            }
+            Some(Candidate { transform: out.transform, rmse: out.rmse, common: agree, score, share })
         })
         .collect();
     if finals.is_empty() {
@@ -257,6 +312,20 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool) -> Result<Ve
     // Ranked by the point-to-plane residual. (Curvature agreement, tried as
     // the rank, preferred the twin: 0.25 against 0.10 for the true pose on
     // pump-cover views 1 → 2, whose residuals are 0.1689 against 0.1664.)
-    finals.sort_by(|a, b| a.rmse.total_cmp(&b.rmse));
+    // Ranked by the point-to-point residual over the kept pairs — except
+    // when some pose puts (nearly) the whole scene on the model: then the
+    // scene lies inside the model (probe points on a CAD model, ξ0 ≈ 1),
+    // and a pose leaving points off the model is wrong however well the
+    // rest fits (the 180° twin of the pump cover's probe points leaves the
+    // 16 pin-hole points off and fits the others as well as the truth).
+    let full = finals.iter().map(|f| f.share).fold(0.0, f64::max);
+    let inside = |f: &Candidate| full >= FULL_OVERLAP && f.share >= full - 0.02;
+    finals.sort_by(|a, b| inside(b).cmp(&inside(a)).then(if full >= FULL_OVERLAP { a.score.total_cmp(&b.score) } else { a.rmse.total_cmp(&b.rmse) }));
+    if std::env::var("METROGRAPH_TIMING").as_deref() == Ok("1") {
+        for f in &finals {
+            let d = f.transform.after(&finals[0].transform.inverse());
+            eprintln!("[coarse] final {:.2}° from best: plane rms {:.4e} over {:.3}, rmse {:.4}, agreement {:.2}", d.angle_deg(), f.score, f.share, f.rmse, f.common);
+        }
+    }
     Ok(finals)
 }

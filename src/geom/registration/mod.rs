@@ -14,8 +14,10 @@
 //! out. Degenerate input (too few points, collinear or coplanar sets, no
 //! overlap) is an error or a reported ambiguity, never a confident answer.
 
+pub mod coarse_overlap;
 pub mod coarse_pca;
 pub mod icp;
+pub mod multi_view;
 pub mod rigid;
 
 use crate::geom::kdtree::KdTree;
@@ -58,15 +60,34 @@ impl Prepared {
     /// rotation (fewer than 3 points, collinear).
     pub fn new(cloud: &PointCloud, what: &'static str) -> Result<Self, RegistrationError> {
         let points = cloud.positions().to_vec();
+        Self::check(&points, what)?;
+        let tree = KdTree::build(&points);
+        let shape = local_shape(&points, &tree, SHAPE_NEIGHBOURS);
+        Ok(Self::assemble(points, tree, shape))
+    }
+
+    /// From points and their (already computed) local shape, e.g. a union
+    /// of views each shaped on its own. `shape` has one entry per point.
+    pub fn with_shape(points: Vec<V3>, shape: LocalShape, what: &'static str) -> Result<Self, RegistrationError> {
+        Self::check(&points, what)?;
+        debug_assert_eq!(shape.normals.len(), points.len());
+        let tree = KdTree::build(&points);
+        Ok(Self::assemble(points, tree, shape))
+    }
+
+    fn check(points: &[V3], what: &'static str) -> Result<(), RegistrationError> {
         if points.len() < 3 {
             return Err(RegistrationError::TooFewPoints { what, n: points.len(), min: 3 });
         }
-        let (centroid, axes, variances) = coarse_pca::principal_frame(&points);
+        let (_, _, variances) = coarse_pca::principal_frame(points);
         if !(variances[1] > 1e-12 * variances[0]) {
             return Err(RegistrationError::Collinear { what });
         }
-        let tree = KdTree::build(&points);
-        let shape = local_shape(&points, &tree, SHAPE_NEIGHBOURS);
+        Ok(())
+    }
+
+    fn assemble(points: Vec<V3>, tree: KdTree, shape: LocalShape) -> Self {
+        let (centroid, axes, variances) = coarse_pca::principal_frame(&points);
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         for p in &points {
             for k in 0..3 {
@@ -87,7 +108,16 @@ impl Prepared {
             .collect();
         nn.sort_by(f64::total_cmp);
         let spacing = nn.get(nn.len() / 2).copied().unwrap_or(0.0);
-        Ok(Prepared { points, tree, shape, size, centroid, axes, variances, spacing })
+        Prepared { points, tree, shape, size, centroid, axes, variances, spacing }
+    }
+
+    /// This set moved by `t` (points and normals), re-indexed.
+    pub fn moved(&self, t: &rigid::Rigid) -> Prepared {
+        let points: Vec<V3> = self.points.iter().map(|p| t.apply(*p)).collect();
+        let mut shape = LocalShape::default();
+        shape.append_rotated(&self.shape, |n| t.rotate(n));
+        let tree = KdTree::build(&points);
+        Self::assemble(points, tree, shape)
     }
 
     /// Whether the set is (nearly) planar: its third principal variance
@@ -107,6 +137,9 @@ pub enum Coarse {
     Search,
     /// Principal poses only (eq. 4-1 to 4-8), all proper candidates.
     Pca,
+    /// Principal poses refined by the overlapping alignment on
+    /// (surface type, curvedness) matches (eq. 4-9 to 4-11).
+    Overlap,
     /// Start from the identity (the data are roughly aligned already).
     None,
 }
@@ -120,11 +153,13 @@ pub struct Options {
     /// Scene points used by the fine iterations (evenly strided); a last
     /// pass runs on all of them.
     pub sample: usize,
+    /// The overlapping alignment's feature threshold and iterations.
+    pub overlap: coarse_overlap::OverlapParams,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { coarse: Coarse::Pca, fine: icp::Fine::PointToPlane, icp: icp::IcpParams::default(), sample: 20_000 }
+        Options { coarse: Coarse::Pca, fine: icp::Fine::PointToPlane, icp: icp::IcpParams::default(), sample: 20_000, overlap: coarse_overlap::OverlapParams::default() }
     }
 }
 
@@ -140,10 +175,22 @@ pub struct Registration {
     /// Null, or what the data leave undetermined.
     pub ambiguity: Option<String>,
     pub coarse_candidates: usize,
+    /// ξ0, ξ1 of the overlapping alignment at the chosen pose (eq. 4-10,
+    /// 4-11), with `Coarse::Overlap`.
+    pub coarse_overlap: Option<(f64, f64)>,
+    /// Smallest over largest eigenvalue of the point-to-plane normal matrix
+    /// at the final pairs (rotations scaled by the model size): how well the
+    /// data pin the least constrained motion.
+    pub conditioning: f64,
 }
 
-/// Flat directions below this relative eigenvalue are undetermined motions.
-const FLAT: f64 = 1e-6;
+/// Flat directions below this relative eigenvalue are undetermined motions
+/// (measured: 1.6e-5 for half the turned part onto itself, 1.2e-4 to 4.5e-4
+/// for the pump-cover view pairs).
+const FLAT: f64 = 5e-5;
+/// A second distinct coarse pose whose residual is within this factor of
+/// the best one's is reported as an ambiguity.
+const AMBIGUOUS: f64 = 1.02;
 
 /// Registers `scene` onto `model`.
 pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<Registration, RegistrationError> {
@@ -165,20 +212,32 @@ fn phase(name: &str, since: std::time::Instant) {
 pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Registration, RegistrationError> {
     let mut ambiguity = None;
     let t0 = std::time::Instant::now();
+    let mut xi = None;
     let (init, n_cands) = match o.coarse {
         Coarse::None => (rigid::Rigid::IDENTITY, 0),
-        Coarse::Pca | Coarse::Search => {
-            let c = coarse_pca::coarse_pca(s, m, o.coarse == Coarse::Search)?;
+        Coarse::Pca | Coarse::Search | Coarse::Overlap => {
+            let feats = (o.coarse == Coarse::Overlap).then(|| {
+                let plane = coarse_overlap::plane_level(s, m);
+                (coarse_overlap::features(s, plane), coarse_overlap::features(m, plane))
+            });
+            let c = coarse_pca::coarse_pca(s, m, o.coarse == Coarse::Search, feats.as_ref().map(|(a, b)| (a, b, &o.overlap)))?;
+            if let Some((fs, fm)) = &feats {
+                let step = (s.points.len() / 2000).max(1);
+                // ξ0, ξ1 at the chosen pose (one more pass, from there).
+                let at = coarse_overlap::OverlapParams { iterations: 1, ..o.overlap };
+                xi = coarse_overlap::overlap_alignment(s, fs, m, fm, c[0].transform, step, &at).map(|r| (r.xi0, r.xi1));
+            }
             // Two clearly different poses that fit equally well: say so.
             if let Some(second) = c.iter().skip(1).find(|k| {
                 let d = k.transform.after(&c[0].transform.inverse());
                 d.angle_deg() > 1.0 || norm(d.t) > 0.01 * m.size
             }) {
-                if second.rmse <= 1.02 * c[0].rmse {
+                if second.rmse <= AMBIGUOUS * c[0].rmse {
                     let d = second.transform.after(&c[0].transform.inverse());
+                    let a = d.axis();
                     ambiguity = Some(format!(
-                        "coarse: poses {:.1}° apart fit equally well (rmse {:.4} vs {:.4}, curvature agreement {:.2} vs {:.2}); the shape may be symmetric",
-                        d.angle_deg(), c[0].rmse, second.rmse, c[0].common, second.common
+                        "coarse: poses {:.1}° apart about the axis [{:.4}, {:.4}, {:.4}] (model frame) fit equally well (rmse {:.4} vs {:.4}); the shape may be symmetric",
+                        d.angle_deg(), a[0], a[1], a[2], c[0].rmse, second.rmse
                     ));
                 }
             }
@@ -190,14 +249,7 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
     let step = (s.points.len() / o.sample.max(1)).max(1);
     let (sample, sample_shape) = if step > 1 {
         let pts: Vec<V3> = s.points.iter().step_by(step).copied().collect();
-        let pick = |v: &Vec<f64>| v.iter().step_by(step).copied().collect::<Vec<f64>>();
-        let shape = LocalShape {
-            normals: s.shape.normals.iter().step_by(step).copied().collect(),
-            kappa_max: pick(&s.shape.kappa_max),
-            kappa_min: pick(&s.shape.kappa_min),
-            boundary: s.shape.boundary.iter().step_by(step).copied().collect(),
-            quadric: s.shape.quadric.iter().step_by(step).copied().collect(),
-        };
+        let shape = s.shape.strided(step);
         (pts, shape)
     } else {
         (s.points.clone(), s.shape.clone())
@@ -229,5 +281,5 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
             });
         }
     }
-    Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands })
+    Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands, coarse_overlap: xi, conditioning: out.flattest.map_or(0.0, |f| f.1) })
 }

@@ -77,6 +77,28 @@ impl Rigid {
         ((tr - 1.0) / 2.0).clamp(-1.0, 1.0).acos().to_degrees()
     }
 
+    /// Unit rotation axis (sign: right-handed with the angle in [0, π]);
+    /// [0, 0, 1] for the identity. Near a half turn the skew part vanishes,
+    /// so the axis is read from R + I = 2 a aᵀ there.
+    pub fn axis(&self) -> V3 {
+        let r = &self.r;
+        let w = [r[2][1] - r[1][2], r[0][2] - r[2][0], r[1][0] - r[0][1]];
+        let half_turnish = self.angle_deg() > 90.0;
+        if (!half_turnish && norm(w) > 1e-300) || norm(w) > 1e-3 {
+            return normalize(w);
+        }
+        if !half_turnish {
+            return [0.0, 0.0, 1.0];
+        }
+        let cols: [V3; 3] = [[r[0][0] + 1.0, r[1][0], r[2][0]], [r[0][1], r[1][1] + 1.0, r[2][1]], [r[0][2], r[1][2], r[2][2] + 1.0]];
+        let best = cols.iter().copied().fold([0.0; 3], |a: V3, c| if norm(c) > norm(a) { c } else { a });
+        if norm(best) > 1e-12 {
+            normalize(best)
+        } else {
+            [0.0, 0.0, 1.0]
+        }
+    }
+
     /// Rotation about unit `axis` by `angle` (radians), Rodrigues.
     pub fn rotation(axis: V3, angle: f64) -> Rigid {
         let [x, y, z] = normalize(axis);

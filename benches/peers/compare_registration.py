@@ -1,0 +1,153 @@
+#!/usr/bin/env python3
+"""Stanford bunny range-scan pairs: metrograph against Open3D, same run.
+
+Usage:
+  /tmp/peers-venv/bin/python benches/peers/compare_registration.py \
+      --bin target/release/metrograph --data ../shared/data/stanford_bunny_scans \
+      [--pairs bun045:bun000,bun090:bun045,bun315:bun000] [--repeat 3]
+
+For each pair (scene:model), from the raw scan frames:
+  * metrograph `geom register --json` (defaults: principal poses + point-to-plane);
+  * Open3D 0.19: voxel down-sampling, FPFH + RANSAC global registration, then
+    point-to-plane ICP on the full clouds (the pipeline of Open3D's tutorial,
+    parameters scaled to the scan: voxel 0.5 % of the model's diagonal).
+Errors against bun.conf's reference alignment (README there: p_world =
+R(q)^T p + t with q = (x, y, z, w)): rotation in degrees, translation at the
+scene's centroid in % of the model's bounding-box diagonal. Because the
+reference is itself a registration result, the residual point-to-surface
+distance (median distance from the moved scene points to their nearest model
+point, over pairs closer than 1 mm) is reported for each method and for the
+reference. Times are medians of --repeat wall-clock runs (whole command for
+metrograph, including reading the ASCII PLYs; global + ICP for Open3D).
+The scans are research-use only: they are read from ../shared, never copied.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import time
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+
+def read_scan(path):
+    """Vertices of a Stanford range scan (ASCII PLY, float x y z first)."""
+    with open(path, "rb") as fh:
+        lines = fh.read().split(b"\n")
+    n = None
+    for i, ln in enumerate(lines):
+        if ln.startswith(b"element vertex"):
+            n = int(ln.split()[-1])
+        if ln.strip() == b"end_header":
+            start = i + 1
+            break
+    rows = [ln.split()[:3] for ln in lines[start:start + n]]
+    return np.array(rows, dtype=float)
+
+
+def read_conf(path):
+    poses = {}
+    for ln in open(path):
+        w = ln.split()
+        if w and w[0] == "bmesh":
+            t = np.array([float(x) for x in w[2:5]])
+            x, y, z, qw = (float(v) for v in w[5:9])
+            R = np.array([
+                [1 - 2 * (y * y + z * z), 2 * (x * y - qw * z), 2 * (x * z + qw * y)],
+                [2 * (x * y + qw * z), 1 - 2 * (x * x + z * z), 2 * (y * z - qw * x)],
+                [2 * (x * z - qw * y), 2 * (y * z + qw * x), 1 - 2 * (x * x + y * y)],
+            ])
+            M = np.eye(4)
+            M[:3, :3] = R.T          # p_world = R(q)^T p + t
+            M[:3, 3] = t
+            poses[w[1].rsplit(".", 1)[0]] = M
+    return poses
+
+
+def errors(T, truth, scene, diag):
+    D = T @ np.linalg.inv(truth)
+    c = np.clip((np.trace(D[:3, :3]) - 1) / 2, -1, 1)
+    ang = np.degrees(np.arccos(c))
+    cen = np.append(scene.mean(0), 1.0)
+    return ang, 100.0 * np.linalg.norm((T @ cen)[:3] - (truth @ cen)[:3]) / diag
+
+
+def residual(T, scene, tree):
+    moved = scene @ T[:3, :3].T + T[:3, 3]
+    d, _ = tree.query(moved)
+    close = d[d < 1e-3]
+    return float(np.median(close)) if len(close) else float("nan"), len(close) / len(d)
+
+
+def ours(binary, scene_path, model_path):
+    t0 = time.perf_counter()
+    out = subprocess.run([binary, "geom", "register", "--scene", scene_path, "--model", model_path, "--json"],
+                         check=True, capture_output=True, text=True)
+    wall = time.perf_counter() - t0
+    j = json.loads(out.stdout)
+    return np.array(j["matrix"]), wall, j
+
+
+def open3d_pipeline(scene, model, diag):
+    import open3d as o3d
+    voxel = 0.005 * diag
+    src, dst = o3d.geometry.PointCloud(), o3d.geometry.PointCloud()
+    src.points, dst.points = o3d.utility.Vector3dVector(scene), o3d.utility.Vector3dVector(model)
+    t0 = time.perf_counter()
+    feats = []
+    for pc in (src, dst):
+        down = pc.voxel_down_sample(voxel)
+        down.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2 * voxel, max_nn=30))
+        f = o3d.pipelines.registration.compute_fpfh_feature(down, o3d.geometry.KDTreeSearchParamHybrid(radius=5 * voxel, max_nn=100))
+        feats.append((down, f))
+    reg = o3d.pipelines.registration
+    glob = reg.registration_ransac_based_on_feature_matching(
+        feats[0][0], feats[1][0], feats[0][1], feats[1][1], True, 1.5 * voxel,
+        reg.TransformationEstimationPointToPoint(False), 3,
+        [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9), reg.CorrespondenceCheckerBasedOnDistance(1.5 * voxel)],
+        reg.RANSACConvergenceCriteria(100000, 0.999))
+    for pc in (src, dst):
+        pc.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2 * voxel, max_nn=30))
+    fine = reg.registration_icp(src, dst, voxel, glob.transformation, reg.TransformationEstimationPointToPlane(),
+                                reg.ICPConvergenceCriteria(max_iteration=100))
+    return np.array(fine.transformation), time.perf_counter() - t0
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--bin", required=True)
+    ap.add_argument("--data", required=True)
+    ap.add_argument("--pairs", default="bun045:bun000,bun090:bun045,bun315:bun000")
+    ap.add_argument("--repeat", type=int, default=3)
+    a = ap.parse_args()
+    poses = read_conf(f"{a.data}/bun.conf")
+    print("| pair | method | rotation error (°) | translation error (% diag) | residual median (mm) | within 1 mm | time median (s) |")
+    print("|---|---|---|---|---|---|---|")
+    for pair in a.pairs.split(","):
+        s, m = pair.split(":")
+        sp, mp = f"{a.data}/{s}.ply", f"{a.data}/{m}.ply"
+        scene, model = read_scan(sp), read_scan(mp)
+        diag = float(np.linalg.norm(model.max(0) - model.min(0)))
+        truth = np.linalg.inv(poses[m]) @ poses[s]
+        tree = cKDTree(model)
+        rows = []
+        runs = [ours(a.bin, sp, mp) for _ in range(a.repeat)]
+        T = runs[0][0]
+        rows.append(("metrograph", T, float(np.median([r[1] for r in runs]))))
+        o3 = [open3d_pipeline(scene, model, diag) for _ in range(a.repeat)]
+        # RANSAC is random: report the median-error run, and the spread.
+        errs = sorted((errors(T3, truth, scene, diag)[0], i) for i, (T3, _) in enumerate(o3))
+        rows.append((f"Open3D FPFH+RANSAC+p2plane (median of {a.repeat}; worst {errs[-1][0]:.3f}°)", o3[errs[len(errs) // 2][1]][0],
+                     float(np.median([t for _, t in o3]))))
+        rows.append(("reference (bun.conf)", truth, float("nan")))
+        for name, T, wall in rows:
+            ang, tr = errors(T, truth, scene, diag)
+            res, share = residual(T, scene, tree)
+            print(f"| {s} → {m} | {name} | {ang:.4f} | {tr:.4f} | {1000 * res:.4f} | {100 * share:.1f} % | {wall:.2f} |")
+        print(f"<!-- {s}->{m}: metrograph ambiguity {runs[0][2].get('ambiguity')!r}, rmse {runs[0][2]['rmse']:.3e} -->")
+
+
+if __name__ == "__main__":
+    main()
