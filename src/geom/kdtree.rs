@@ -36,6 +36,15 @@ impl KdTree {
         (n.item as u32, n.distance)
     }
 
+    /// The nearest point within squared distance `r2` of `q`, if any. Much
+    /// cheaper than [`nearest`](Self::nearest) for a query far from every
+    /// point (a misaligned scene): the search never leaves the ball.
+    #[inline]
+    pub fn nearest_within(&self, q: &V3, r2: f64) -> Option<(u32, f64)> {
+        const ONE: NonZero<usize> = NonZero::new(1).unwrap();
+        self.tree.nearest_n_within::<SquaredEuclidean>(q, r2, ONE, false).first().map(|n| (n.item as u32, n.distance))
+    }
+
     /// The `k` nearest points to `q`, nearest first, into `out`.
     pub fn nearest_k(&self, q: &V3, k: usize, out: &mut Vec<(u32, f64)>) {
         out.clear();
@@ -68,6 +77,9 @@ mod tests {
             tree.nearest_k(&q, 5, &mut out);
             assert_eq!(out[0].0 as usize, best);
             assert!(out.windows(2).all(|w| w[0].1 <= w[1].1));
+            let hit = tree.nearest_within(&q, 0.04);
+            let inside = d2(&pts[best]) <= 0.04;
+            assert_eq!(hit.map(|h| h.0 as usize), inside.then_some(best));
             tree.within(&q, 0.04, &mut out);
             assert_eq!(out.len(), pts.iter().filter(|p| d2(p) <= 0.04).count());
         }

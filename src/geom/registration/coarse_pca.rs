@@ -83,10 +83,7 @@ pub fn plane_score(sample: &[V3], model: &Prepared, t: &Rigid, cap: f64) -> (f64
         .par_iter()
         .map(|p| {
             let q = t.apply(*p);
-            let (j, d2) = model.tree.nearest(&q);
-            if d2 > c2 {
-                return (0.0, 0usize);
-            }
+            let Some((j, _)) = model.tree.nearest_within(&q, c2) else { return (0.0, 0usize) };
             let r = dot(sub(q, model.points[j as usize]), model.shape.normals[j as usize]);
             (r * r, 1)
         })
@@ -134,10 +131,10 @@ fn curvature_agreement(scene: &Prepared, model: &Prepared, t: &Rigid, step: usiz
             continue;
         }
         n += 1;
-        let (j, d2) = model.tree.nearest(&t.apply(scene.points[i]));
-        let km = model.shape.kappa_max[j as usize];
-        if d2 <= reach * reach && (km - k).abs() <= 0.3 * k {
-            agree += 1;
+        if let Some((j, _)) = model.tree.nearest_within(&t.apply(scene.points[i]), reach * reach) {
+            if (model.shape.kappa_max[j as usize] - k).abs() <= 0.3 * k {
+                agree += 1;
+            }
         }
     }
     agree as f64 / n.max(1) as f64
@@ -160,6 +157,9 @@ fn dominant_normal(model: &Prepared) -> V3 {
     best.1
 }
 
+/// Distinct candidates refined in the second tier.
+const TIER2: usize = 4;
+
 /// A share of the scene this close to the model means the scene lies inside it.
 const FULL_OVERLAP: f64 = 0.9;
 
@@ -169,7 +169,7 @@ const CURVED: f64 = 4.0;
 /// Share of `sample` within `reach` of the model after `t`.
 fn common_share(sample: &[V3], model: &Prepared, t: &Rigid, reach: f64) -> f64 {
     let r2 = reach * reach;
-    sample.iter().filter(|p| model.tree.nearest(&t.apply(**p)).1 <= r2).count() as f64 / sample.len().max(1) as f64
+    sample.iter().filter(|p| model.tree.nearest_within(&t.apply(**p), r2).is_some()).count() as f64 / sample.len().max(1) as f64
 }
 
 /// Signed permutation matrices with det +1 (all 24, or the 4 sign flips).
@@ -252,7 +252,9 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
         // curvature agreement separates a near-symmetric twin from the truth.
         Some(Candidate { transform, rmse, common: agree * cover.sqrt(), score: 0.0, share: 0.0 })
     };
+    let clock = std::time::Instant::now();
     let mut cands: Vec<Candidate> = starts.par_iter().filter_map(|t| refine(&small, *t, &short)).collect();
+    super::phase(&format!("coarse: {} starts", starts.len()), clock);
     if cands.is_empty() {
         return Err(RegistrationError::NoOverlap);
     }
@@ -275,6 +277,7 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     // fell into the twin's every time; so each leading pose's three half-turn
     // twins are tried too, translation re-aligned on the centroids (from the
     // true rotation so aligned, ICP reaches the true pose: measured 0.04°).
+    let clock = std::time::Instant::now();
     let leaders: Vec<Candidate> = picked.iter().take(2).copied().collect();
     let axes = [model.axes[0], model.axes[1], model.axes[2], dominant_normal(model)];
     for c in leaders {
@@ -291,10 +294,45 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
             }
         }
     }
-    // (4,000 points and 20 iterations measured faster but picked the twin on
-    // views 1 → 2: the residuals differ by 1.5 %.)
+    // Two tiers: every candidate refined on 2,000 points, those converging
+    // to one pose merged, the `TIER2` best distinct ones refined on 8,000.
+    // (Ranking on 4,000 points and 20 iterations alone picked the twin on
+    // views 1 → 2: the residuals differ by 1.5 %; here the twin and the
+    // truth both reach the second tier.)
+    super::phase("coarse: twins", clock);
+    let clock = std::time::Instant::now();
+    let mid = sample_of(2 * SAMPLE);
+    let first = IcpParams { max_iterations: 20, ..IcpParams::default() };
+    let mut pre: Vec<Candidate> = picked
+        .par_iter()
+        .filter_map(|c| {
+            let out = icp(&mid, None, model, c.transform, Fine::PointToPlane, &first).ok()?;
+            Some(Candidate { transform: out.transform, rmse: out.rmse, common: 0.0, score: 0.0, share: common_share(&mid, model, &out.transform, reach) })
+        })
+        .collect();
+    let full_pre = pre.iter().map(|c| c.share).fold(0.0, f64::max);
+    pre.sort_by(|a, b| {
+        let inside = |c: &Candidate| full_pre >= FULL_OVERLAP && c.share >= full_pre - 0.02;
+        inside(b).cmp(&inside(a)).then(a.rmse.total_cmp(&b.rmse))
+    });
+    let mut kept: Vec<Candidate> = Vec::new();
+    for c in pre {
+        let distinct = kept.iter().all(|k| {
+            let d = c.transform.after(&k.transform.inverse());
+            let q = k.transform.apply(scene.centroid);
+            d.angle_deg() > 1.0 || norm(sub(d.apply(q), q)) > 0.01 * model.size
+        });
+        if distinct {
+            kept.push(c);
+            if kept.len() == TIER2 {
+                break;
+            }
+        }
+    }
+    super::phase(&format!("coarse: first tier ({} candidates)", picked.len()), clock);
+    let clock = std::time::Instant::now();
     let longer = IcpParams { max_iterations: 30, ..IcpParams::default() };
-    let mut finals: Vec<Candidate> = picked
+    let mut finals: Vec<Candidate> = kept
         .par_iter()
         .filter_map(|c| {
             let out = icp(&large, None, model, c.transform, Fine::PointToPlane, &longer).ok()?;
@@ -306,6 +344,7 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
             Some(Candidate { transform: out.transform, rmse: out.rmse, common: agree, score, share })
         })
         .collect();
+    super::phase("coarse: second tier", clock);
     if finals.is_empty() {
         return Err(RegistrationError::NoOverlap);
     }

@@ -117,6 +117,7 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
     for it in 0..p.max_iterations {
         iterations = it + 1;
         pairs.clear();
+        let bound2 = (rmse.is_finite() && overlap >= 1.0).then(|| (3.0 * rmse).powi(2).max(4.0 * model.spacing * model.spacing));
         pairs.par_extend(scene.par_iter().enumerate().map_init(Vec::new, |buf: &mut Vec<(u32, f64)>, (i, s)| {
             let q = t.apply(*s);
             let (j, d2) = match fine {
@@ -149,10 +150,20 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
                     }
                     (bj, bd2)
                 }
-                _ => model.tree.nearest(&q),
+                // Once a reach is known (and nothing is trimmed by rank),
+                // pairs beyond it are dropped below anyway: search only the
+                // ball, which is what makes misaligned starts cheap.
+                _ => match bound2 {
+                    Some(r2) => match model.tree.nearest_within(&q, r2) {
+                        Some(hit) => hit,
+                        None => return (i as u32, u32::MAX, f64::INFINITY),
+                    },
+                    None => model.tree.nearest(&q),
+                },
             };
             (i as u32, j, d2)
         }));
+        pairs.retain(|pr| pr.1 != u32::MAX);
         // Border pairs out, then the worst (1 − ξ0).
         // Only the model's border: a scene point whose nearest model point
         // lies on the model's border has its counterpart missing. Rejecting
@@ -234,7 +245,7 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
     let flattest = fit_point_to_plane(&last.0, &last.1, &last.2, model.size.max(1e-300)).map(|(_, m)| flattest_direction(&m));
     // Measured overlap: scene points with a model point within 3 rmse.
     let reach2 = (3.0 * rmse).powi(2).max(1e-300);
-    let close = scene.par_iter().filter(|s| model.tree.nearest(&t.apply(**s)).1 <= reach2).count();
+    let close = scene.par_iter().filter(|s| model.tree.nearest_within(&t.apply(**s), reach2).is_some()).count();
     Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap: close as f64 / scene.len() as f64, flattest })
 }
 

@@ -202,7 +202,7 @@ pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<R
 }
 
 /// Phase timing on stderr when METROGRAPH_TIMING=1 (profiling only).
-fn phase(name: &str, since: std::time::Instant) {
+pub(crate) fn phase(name: &str, since: std::time::Instant) {
     if std::env::var("METROGRAPH_TIMING").as_deref() == Ok("1") {
         eprintln!("[timing] {name}: {:.3} s", since.elapsed().as_secs_f64());
     }
