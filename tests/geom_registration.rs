@@ -74,7 +74,7 @@ fn fine_errors(scene: &str, model: &str, fine: Fine, deg: f64, shift: f64) -> (f
 /// translation goal (0.005 mm) on none; the fixed point of the fine step is
 /// biased on partial views (a single step at the true pose moves 0.011 mm).
 #[test]
-#[ignore = "open (issue 4): fails today, see the stop note"]
+#[ignore = "open (issue 4): fails today, see docs/registration.md"]
 fn issue_4_pump_cover_views_register_within_metrology_tolerance_from_a_rough_start() {
     let pairs = [("scan_view1.ply", "scan_view2.ply"), ("scan_view2.ply", "scan_view3.ply"), ("scan_view3.ply", "scan_view1.ply")];
     let errs: Vec<(f64, f64)> = pairs.iter().map(|(s, m)| fine_errors(s, m, Fine::PointToPlane, 10.0, 3.0)).collect();
@@ -87,7 +87,7 @@ fn issue_4_pump_cover_views_register_within_metrology_tolerance_from_a_rough_sta
 /// converges too slowly (5° start onto its own view: still 5° off after 60
 /// iterations).
 #[test]
-#[ignore = "open (issue 4): fails today, see the stop note"]
+#[ignore = "open (issue 4): fails today, see docs/registration.md"]
 fn cfr_and_point_to_point_converge_from_a_rough_start() {
     check_fine("scan_view1.ply", "scan_view2.ply", Fine::Cfr { lambda: 0.8 }, 5.0, 1.0, 0.05, 0.05);
     check_fine("scan_view1.ply", "scan_view2.ply", Fine::PointToPoint, 5.0, 1.0, 0.05, 0.05);
@@ -140,7 +140,7 @@ fn a_plane_leaves_rotation_about_its_normal_undetermined() {
 
 /// Open: point-to-point stays 1.3–5° off from a 5° start onto its own view.
 #[test]
-#[ignore = "open (issue 4): fails today, see the stop note"]
+#[ignore = "open (issue 4): fails today, see docs/registration.md"]
 fn a_view_registers_onto_itself_from_a_rough_start() {
     let m = cloud("scan_view2.ply");
     let mut start = Rigid::rotation([0.3, 0.5, 0.8], 5f64.to_radians());

@@ -54,6 +54,10 @@ def read_conf(path):
         if w and w[0] == "bmesh":
             t = np.array([float(x) for x in w[2:5]])
             x, y, z, qw = (float(v) for v in w[5:9])
+            # bun.conf's quaternions are not exactly unit (bun090: |q| - 1 ~ 2e-7,
+            # enough to push the trace past 3 and hide a 0.04° error): normalise.
+            q = np.array([x, y, z, qw]) / np.linalg.norm([x, y, z, qw])
+            x, y, z, qw = q
             R = np.array([
                 [1 - 2 * (y * y + z * z), 2 * (x * y - qw * z), 2 * (x * z + qw * y)],
                 [2 * (x * y + qw * z), 1 - 2 * (x * x + z * z), 2 * (y * z - qw * x)],
@@ -68,8 +72,10 @@ def read_conf(path):
 
 def errors(T, truth, scene, diag):
     D = T @ np.linalg.inv(truth)
-    c = np.clip((np.trace(D[:3, :3]) - 1) / 2, -1, 1)
-    ang = np.degrees(np.arccos(c))
+    R = D[:3, :3]
+    # atan2 of the skew part against the trace: accurate at small angles.
+    w = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    ang = np.degrees(np.arctan2(np.linalg.norm(w), np.trace(R) - 1))
     cen = np.append(scene.mean(0), 1.0)
     return ang, 100.0 * np.linalg.norm((T @ cen)[:3] - (truth @ cen)[:3]) / diag
 

@@ -162,10 +162,10 @@ pub enum GeomCommand {
 /// How a registration runs (shared by `register` and `register-views`).
 #[derive(Debug, Clone, Copy, clap::Args)]
 pub struct RegisterMethod {
-    /// Coarse step: pca (principal poses and their half-turn twins; default), overlap
-    /// (principal poses refined on surface-type/curvedness matches, thesis eq. 4-9),
-    /// search (adds a grid of 240 rotations; slower), or none.
-    #[arg(long, value_enum, default_value_t = CoarseMethod::Pca)]
+    /// Coarse step: overlap (default: principal poses refined on surface-type/curvedness
+    /// matches, thesis eq. 4-9, then their half-turn twins), pca (principal poses refined
+    /// by point-to-point ICP), search (pca plus a grid of 240 rotations; slower), or none.
+    #[arg(long, value_enum, default_value_t = CoarseMethod::Overlap)]
     pub coarse: CoarseMethod,
     /// Fine step: point-to-plane, icp (point-to-point) or cfr (thesis' curvature-aided).
     #[arg(long, value_enum, default_value_t = FineMethod::PointToPlane)]

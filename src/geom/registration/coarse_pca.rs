@@ -219,6 +219,8 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     // trusting against a dense model, and each start costs little: always
     // search, on a denser grid, refined point-to-plane.
     let sparse = scene.points.len() < SAMPLE;
+    // ... and its k-NN curvature is meaningless, so no feature matching.
+    let overlap = if sparse { None } else { overlap };
     if search || sparse {
         starts.extend(uniform_rotations(if sparse { SPARSE_GRID } else { GRID }, 0x5EED));
     }

@@ -159,7 +159,7 @@ pub struct Options {
 
 impl Default for Options {
     fn default() -> Self {
-        Options { coarse: Coarse::Pca, fine: icp::Fine::PointToPlane, icp: icp::IcpParams::default(), sample: 20_000, overlap: coarse_overlap::OverlapParams::default() }
+        Options { coarse: Coarse::Overlap, fine: icp::Fine::PointToPlane, icp: icp::IcpParams::default(), sample: 20_000, overlap: coarse_overlap::OverlapParams::default() }
     }
 }
 
@@ -188,6 +188,9 @@ pub struct Registration {
 /// (measured: 1.6e-5 for half the turned part onto itself, 1.2e-4 to 4.5e-4
 /// for the pump-cover view pairs).
 const FLAT: f64 = 5e-5;
+/// Final rmse above this many model point spacings is reported as a poor fit.
+const POOR_FIT: f64 = 3.0;
+
 /// A second distinct coarse pose whose residual is within this factor of
 /// the best one's is reported as an ambiguity.
 const AMBIGUOUS: f64 = 1.02;
@@ -280,6 +283,16 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
                 None => what,
             });
         }
+    }
+    // A converged fit has its point-to-point rmse near half the sampling
+    // (0.5–0.6 spacings on the pump cover, the bunny and probe-to-CAD);
+    // several spacings mean the pose is wrong or the sets barely overlap.
+    if out.rmse > POOR_FIT * m.spacing.max(1e-300) {
+        let what = format!("poor fit: rmse {:.4} is {:.1} × the model's point spacing; the alignment is unreliable", out.rmse, out.rmse / m.spacing.max(1e-300));
+        ambiguity = Some(match ambiguity {
+            Some(prev) => format!("{prev}; {what}"),
+            None => what,
+        });
     }
     Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands, coarse_overlap: xi, conditioning: out.flattest.map_or(0.0, |f| f.1) })
 }
