@@ -121,10 +121,32 @@ fn degenerate_input_is_refused_with_a_reason() {
     // only if pairs exist; a scene moved 10 km off keeps pairs (nearest
     // points always exist) but the residual says it failed.
     let far = PointCloud::new(blob.positions().iter().map(|p| [p[0] + 1e4, p[1], p[2]]).collect()).unwrap();
-    let r = register(&far, &blob, &Options { coarse: Coarse::None, ..Options::default() });
-    if let Ok(r) = r {
-        assert!(r.rmse > 1.0 || r.overlap < 0.5, "{r:?}");
+    match register(&far, &blob, &Options { coarse: Coarse::None, ..Options::default() }) {
+        Ok(r) => assert!(r.ambiguity.as_deref().is_some_and(|a| a.contains("poor fit")), "10 km off, not flagged: {:?}", r.ambiguity),
+        Err(e) => assert_eq!(e, RegistrationError::NoOverlap),
     }
+}
+
+/// A unitary shape (thesis fig. 4-15): a full sphere fixes no rotation, so
+/// the result must say that the motions are undetermined rather than
+/// return a confident arbitrary rotation.
+#[test]
+fn a_full_sphere_leaves_its_rotation_undetermined() {
+    let mut rng = metrograph::geom::mesh::generate::SplitMix(11);
+    let pts: Vec<[f64; 3]> = (0..6000)
+        .map(|_| {
+            let v = [rng.symmetric(), rng.symmetric(), rng.symmetric()];
+            let n = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt().max(1e-9);
+            [20.0 * v[0] / n, 20.0 * v[1] / n, 20.0 * v[2] / n]
+        })
+        .collect();
+    let model = PointCloud::new(pts.clone()).unwrap();
+    let mut motion = Rigid::rotation([0.6, 0.0, 0.8], 0.7);
+    motion.t = [5.0, -3.0, 2.0];
+    let scene = PointCloud::new(pts.iter().map(|p| motion.apply(*p)).collect()).unwrap();
+    let r = register(&scene, &model, &Options::default()).unwrap();
+    let a = r.ambiguity.unwrap_or_default();
+    assert!(a.contains("3 motions are not determined"), "{a}");
 }
 
 #[test]

@@ -79,7 +79,13 @@ pub struct Outcome {
     /// Unit eigenvector (ω·L, t) and relative eigenvalue of the flattest
     /// direction of the point-to-plane normal matrix at the final pairs.
     pub flattest: Option<([f64; 6], f64)>,
+    /// Eigenvalues of that matrix below `FLAT_SHARE` of the largest: the
+    /// number of motions the data leave undetermined (3 rotations on a sphere).
+    pub flat_count: usize,
 }
+
+/// See [`Outcome::flat_count`].
+pub const FLAT_SHARE: f64 = 5e-5;
 
 /// Principal-curvature radii (ρ_max-curvature, ρ_min-curvature) capped at `cap`.
 fn radii(shape: &LocalShape, i: usize, cap: f64) -> (f64, f64) {
@@ -242,11 +248,17 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
     }
     // The point-to-plane normal matrix at the final pairs tells which motions
     // the data leave undetermined, whatever the pairing used.
-    let flattest = fit_point_to_plane(&last.0, &last.1, &last.2, model.size.max(1e-300)).map(|(_, m)| flattest_direction(&m));
+    let normal_matrix = fit_point_to_plane(&last.0, &last.1, &last.2, model.size.max(1e-300)).map(|(_, m)| m);
+    let flattest = normal_matrix.as_ref().map(flattest_direction);
+    let flat_count = normal_matrix.as_ref().map_or(0, |m| {
+        let eig = SymmetricEigen::new(Matrix6::from_fn(|i, j| m[i][j]));
+        let top = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
+        eig.eigenvalues.iter().filter(|&&e| e < FLAT_SHARE * top).count()
+    });
     // Measured overlap: scene points with a model point within 3 rmse.
     let reach2 = (3.0 * rmse).powi(2).max(1e-300);
     let close = scene.par_iter().filter(|s| model.tree.nearest_within(&t.apply(**s), reach2).is_some()).count();
-    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap: close as f64 / scene.len() as f64, flattest })
+    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap: close as f64 / scene.len() as f64, flattest, flat_count })
 }
 
 /// The flattest direction of a 6×6 point-to-plane normal matrix and its

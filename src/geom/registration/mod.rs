@@ -187,7 +187,7 @@ pub struct Registration {
 /// Flat directions below this relative eigenvalue are undetermined motions
 /// (measured: 1.6e-5 for half the turned part onto itself, 1.2e-4 to 4.5e-4
 /// for the pump-cover view pairs).
-const FLAT: f64 = 5e-5;
+const FLAT: f64 = icp::FLAT_SHARE;
 /// Final rmse above this many model point spacings is reported as a poor fit.
 const POOR_FIT: f64 = 3.0;
 
@@ -268,7 +268,13 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
         iterations += out.iterations;
     }
     phase("fine", t0);
-    if let Some((v, rel)) = out.flattest {
+    if out.flat_count >= 2 {
+        let what = format!("{} motions are not determined by the data (the shape maps onto itself under more than one motion: a plane, a sphere, or too little of it)", out.flat_count);
+        ambiguity = Some(match ambiguity {
+            Some(prev) => format!("{prev}; {what}"),
+            None => what,
+        });
+    } else if let Some((v, rel)) = out.flattest {
         if rel < FLAT {
             let rot = norm([v[0], v[1], v[2]]);
             let what = if rot >= norm([v[3], v[4], v[5]]) {
