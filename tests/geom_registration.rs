@@ -422,3 +422,17 @@ fn geom_register_views_command_prints_one_pose_per_view() {
     assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stderr).contains("--lambda"), "{}", String::from_utf8_lossy(&run.stderr));
 }
+
+/// `Options::symmetric`: the model registered onto the scene too, the two
+/// averaged. On views 1 → 2 this meets the metrology goal (measured 0.0050°
+/// / 0.0010 mm, against 0.0048° / 0.0112 mm one way); on 3 → 1 it does not
+/// (0.0124° / 0.0914 mm), which is why it is not the default.
+#[test]
+fn issue_4_symmetric_fine_step_meets_the_goal_on_views_1_2() {
+    let (s, m) = (cloud("scan_view1.ply"), cloud("scan_view2.ply"));
+    let truth = to_part("scan_view2.ply").inverse().after(&to_part("scan_view1.ply"));
+    let r = register(&s, &m, &Options { symmetric: true, ..Options::default() }).unwrap();
+    let (de, mm) = errors(&r.transform, &truth, &s);
+    eprintln!("symmetric 1 -> 2: {de:.4}° {mm:.4} mm");
+    assert!(de <= 0.01 && mm <= 0.005, "{de}° {mm} mm");
+}

@@ -176,6 +176,10 @@ pub struct RegisterMethod {
     /// Overlapping alignment's feature threshold th_dF, relative to the larger curvedness.
     #[arg(long, default_value_t = 0.3, value_name = "TH")]
     pub feature_threshold: f64,
+    /// Point-to-plane: also register the model onto the scene and average the two
+    /// (cancels part of the fine step's bias on partial views; see docs/registration.md).
+    #[arg(long)]
+    pub symmetric: bool,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

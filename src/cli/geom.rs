@@ -142,6 +142,7 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
             FineMethod::Cfr => Fine::Cfr { lambda: m.lambda },
         },
         overlap: OverlapParams { threshold: m.feature_threshold, ..OverlapParams::default() },
+        symmetric: m.symmetric,
         ..Options::default()
     })
 }

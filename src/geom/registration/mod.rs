@@ -155,11 +155,14 @@ pub struct Options {
     pub sample: usize,
     /// The overlapping alignment's feature threshold and iterations.
     pub overlap: coarse_overlap::OverlapParams,
+    /// Point-to-plane only: also register the model onto the scene and
+    /// average the two results (cancels the role-dependent bias).
+    pub symmetric: bool,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { coarse: Coarse::Overlap, fine: icp::Fine::PointToPlane, icp: icp::IcpParams::default(), sample: 20_000, overlap: coarse_overlap::OverlapParams::default() }
+        Options { coarse: Coarse::Overlap, fine: icp::Fine::PointToPlane, icp: icp::IcpParams::default(), sample: 20_000, overlap: coarse_overlap::OverlapParams::default(), symmetric: false }
     }
 }
 
@@ -202,6 +205,31 @@ pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<R
     let m = Prepared::new(model, "model")?;
     phase("prepare (trees, local shape)", t0);
     register_prepared(&s, &m, o)
+}
+
+/// Scenes with fewer points are sparse (probe points): see `coarse_pca`.
+pub const SPARSE_SCENE: usize = 1000;
+
+/// The fine step on a strided sample of `s` (`Options::sample` points), then
+/// a last pass on every point.
+fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(icp::Outcome, usize), RegistrationError> {
+    let step = (s.points.len() / o.sample.max(1)).max(1);
+    let (sample, sample_shape) = if step > 1 {
+        (s.points.iter().step_by(step).copied().collect::<Vec<V3>>(), s.shape.strided(step))
+    } else {
+        (s.points.clone(), s.shape.clone())
+    };
+    let mut out = icp::icp(&sample, Some(&sample_shape), m, init, o.fine, &o.icp)?;
+    let mut iterations = out.iterations;
+    if step > 1 {
+        // A last pass on every scene point. (A 3σ cut on the point-to-plane
+        // residual here made the pump-cover views worse: 0.025 mm against
+        // 0.011 mm; `IcpParams::residual_cut` stays off by default.)
+        let last = icp::IcpParams { max_iterations: 10, ..o.icp };
+        out = icp::icp(&s.points, Some(&s.shape), m, out.transform, o.fine, &last)?;
+        iterations += out.iterations;
+    }
+    Ok((out, iterations))
 }
 
 /// Phase timing on stderr when METROGRAPH_TIMING=1 (profiling only).
@@ -249,23 +277,20 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
     };
     phase("coarse", t0);
     let t0 = std::time::Instant::now();
-    let step = (s.points.len() / o.sample.max(1)).max(1);
-    let (sample, sample_shape) = if step > 1 {
-        let pts: Vec<V3> = s.points.iter().step_by(step).copied().collect();
-        let shape = s.shape.strided(step);
-        (pts, shape)
-    } else {
-        (s.points.clone(), s.shape.clone())
-    };
-    let mut out = icp::icp(&sample, Some(&sample_shape), m, init, o.fine, &o.icp)?;
-    let mut iterations = out.iterations;
-    if step > 1 {
-        // A last pass on every scene point. (A 3σ cut on the point-to-plane
-        // residual here made the pump-cover views worse: 0.025 mm against
-        // 0.011 mm; `IcpParams::residual_cut` stays off by default.)
-        let last = icp::IcpParams { max_iterations: 10, ..o.icp };
-        out = icp::icp(&s.points, Some(&s.shape), m, out.transform, o.fine, &last)?;
-        iterations += out.iterations;
+    let (mut out, mut iterations) = fine(s, m, init, o)?;
+    if o.symmetric && o.fine == icp::Fine::PointToPlane && s.points.len() >= SPARSE_SCENE {
+        // The fine step's fixed point on partial views is biased, and the
+        // bias changes when scene and model swap roles (pump cover 1 → 2:
+        // 0.0112 mm forward, 0.0093 mm for the inverse of 2 → 1, 0.0010 mm
+        // for their mean). So the model is also registered onto the scene,
+        // from the inverse of the forward result, and the two are averaged.
+        // Off by default: it measured 0.0010 / 0.0181 / 0.0914 mm on the
+        // three pairs against 0.0112 / 0.0700 / 0.0485 mm without it.
+        // (Never for sparse scenes: probe points carry no surface.)
+        if let Ok((back, it)) = fine(m, s, out.transform.inverse(), o) {
+            out.transform = rigid::Rigid::mean(&out.transform, &back.transform.inverse());
+            iterations += it;
+        }
     }
     phase("fine", t0);
     if out.flat_count >= 2 {

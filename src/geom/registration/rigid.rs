@@ -99,6 +99,20 @@ impl Rigid {
         }
     }
 
+    /// The mean of two nearby motions: the rotation nearest (Frobenius) to
+    /// the mean of the matrices, projected back by SVD, and the mean
+    /// translation. Exact to second order in their difference.
+    pub fn mean(a: &Rigid, b: &Rigid) -> Rigid {
+        let m = nalgebra::Matrix3::from_fn(|i, j| 0.5 * (a.r[i][j] + b.r[i][j]));
+        let svd = m.svd(true, true);
+        let (Some(u), Some(vt)) = (svd.u, svd.v_t) else { return *a };
+        let r = u * vt;
+        if r.determinant() < 0.0 {
+            return *a;
+        }
+        Rigid { r: std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)])), t: scale(add(a.t, b.t), 0.5) }
+    }
+
     /// Rotation about unit `axis` by `angle` (radians), Rodrigues.
     pub fn rotation(axis: V3, angle: f64) -> Rigid {
         let [x, y, z] = normalize(axis);
