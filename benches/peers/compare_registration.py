@@ -5,6 +5,7 @@ Usage:
   /tmp/peers-venv/bin/python benches/peers/compare_registration.py \
       --bin target/release/metrograph --data ../shared/data/stanford_bunny_scans \
       [--pairs bun045:bun000,bun090:bun045,bun315:bun000] [--repeat 3]
+  ... --data tests/data/multisensor/pump_cover --pump     (the simulated pump cover)
 
 For each pair (scene:model), from the raw scan frames:
   * metrograph `geom register --json` (defaults: principal poses + point-to-plane);
@@ -47,6 +48,21 @@ def read_scan(path):
     return np.array(rows, dtype=float)
 
 
+def read_pump_view(path):
+    """A simulated pump-cover view: binary PLY, double x y z, int face_id,
+    float range_noise (the last two are ground truth and are not used)."""
+    data = open(path, "rb").read()
+    end = data.index(b"end_header\n") + len(b"end_header\n")
+    rec = np.dtype([("x", "<f8"), ("y", "<f8"), ("z", "<f8"), ("face_id", "<i4"), ("range_noise", "<f4")])
+    arr = np.frombuffer(data, dtype=rec, offset=end)
+    return np.stack([arr["x"], arr["y"], arr["z"]], 1)
+
+
+def read_pump_truth(path):
+    g = json.load(open(path))
+    return {v["file"].rsplit(".", 1)[0]: np.array(v["transform"]["matrix_4x4"]) for v in g["views"]}
+
+
 def read_conf(path):
     poses = {}
     for ln in open(path):
@@ -80,10 +96,10 @@ def errors(T, truth, scene, diag):
     return ang, 100.0 * np.linalg.norm((T @ cen)[:3] - (truth @ cen)[:3]) / diag
 
 
-def residual(T, scene, tree):
+def residual(T, scene, tree, unit):
     moved = scene @ T[:3, :3].T + T[:3, 3]
     d, _ = tree.query(moved)
-    close = d[d < 1e-3]
+    close = d[d < unit]
     return float(np.median(close)) if len(close) else float("nan"), len(close) / len(d)
 
 
@@ -97,6 +113,7 @@ def ours(binary, scene_path, model_path):
 
 
 def open3d_pipeline(scene, model, diag):
+    """Open3D's global + fine pipeline (Open3D tutorial), scaled to the data."""
     import open3d as o3d
     voxel = 0.005 * diag
     src, dst = o3d.geometry.PointCloud(), o3d.geometry.PointCloud()
@@ -127,14 +144,25 @@ def main():
     ap.add_argument("--data", required=True)
     ap.add_argument("--pairs", default="bun045:bun000,bun090:bun045,bun315:bun000")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--pump", action="store_true",
+                    help="--data is the simulated pump cover (scan_view*.ply, ground_truth.json); "
+                         "default pairs scan_view1:scan_view2,scan_view2:scan_view3,scan_view3:scan_view1; "
+                         "residuals within 1 mm are in mm there")
     a = ap.parse_args()
-    poses = read_conf(f"{a.data}/bun.conf")
+    if a.pump:
+        poses = read_pump_truth(f"{a.data}/ground_truth.json")
+        if a.pairs == ap.get_default("pairs"):
+            a.pairs = "scan_view1:scan_view2,scan_view2:scan_view3,scan_view3:scan_view1"
+        reader, unit = read_pump_view, 1.0      # files in mm
+    else:
+        poses = read_conf(f"{a.data}/bun.conf")
+        reader, unit = read_scan, 1e-3          # files in m
     print("| pair | method | rotation error (°) | translation error (% diag) | residual median (mm) | within 1 mm | time median (s) |")
     print("|---|---|---|---|---|---|---|")
     for pair in a.pairs.split(","):
         s, m = pair.split(":")
         sp, mp = f"{a.data}/{s}.ply", f"{a.data}/{m}.ply"
-        scene, model = read_scan(sp), read_scan(mp)
+        scene, model = reader(sp), reader(mp)
         diag = float(np.linalg.norm(model.max(0) - model.min(0)))
         truth = np.linalg.inv(poses[m]) @ poses[s]
         tree = cKDTree(model)
@@ -147,11 +175,11 @@ def main():
         errs = sorted((errors(T3, truth, scene, diag)[0], i) for i, (T3, _) in enumerate(o3))
         rows.append((f"Open3D FPFH+RANSAC+p2plane (median of {a.repeat}; worst {errs[-1][0]:.3f}°)", o3[errs[len(errs) // 2][1]][0],
                      float(np.median([t for _, t in o3]))))
-        rows.append(("reference (bun.conf)", truth, float("nan")))
+        rows.append(("ground truth" if a.pump else "reference (bun.conf)", truth, float("nan")))
         for name, T, wall in rows:
             ang, tr = errors(T, truth, scene, diag)
-            res, share = residual(T, scene, tree)
-            print(f"| {s} → {m} | {name} | {ang:.4f} | {tr:.4f} | {1000 * res:.4f} | {100 * share:.1f} % | {wall:.2f} |")
+            res, share = residual(T, scene, tree, unit)
+            print(f"| {s} → {m} | {name} | {ang:.4f} | {tr:.4f} | {res / unit:.4f} | {100 * share:.1f} % | {wall:.2f} |")
         print(f"<!-- {s}->{m}: metrograph ambiguity {runs[0][2].get('ambiguity')!r}, rmse {runs[0][2]['rmse']:.3e} -->")
 
 
