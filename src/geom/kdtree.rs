@@ -52,6 +52,14 @@ impl KdTree {
         out.extend(self.tree.nearest_n::<SquaredEuclidean>(q, k).into_iter().map(|n| (n.item as u32, n.distance)));
     }
 
+    /// The `k` nearest points within squared distance `r2` of `q`, nearest
+    /// first, into `out` (fewer when the ball holds fewer).
+    pub fn nearest_k_within(&self, q: &V3, k: usize, r2: f64, out: &mut Vec<(u32, f64)>) {
+        out.clear();
+        let Some(k) = NonZero::new(k.min(self.len)) else { return };
+        out.extend(self.tree.nearest_n_within::<SquaredEuclidean>(q, r2, k, true).into_iter().map(|n| (n.item as u32, n.distance)));
+    }
+
     /// Every point within squared distance `r2` of `q`, into `out` (unsorted).
     pub fn within(&self, q: &V3, r2: f64, out: &mut Vec<(u32, f64)>) {
         out.clear();
@@ -77,6 +85,13 @@ mod tests {
             tree.nearest_k(&q, 5, &mut out);
             assert_eq!(out[0].0 as usize, best);
             assert!(out.windows(2).all(|w| w[0].1 <= w[1].1));
+            tree.nearest_k_within(&q, 5, 0.04, &mut out);
+            let inside: Vec<u32> = {
+                let mut all: Vec<(usize, f64)> = (0..pts.len()).map(|i| (i, d2(&pts[i]))).filter(|x| x.1 <= 0.04).collect();
+                all.sort_by(|a, b| a.1.total_cmp(&b.1));
+                all.iter().take(5).map(|x| x.0 as u32).collect()
+            };
+            assert_eq!(out.iter().map(|x| x.0).collect::<Vec<_>>(), inside);
             let hit = tree.nearest_within(&q, 0.04);
             let inside = d2(&pts[best]) <= 0.04;
             assert_eq!(hit.map(|h| h.0 as usize), inside.then_some(best));

@@ -103,11 +103,14 @@ pub struct OverlapOutcome {
 
 /// The feature-matched pair of scene point `q` (already moved), if any:
 /// the Euclidean-nearest candidate within the feature threshold.
-fn feature_match(q: &V3, fs: (u8, f32), model: &Prepared, fm: &Features, th: f64, buf: &mut Vec<(u32, f64)>) -> Option<(u32, f64)> {
+fn feature_match(q: &V3, fs: (u8, f32), model: &Prepared, fm: &Features, th: f64, bound2: Option<f64>, buf: &mut Vec<(u32, f64)>) -> Option<(u32, f64)> {
     if fs.0 == u8::MAX {
         return None;
     }
-    model.tree.nearest_k(q, CANDIDATES, buf);
+    match bound2 {
+        Some(r2) => model.tree.nearest_k_within(q, CANDIDATES, r2, buf),
+        None => model.tree.nearest_k(q, CANDIDATES, buf),
+    }
     buf.iter().copied().find(|&(j, _)| {
         let j = j as usize;
         fm.class[j] == fs.0 && (fs.0 == 5 || ((fs.1 - fm.curvedness[j]).abs() as f64) <= th * fs.1.max(fm.curvedness[j]) as f64)
@@ -116,17 +119,21 @@ fn feature_match(q: &V3, fs: (u8, f32), model: &Prepared, fm: &Features, th: f64
 
 /// Refines `init` on the feature-matched pairs of every `step`-th scene
 /// point. Pairs farther than 3 × their median distance are left out of the
-/// solve (not in the thesis: a partial view's points outside the overlap
+/// solve (and the next pass searches only within that distance) (not in the thesis: a partial view's points outside the overlap
 /// still find a same-type point somewhere, and would drag the pose).
 pub fn overlap_alignment(scene: &Prepared, fs: &Features, model: &Prepared, fm: &Features, init: Rigid, step: usize, p: &OverlapParams) -> Option<OverlapOutcome> {
     let mut t = init;
     let mut buf = Vec::new();
     let mut rmse = f64::NAN;
+    // After the first pass, matches beyond the previous pass's cut would be
+    // left out of the solve anyway: search only that ball (a search from a
+    // far-off pose otherwise walks much of the tree).
+    let mut bound2: Option<f64> = None;
     for _ in 0..p.iterations.max(1) {
         let mut pairs: Vec<(V3, V3, f64)> = Vec::new();
         for i in (0..scene.points.len()).step_by(step.max(1)) {
             let q = t.apply(scene.points[i]);
-            if let Some((j, d2)) = feature_match(&q, (fs.class[i], fs.curvedness[i]), model, fm, p.threshold, &mut buf) {
+            if let Some((j, d2)) = feature_match(&q, (fs.class[i], fs.curvedness[i]), model, fm, p.threshold, bound2, &mut buf) {
                 pairs.push((q, model.points[j as usize], d2));
             }
         }
@@ -137,6 +144,7 @@ pub fn overlap_alignment(scene: &Prepared, fs: &Features, model: &Prepared, fm: 
         let mid = d.len() / 2;
         let cut = 9.0 * *d.select_nth_unstable_by(mid, f64::total_cmp).1;
         pairs.retain(|x| x.2 <= cut.max(1e-300));
+        bound2 = Some(cut.max(1e-300));
         let (src, dst): (Vec<V3>, Vec<V3>) = pairs.iter().map(|x| (x.0, x.1)).unzip();
         let step_t = fit_rigid_quaternion(&src, &dst)?;
         t = step_t.after(&t);
@@ -151,7 +159,7 @@ pub fn overlap_alignment(scene: &Prepared, fs: &Features, model: &Prepared, fm: 
     for i in (0..scene.points.len()).step_by(step.max(1)) {
         ns += 1;
         let q = t.apply(scene.points[i]);
-        if feature_match(&q, (fs.class[i], fs.curvedness[i]), model, fm, p.threshold, &mut buf).is_some_and(|(_, d2)| d2 <= reach2) {
+        if feature_match(&q, (fs.class[i], fs.curvedness[i]), model, fm, p.threshold, Some(reach2), &mut buf).is_some() {
             nc += 1;
         }
     }
