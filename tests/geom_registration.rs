@@ -42,6 +42,14 @@ fn errors(est: &Rigid, truth: &Rigid, scene: &PointCloud) -> (f64, f64) {
     (d.angle_deg(), ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt())
 }
 
+/// Registers `s` onto `m` with `o` and measures the result against `truth`:
+/// (result, rotation error in degrees, translation error at the scene's centroid).
+fn measured(s: &PointCloud, m: &PointCloud, truth: &Rigid, o: &Options) -> (metrograph::geom::registration::Registration, f64, f64) {
+    let r = register(s, m, o).unwrap();
+    let (de, mm) = errors(&r.transform, truth, s);
+    (r, de, mm)
+}
+
 /// Registers `scene` onto `model` from the true pose spoiled by a rotation
 /// of `deg` about an oblique axis through the scene's centroid and a shift
 /// of `shift` mm: the fine step's basin, without the coarse step.
@@ -102,8 +110,7 @@ fn issue_4_coarse_search_finds_the_true_pose_of_the_pump_cover_views() {
     for (sn, mn) in [("scan_view1.ply", "scan_view2.ply"), ("scan_view2.ply", "scan_view3.ply"), ("scan_view3.ply", "scan_view1.ply")] {
         let (s, m) = (cloud(sn), cloud(mn));
         let truth = to_part(mn).inverse().after(&to_part(sn));
-        let r = register(&s, &m, &Options::default()).unwrap();
-        let (de, mm) = errors(&r.transform, &truth, &s);
+        let (r, de, mm) = measured(&s, &m, &truth, &Options::default());
         eprintln!("coarse search + point-to-plane, {sn} -> {mn}: {de:.4}° {mm:.4} mm off, rmse {:.4}, {} iterations, conditioning {:.3e}, ambiguity {:?}", r.rmse, r.iterations, r.conditioning, r.ambiguity);
         assert!(de <= 0.02 && mm <= 0.1, "{sn} -> {mn}: {de}° {mm} mm");
     }
@@ -304,8 +311,7 @@ fn issue_4_three_views_register_into_one_frame() {
 fn issue_4_overlap_alignment_finds_the_true_pose() {
     let (s, m) = (cloud("scan_view1.ply"), cloud("scan_view2.ply"));
     let truth = to_part("scan_view2.ply").inverse().after(&to_part("scan_view1.ply"));
-    let r = register(&s, &m, &Options { coarse: Coarse::Overlap, ..Options::default() }).unwrap();
-    let (de, mm) = errors(&r.transform, &truth, &s);
+    let (r, de, mm) = measured(&s, &m, &truth, &Options { coarse: Coarse::Overlap, ..Options::default() });
     let (xi0, xi1) = r.coarse_overlap.expect("overlap coarse reports ξ0, ξ1");
     eprintln!("overlap + point-to-plane, 1 -> 2: {de:.4}° {mm:.4} mm, ξ0 {xi0:.3}, ξ1 {xi1:.3}, ambiguity {:?}", r.ambiguity);
     assert!(xi0 > 0.0 && xi0 <= 1.0 && xi1 > 0.0 && xi1 <= 1.0, "ξ0 {xi0} ξ1 {xi1}");
@@ -366,8 +372,7 @@ fn issue_4_probe_points_register_onto_the_cad_model() {
     let probe = cloud("probe.ply");
     let model = cad_vertices("pump_cover_20k.ply");
     let truth = to_part("probe.ply");
-    let r = register(&probe, &model, &Options::default()).unwrap();
-    let (de, mm) = errors(&r.transform, &truth, &probe);
+    let (r, de, mm) = measured(&probe, &model, &truth, &Options::default());
     eprintln!("probe -> CAD: {de:.4}° {mm:.4} mm, rmse {:.5}, pairs {}, conditioning {:.3e}, ambiguity {:?}", r.rmse, r.pairs, r.conditioning, r.ambiguity);
     assert!(de <= 0.05 && mm <= 0.05, "{de}° {mm} mm");
 }
@@ -431,8 +436,7 @@ fn geom_register_views_command_prints_one_pose_per_view() {
 fn issue_4_symmetric_fine_step_meets_the_goal_on_views_1_2() {
     let (s, m) = (cloud("scan_view1.ply"), cloud("scan_view2.ply"));
     let truth = to_part("scan_view2.ply").inverse().after(&to_part("scan_view1.ply"));
-    let r = register(&s, &m, &Options { symmetric: true, ..Options::default() }).unwrap();
-    let (de, mm) = errors(&r.transform, &truth, &s);
+    let (_, de, mm) = measured(&s, &m, &truth, &Options { symmetric: true, ..Options::default() });
     eprintln!("symmetric 1 -> 2: {de:.4}° {mm:.4} mm");
     assert!(de <= 0.01 && mm <= 0.005, "{de}° {mm} mm");
 }

@@ -119,8 +119,9 @@ fn feature_match(q: &V3, fs: (u8, f32), model: &Prepared, fm: &Features, th: f64
 
 /// Refines `init` on the feature-matched pairs of every `step`-th scene
 /// point. Pairs farther than 3 × their median distance are left out of the
-/// solve (and the next pass searches only within that distance) (not in the thesis: a partial view's points outside the overlap
-/// still find a same-type point somewhere, and would drag the pose).
+/// solve, and the next pass searches only within that distance. (Not in the
+/// thesis: a partial view's points outside the overlap still find a
+/// same-type point somewhere, and would drag the pose.)
 pub fn overlap_alignment(scene: &Prepared, fs: &Features, model: &Prepared, fm: &Features, init: Rigid, step: usize, p: &OverlapParams) -> Option<OverlapOutcome> {
     let mut t = init;
     let mut buf = Vec::new();

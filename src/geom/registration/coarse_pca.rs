@@ -29,8 +29,6 @@ const NEAR_EQUAL: f64 = 0.85;
 const SAMPLE: usize = 1000;
 /// Rotations of the search grid.
 const GRID: usize = 240;
-/// Rotations of the grid for a sparse scene (fewer than `SAMPLE` points).
-const SPARSE_GRID: usize = 240;
 /// Distinct candidates (more than 5° apart) refined again, point-to-plane,
 /// on a larger sample and ranked by their residual.
 const FINALISTS: usize = 6;
@@ -217,12 +215,12 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
         .collect();
     // A sparse scene (probe points: hundreds) has no principal frame worth
     // trusting against a dense model, and each start costs little: always
-    // search, on a denser grid, refined point-to-plane.
-    let sparse = scene.points.len() < SAMPLE;
+    // search the grid, refined point-to-plane.
+    let sparse = scene.points.len() < super::SPARSE_SCENE;
     // ... and its k-NN curvature is meaningless, so no feature matching.
     let overlap = if sparse { None } else { overlap };
     if search || sparse {
-        starts.extend(uniform_rotations(if sparse { SPARSE_GRID } else { GRID }, 0x5EED));
+        starts.extend(uniform_rotations(GRID, 0x5EED));
     }
     for s in starts.iter_mut() {
         s.t = sub(model.centroid, s.rotate(scene.centroid));
@@ -340,9 +338,6 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
             let out = icp(&large, None, model, c.transform, Fine::PointToPlane, &longer).ok()?;
             let agree = curvature_agreement(scene, model, &out.transform, large_step, reach);
             let (score, share) = plane_score(&large, model, &out.transform, 2.0 * model.spacing.max(1e-12));
-            if std::env::var("METROGRAPH_TIMING").as_deref() == Ok("1") {
-                eprintln!("[coarse] candidate: plane rms {score:.4e} over {share:.3}, rmse {:.4}, agreement {agree:.2}, angle {:.2}", out.rmse, out.transform.angle_deg());
-            }
             Some(Candidate { transform: out.transform, rmse: out.rmse, common: agree, score, share })
         })
         .collect();

@@ -248,22 +248,23 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
     }
     // The point-to-plane normal matrix at the final pairs tells which motions
     // the data leave undetermined, whatever the pairing used.
-    let normal_matrix = fit_point_to_plane(&last.0, &last.1, &last.2, model.size.max(1e-300)).map(|(_, m)| m);
-    let flattest = normal_matrix.as_ref().map(flattest_direction);
-    let flat_count = normal_matrix.as_ref().map_or(0, |m| {
-        let eig = SymmetricEigen::new(Matrix6::from_fn(|i, j| m[i][j]));
-        let top = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
-        eig.eigenvalues.iter().filter(|&&e| e < FLAT_SHARE * top).count()
-    });
+    let (flattest, flat_count) = match fit_point_to_plane(&last.0, &last.1, &last.2, model.size.max(1e-300)) {
+        Some((_, m)) => {
+            let (v, rel, flat) = flattest_direction(&m);
+            (Some((v, rel)), flat)
+        }
+        None => (None, 0),
+    };
     // Measured overlap: scene points with a model point within 3 rmse.
     let reach2 = (3.0 * rmse).powi(2).max(1e-300);
     let close = scene.par_iter().filter(|s| model.tree.nearest_within(&t.apply(**s), reach2).is_some()).count();
     Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap: close as f64 / scene.len() as f64, flattest, flat_count })
 }
 
-/// The flattest direction of a 6×6 point-to-plane normal matrix and its
-/// eigenvalue relative to the largest.
-fn flattest_direction(m: &[[f64; 6]; 6]) -> ([f64; 6], f64) {
+/// The flattest direction of a 6×6 point-to-plane normal matrix, its
+/// eigenvalue relative to the largest, and how many eigenvalues are below
+/// `FLAT_SHARE` of the largest.
+fn flattest_direction(m: &[[f64; 6]; 6]) -> ([f64; 6], f64, usize) {
     let eig = SymmetricEigen::new(Matrix6::from_fn(|i, j| m[i][j]));
     let (mut lo, mut hi) = (0usize, 0usize);
     for i in 0..6 {
@@ -275,6 +276,8 @@ fn flattest_direction(m: &[[f64; 6]; 6]) -> ([f64; 6], f64) {
         }
     }
     let v = eig.eigenvectors.column(lo);
-    let rel = eig.eigenvalues[lo] / eig.eigenvalues[hi].max(1e-300);
-    ([v[0], v[1], v[2], v[3], v[4], v[5]], rel)
+    let top = eig.eigenvalues[hi];
+    let rel = eig.eigenvalues[lo] / top.max(1e-300);
+    let flat = eig.eigenvalues.iter().filter(|&&e| e < FLAT_SHARE * top.max(0.0)).count();
+    ([v[0], v[1], v[2], v[3], v[4], v[5]], rel, flat)
 }

@@ -207,29 +207,36 @@ pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<R
     register_prepared(&s, &m, o)
 }
 
-/// Scenes with fewer points are sparse (probe points): see `coarse_pca`.
+/// Scenes with fewer points are sparse (probe points): `coarse_pca` searches
+/// them differently and the symmetric fine step skips them.
 pub const SPARSE_SCENE: usize = 1000;
 
 /// The fine step on a strided sample of `s` (`Options::sample` points), then
 /// a last pass on every point.
 fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(icp::Outcome, usize), RegistrationError> {
     let step = (s.points.len() / o.sample.max(1)).max(1);
-    let (sample, sample_shape) = if step > 1 {
-        (s.points.iter().step_by(step).copied().collect::<Vec<V3>>(), s.shape.strided(step))
-    } else {
-        (s.points.clone(), s.shape.clone())
-    };
-    let mut out = icp::icp(&sample, Some(&sample_shape), m, init, o.fine, &o.icp)?;
-    let mut iterations = out.iterations;
-    if step > 1 {
-        // A last pass on every scene point. (A 3σ cut on the point-to-plane
-        // residual here made the pump-cover views worse: 0.025 mm against
-        // 0.011 mm; `IcpParams::residual_cut` stays off by default.)
-        let last = icp::IcpParams { max_iterations: 10, ..o.icp };
-        out = icp::icp(&s.points, Some(&s.shape), m, out.transform, o.fine, &last)?;
-        iterations += out.iterations;
+    if step == 1 {
+        let out = icp::icp(&s.points, Some(&s.shape), m, init, o.fine, &o.icp)?;
+        let iterations = out.iterations;
+        return Ok((out, iterations));
     }
+    let sample: Vec<V3> = s.points.iter().step_by(step).copied().collect();
+    let first = icp::icp(&sample, Some(&s.shape.strided(step)), m, init, o.fine, &o.icp)?;
+    // A last pass on every scene point. (A 3σ cut on the point-to-plane
+    // residual here made the pump-cover views worse: 0.025 mm against
+    // 0.011 mm; `IcpParams::residual_cut` stays off by default.)
+    let last = icp::IcpParams { max_iterations: 10, ..o.icp };
+    let out = icp::icp(&s.points, Some(&s.shape), m, first.transform, o.fine, &last)?;
+    let iterations = first.iterations + out.iterations;
     Ok((out, iterations))
+}
+
+/// Appends `what` to an ambiguity report ("; "-separated).
+pub(crate) fn add_note(ambiguity: &mut Option<String>, what: String) {
+    *ambiguity = Some(match ambiguity.take() {
+        Some(prev) => format!("{prev}; {what}"),
+        None => what,
+    });
 }
 
 /// Phase timing on stderr when METROGRAPH_TIMING=1 (profiling only).
@@ -295,10 +302,7 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
     phase("fine", t0);
     if out.flat_count >= 2 {
         let what = format!("{} motions are not determined by the data (the shape maps onto itself under more than one motion: a plane, a sphere, or too little of it)", out.flat_count);
-        ambiguity = Some(match ambiguity {
-            Some(prev) => format!("{prev}; {what}"),
-            None => what,
-        });
+        add_note(&mut ambiguity, what);
     } else if let Some((v, rel)) = out.flattest {
         if rel < FLAT {
             let rot = norm([v[0], v[1], v[2]]);
@@ -309,10 +313,7 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
                 let a = normalize([v[3], v[4], v[5]]);
                 format!("translation along [{:.4}, {:.4}, {:.4}] (model frame) is not determined by the data", a[0], a[1], a[2])
             };
-            ambiguity = Some(match ambiguity {
-                Some(prev) => format!("{prev}; {what}"),
-                None => what,
-            });
+            add_note(&mut ambiguity, what);
         }
     }
     // A converged fit has its point-to-point rmse near half the sampling
@@ -320,10 +321,7 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
     // several spacings mean the pose is wrong or the sets barely overlap.
     if out.rmse > POOR_FIT * m.spacing.max(1e-300) {
         let what = format!("poor fit: rmse {:.4} is {:.1} × the model's point spacing; the alignment is unreliable", out.rmse, out.rmse / m.spacing.max(1e-300));
-        ambiguity = Some(match ambiguity {
-            Some(prev) => format!("{prev}; {what}"),
-            None => what,
-        });
+        add_note(&mut ambiguity, what);
     }
     Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands, coarse_overlap: xi, conditioning: out.flattest.map_or(0.0, |f| f.1) })
 }

@@ -111,10 +111,7 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
         let mut ambiguity = r.ambiguity;
         if spread > 1.0 {
             let note = format!("placements through different views disagreed by up to {spread:.1}°; the one with the lowest residual on the placed views was kept");
-            ambiguity = Some(match ambiguity {
-                Some(a) => format!("{a}; {note}"),
-                None => note,
-            });
+            super::add_note(&mut ambiguity, note);
         }
         out.push(ViewPose { transform: pose, rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity });
     }
