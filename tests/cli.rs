@@ -102,3 +102,27 @@ fn help_lists_commands_and_exit_codes() {
     let out = check(&dir.path().join("s"), &["--help"], 0, &["inspect", "query", "validate", "export", "Exit codes"], &[]);
     assert!(out.contains("--json"));
 }
+
+#[test]
+fn geom_segment_matches_the_block_to_its_nominal_faces() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("store");
+    let out = dir.path().join("seg.ply");
+    let json = check(&store, &["--json", "geom", "segment", "tests/data/cad/block_20k.ply", "--nominal", "tests/data/cad/block.faces.json", "--out", out.to_str().unwrap()], 0, &["\"regions\""], &[]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let regions = v["regions"].as_array().unwrap();
+    assert_eq!(v["vertices"], 20379);
+    assert!(v["seconds"].as_f64().unwrap() > 0.0);
+    // Every B-rep face of the block is realised by a region, and every region realises one.
+    assert_eq!(v["unmatched_nominals"], serde_json::json!([]), "{json}");
+    assert!(regions.iter().all(|r| !r["matches"].is_null()), "{json}");
+    let bore = regions.iter().find(|r| r["primitive"] == "cylinder" && (r["parameters"]["radius"].as_f64().unwrap() - 4.0).abs() < 4e-3);
+    assert!(bore.is_some(), "the Ø8 countersunk hole is a cylinder of radius 4 within 0.1 %: {json}");
+    let header = std::fs::read(&out).unwrap();
+    let header = String::from_utf8_lossy(&header[..400]);
+    assert!(header.contains("property int region") && header.contains("property int surface_type"), "{header}");
+    // A nominal list with an unknown type is refused before any work.
+    let bad = dir.path().join("bad.json");
+    std::fs::write(&bad, r#"[{"id": "x", "type": "nurbs"}]"#).unwrap();
+    check(&store, &["geom", "segment", "tests/data/cad/block_20k.ply", "--nominal", bad.to_str().unwrap()], 3, &[], &["unknown type `nurbs`"]);
+}

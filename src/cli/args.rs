@@ -139,6 +139,39 @@ pub enum GeomCommand {
         #[arg(long, value_name = "MERGED.ply")]
         out: Option<PathBuf>,
     },
+    /// Shape-index segmentation (thesis ch. 5), primitive fitting and recognition,
+    /// and matching to nominal features.
+    Segment {
+        /// A triangle mesh (.ply, .stl, .off, .obj).
+        input: PathBuf,
+        /// Write the mesh with per-face int `region` and `surface_type` and per-vertex int `surface_type`.
+        #[arg(long, value_name = "OUT.ply")]
+        out: Option<PathBuf>,
+        /// Merge until this many regions remain.
+        #[arg(long, value_name = "N", conflicts_with = "threshold")]
+        regions: Option<usize>,
+        /// Merge while the region distance D_ij (eq. 5-12) is at least D
+        /// (default 0: every pair whose union fits one primitive; 0.5 with --no-fit-guard).
+        #[arg(long, value_name = "D")]
+        threshold: Option<f64>,
+        /// Nominal features (JSON: a list, or an object with `features` or `faces`; each
+        /// with `id`, `type` and the parameters named as in the output).
+        #[arg(long, value_name = "FEATURES.json")]
+        nominal: Option<PathBuf>,
+        /// Fit tolerance (rms, input units; default 5 % of the median edge length).
+        #[arg(long, value_name = "T")]
+        fit_tolerance: Option<f64>,
+        /// Merge on D_ij alone, as the thesis (no check that a union fits one primitive).
+        #[arg(long)]
+        no_fit_guard: bool,
+        /// Crease angle in degrees (0: curvedness edges only, as the thesis).
+        #[arg(long, value_name = "DEG", default_value_t = 20.0)]
+        crease_angle: f64,
+        /// Also flag high-curvature vertices by eq. 5-5/5-6 with this δ, on curvedness
+        /// normalised to [0, 1] (the thesis; off by default, see docs/segmentation.md).
+        #[arg(long, value_name = "DELTA")]
+        edge_delta: Option<f64>,
+    },
     /// Principal curvatures, shape index, curvedness and surface type per vertex.
     Curvature {
         /// A triangle mesh (.ply, .stl, .off, .obj).

@@ -243,3 +243,157 @@ pub fn register_views(views: &[std::path::PathBuf], method: &RegisterMethod, rou
     }
     Ok(exit::OK)
 }
+
+/// `geom segment` options, validated from the command line.
+pub struct SegmentOptions {
+    pub regions: Option<usize>,
+    pub threshold: Option<f64>,
+    pub fit_tolerance: Option<f64>,
+    pub fit_guard: bool,
+    pub crease_angle: f64,
+    pub edge_delta: Option<f64>,
+}
+
+fn v3(v: &serde_json::Value) -> Option<[f64; 3]> {
+    let a = v.as_array()?;
+    if a.len() != 3 {
+        return None;
+    }
+    let out = [a[0].as_f64()?, a[1].as_f64()?, a[2].as_f64()?];
+    out.iter().all(|x| x.is_finite()).then_some(out)
+}
+
+/// Reads nominal features: a JSON list, or an object with `features` or
+/// `faces` (the CAD ground truth's faces.json reads as is).
+pub fn read_nominals(path: &Path) -> Result<Vec<crate::geom::recognition::Nominal>, Error> {
+    use crate::geom::fit::Primitive;
+    use crate::geom::vec3::normalize;
+    let bad = |m: String| Error::Input(format!("{}: {m}", path.display()));
+    let bytes = std::fs::read(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+    let doc: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| bad(format!("not JSON: {e}")))?;
+    let list = doc.as_array().or_else(|| doc.get("features").and_then(|v| v.as_array())).or_else(|| doc.get("faces").and_then(|v| v.as_array()));
+    let list = list.ok_or_else(|| bad("expected a list of features, or an object with `features` or `faces`".into()))?;
+    let mut out = Vec::new();
+    for (i, f) in list.iter().enumerate() {
+        let id = match f.get("id") {
+            Some(serde_json::Value::String(s)) => s.clone(),
+            Some(serde_json::Value::Number(n)) => n.to_string(),
+            _ => return Err(bad(format!("feature {i} has no `id`"))),
+        };
+        let ty = f.get("type").or_else(|| f.get("kind")).and_then(|v| v.as_str()).ok_or_else(|| bad(format!("feature `{id}` has no `type`")))?;
+        let p3 = |k: &str| f.get(k).and_then(v3).ok_or_else(|| bad(format!("feature `{id}` ({ty}): `{k}` is missing or not three finite numbers")));
+        let num = |k: &[&str]| {
+            k.iter().find_map(|k| f.get(*k).and_then(|v| v.as_f64())).filter(|x| x.is_finite() && *x > 0.0).ok_or_else(|| bad(format!("feature `{id}` ({ty}): `{}` is missing or not a positive number", k[0])))
+        };
+        let primitive = match ty {
+            "plane" => Primitive::Plane { point: p3("point")?, normal: normalize(p3("normal")?) },
+            "sphere" => Primitive::Sphere { center: p3("center")?, radius: num(&["radius"])? },
+            "cylinder" => Primitive::Cylinder { axis_point: p3("axis_point")?, axis_direction: normalize(p3("axis_direction")?), radius: num(&["radius"])? },
+            "cone" => Primitive::Cone { apex: p3("apex")?, axis_direction: normalize(p3("axis_direction")?), half_angle_deg: num(&["half_angle_deg", "semi_angle_deg"])? },
+            "torus" => Primitive::Torus { center: p3("center")?, axis_direction: normalize(p3("axis_direction")?), major_radius: num(&["major_radius"])?, minor_radius: num(&["minor_radius"])? },
+            other => return Err(bad(format!("feature `{id}` has unknown type `{other}` (plane, sphere, cylinder, cone, torus)"))),
+        };
+        out.push(crate::geom::recognition::Nominal { id, primitive });
+    }
+    Ok(out)
+}
+
+fn primitive_parameters(p: &crate::geom::fit::Primitive) -> serde_json::Value {
+    let mut v = serde_json::to_value(p).unwrap_or(serde_json::Value::Null);
+    if let Some(o) = v.as_object_mut() {
+        o.remove("primitive");
+    }
+    v
+}
+
+pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &SegmentOptions, json: bool) -> Result<u8, Error> {
+    use crate::geom::recognition::{default_tolerance, match_nominals, merge_test, recognise, MatchTolerance};
+    use crate::geom::segmentation::{segment_with, Params as SegParams, Stop};
+    if let Some(t) = o.threshold {
+        if !(t.is_finite() && t >= 0.0) {
+            return Err(Error::Usage(format!("--threshold must be a number ≥ 0, not {t}")));
+        }
+    }
+    if o.regions == Some(0) {
+        return Err(Error::Usage("--regions must be at least 1".into()));
+    }
+    if !(o.crease_angle.is_finite() && (0.0..180.0).contains(&o.crease_angle)) || !o.edge_delta.is_none_or(|d| d.is_finite() && d >= 0.0) {
+        return Err(Error::Usage("--crease-angle must be in [0, 180) degrees and --edge-delta ≥ 0".into()));
+    }
+    let nominals = nominal.map(read_nominals).transpose()?;
+    let progress = super::progress::Progress::start(format!("reading {}", input.display()));
+    let (mesh, repairs) = read_mesh(input)?;
+    let tolerance = match o.fit_tolerance {
+        Some(t) if t.is_finite() && t > 0.0 => t,
+        Some(t) => return Err(Error::Usage(format!("--fit-tolerance must be a positive length, not {t}"))),
+        None => default_tolerance(&mesh),
+    };
+    progress.phase(format!("{}: curvature on {} vertices", input.display(), mesh.n_vertices()));
+    let curv = estimate_with(&mesh, Method::ImplicitQuadric, Params::default());
+    progress.phase(format!("{}: segmenting", input.display()));
+    let t0 = Instant::now();
+    let mut params = SegParams { edge_delta: o.edge_delta, crease_angle: (o.crease_angle > 0.0).then(|| o.crease_angle.to_radians()), ..SegParams::default() };
+    params.stop = match (o.regions, o.threshold) {
+        (Some(n), _) => Stop::Regions(n),
+        (None, Some(t)) => Stop::Threshold(t),
+        (None, None) => Stop::Threshold(if o.fit_guard { 0.0 } else { 0.5 }),
+    };
+    let guard = merge_test(&mesh, &curv, tolerance);
+    let seg = segment_with(&mesh, &curv, &params, if o.fit_guard { Some(&guard) } else { None }).map_err(|e| Error::Input(format!("{}: {e}", input.display())))?;
+    progress.phase(format!("{}: fitting {} regions", input.display(), seg.regions.len()));
+    let fits = recognise(&mesh, &curv, &seg, tolerance);
+    let match_tol = MatchTolerance::for_mesh(&mesh);
+    let matches = nominals.as_ref().map(|n| match_nominals(&fits, n, &match_tol));
+    let seconds = t0.elapsed().as_secs_f64();
+    if let Some(path) = out {
+        progress.phase(format!("writing {}", path.display()));
+        let face_region: Vec<i32> = seg.face_region.iter().map(|&r| r as i32).collect();
+        let face_type: Vec<i32> = seg.face_region.iter().map(|&r| seg.regions[r as usize].surface_type.unwrap_or(0)).collect();
+        let file = std::fs::File::create(path).map_err(|e| Error::Output(format!("{}: {e}", path.display())))?;
+        let mut w = std::io::BufWriter::new(file);
+        crate::geom::io::ply::write_ply_with_faces(&mut w, mesh.positions(), mesh.faces(), &[VertexProperty::Int("surface_type", &seg.vertex_type)], &[("region", &face_region), ("surface_type", &face_type)])
+            .and_then(|_| std::io::Write::flush(&mut w))
+            .map_err(|e| Error::Output(format!("{}: {e}", path.display())))?;
+    }
+    progress.finish();
+    let regions: Vec<serde_json::Value> = seg
+        .regions
+        .iter()
+        .zip(&fits)
+        .enumerate()
+        .map(|(k, (r, f))| {
+            let m = matches.as_ref().and_then(|m| m[k]).map(|i| nominals.as_ref().unwrap()[i].id.clone());
+            serde_json::json!({
+                "id": r.id, "surface_type": r.surface_type, "area": r.area, "faces": r.faces,
+                "primitive": f.primitive_name(),
+                "parameters": f.fit.as_ref().map(|x| primitive_parameters(&x.primitive)),
+                "rms": f.fit.as_ref().map(|x| x.rms), "form_deviation": f.fit.as_ref().map(|x| x.form_deviation),
+                "fit_points": f.fit.as_ref().map(|x| x.points),
+                "matches": m, "note": f.note,
+            })
+        })
+        .collect();
+    let unmatched: Option<Vec<String>> = matches.as_ref().map(|m| {
+        let hit: std::collections::BTreeSet<usize> = m.iter().flatten().copied().collect();
+        nominals.as_ref().unwrap().iter().enumerate().filter(|(i, _)| !hit.contains(i)).map(|(_, n)| n.id.clone()).collect()
+    });
+    if json {
+        super::print_json(&serde_json::json!({
+            "input": input.display().to_string(), "vertices": mesh.n_vertices(), "faces": mesh.n_faces(), "seconds": seconds,
+            "algorithm": { "curvature": "implicit-quadric", "segmentation": params, "fit_tolerance": tolerance, "fit_guard": o.fit_guard, "match_tolerance": match_tol },
+            "repairs": repairs, "report": seg.report, "regions": regions, "unmatched_nominals": unmatched,
+        }))?;
+    } else {
+        println!("{}: {} vertices, {} faces; {} regions in {:.3} s", input.display(), mesh.n_vertices(), mesh.n_faces(), seg.regions.len(), seconds);
+        println!("{:>4} {:>5} {:>10} {:>7} {:<9} {:>10} {:>10}  matches", "id", "type", "area", "faces", "primitive", "rms", "form");
+        for r in &regions {
+            let t = r["surface_type"].as_i64().map_or("-".to_string(), |t| t.to_string());
+            let num = |k: &str| r[k].as_f64().map_or("-".to_string(), |x| format!("{x:.3e}"));
+            println!("{:>4} {:>5} {:>10.2} {:>7} {:<9} {:>10} {:>10}  {}", r["id"], t, r["area"].as_f64().unwrap_or(0.0), r["faces"], r["primitive"].as_str().unwrap_or(""), num("rms"), num("form_deviation"), r["matches"].as_str().unwrap_or("-"));
+        }
+        if let Some(u) = &unmatched {
+            println!("unmatched nominal features: {}", if u.is_empty() { "none".to_string() } else { u.join(", ") });
+        }
+    }
+    Ok(exit::OK)
+}

@@ -3,12 +3,15 @@
 
 pub mod curvature;
 pub mod dihedral_angles;
+pub mod fit;
 pub mod io;
 pub mod kdtree;
 pub mod mesh;
 pub mod normals;
 pub mod point_cloud;
+pub mod recognition;
 pub mod registration;
+pub mod segmentation;
 pub(crate) mod small_lsq;
 pub mod vec3;
 pub mod voronoi_area;

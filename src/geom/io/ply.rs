@@ -282,6 +282,11 @@ pub enum VertexProperty<'a> {
 /// Writes a binary little-endian PLY: positions as double x, y, z, the given
 /// per-vertex properties, and faces as `list uchar int vertex_indices`.
 pub fn write_ply(out: &mut impl Write, positions: &[[f64; 3]], faces: &[[u32; 3]], props: &[VertexProperty<'_>]) -> std::io::Result<()> {
+    write_ply_with_faces(out, positions, faces, props, &[])
+}
+
+/// As [`write_ply`], with per-face int properties after the vertex list.
+pub fn write_ply_with_faces(out: &mut impl Write, positions: &[[f64; 3]], faces: &[[u32; 3]], props: &[VertexProperty<'_>], face_props: &[(&str, &[i32])]) -> std::io::Result<()> {
     writeln!(out, "ply\nformat binary_little_endian 1.0\ncomment written by metrograph")?;
     writeln!(out, "element vertex {}\nproperty double x\nproperty double y\nproperty double z", positions.len())?;
     for p in props {
@@ -290,7 +295,11 @@ pub fn write_ply(out: &mut impl Write, positions: &[[f64; 3]], faces: &[[u32; 3]
             VertexProperty::Int(n, _) => writeln!(out, "property int {n}")?,
         }
     }
-    writeln!(out, "element face {}\nproperty list uchar int vertex_indices\nend_header", faces.len())?;
+    writeln!(out, "element face {}\nproperty list uchar int vertex_indices", faces.len())?;
+    for (n, _) in face_props {
+        writeln!(out, "property int {n}")?;
+    }
+    writeln!(out, "end_header")?;
     // Record by record through the caller's (buffered) writer: no copy of the whole mesh.
     let mut rec = Vec::with_capacity(24 + 4 * props.len());
     for (i, p) in positions.iter().enumerate() {
@@ -306,11 +315,14 @@ pub fn write_ply(out: &mut impl Write, positions: &[[f64; 3]], faces: &[[u32; 3]
         }
         out.write_all(&rec)?;
     }
-    for f in faces {
+    for (k, f) in faces.iter().enumerate() {
         rec.clear();
         rec.push(3);
         for &i in f {
             rec.extend_from_slice(&(i as i32).to_le_bytes());
+        }
+        for (_, v) in face_props {
+            rec.extend_from_slice(&v[k].to_le_bytes());
         }
         out.write_all(&rec)?;
     }

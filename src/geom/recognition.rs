@@ -1,0 +1,279 @@
+//! Recognition (thesis activity A46): each segmented region is fitted with
+//! the primitives its surface type allows and named the simplest one that
+//! fits within a tolerance, or free-form; then matched to nominal features.
+//!
+//! Knows meshes, segmentations and fits; not files, RDF or reports.
+
+use rayon::prelude::*;
+
+use crate::geom::curvature::Curvatures;
+use crate::geom::fit::{fit, Fit, FitError, Kind, Primitive, Sample};
+use crate::geom::mesh::Mesh;
+use crate::geom::segmentation::{RegionType, Segmentation};
+use crate::geom::vec3::*;
+
+/// The kinds a region of this surface type may be, simplest first.
+/// A plane is tried first everywhere (under scanner noise a plane's
+/// vertices take every surface type, and a plane fits within the tolerance
+/// before a huge cylinder does); spheres come from umbilic regions (caps
+/// and cups); ridges, ruts and their neighbours on the shape-index scale are
+/// cylinders, cones or tori (a torus shows every type between its inner
+/// saddle and outer dome); untyped regions (crease-bounded patches) try all.
+pub fn candidate_kinds(t: RegionType) -> &'static [Kind] {
+    match t {
+        Some(5) => &[Kind::Plane],
+        Some(4) | Some(-4) => &[Kind::Plane, Kind::Sphere, Kind::Torus],
+        Some(_) => &[Kind::Plane, Kind::Cylinder, Kind::Cone, Kind::Torus, Kind::Sphere],
+        None => &[Kind::Plane, Kind::Sphere, Kind::Cylinder, Kind::Cone, Kind::Torus],
+    }
+}
+
+/// One region's recognition.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct RegionFit {
+    pub region: u32,
+    /// None: free-form (nothing fitted within the tolerance) or not fitted.
+    pub fit: Option<Fit>,
+    /// Why there is no fit, when there is none.
+    pub note: Option<String>,
+}
+
+impl RegionFit {
+    pub fn primitive_name(&self) -> &'static str {
+        self.fit.as_ref().map_or("freeform", |f| f.primitive.kind().name())
+    }
+}
+
+/// The default fit tolerance: 5 % of the median edge length (well above a
+/// CAD mesh's vertices, which lie on the surface, and above scanner noise
+/// of 0.01 mm on a 1 mm mesh; well below the gap between a cylinder and a
+/// 1° cone over a hole).
+pub fn default_tolerance(mesh: &Mesh) -> f64 {
+    let p = mesh.positions();
+    let mut e: Vec<f64> = mesh.faces().iter().step_by(1 + mesh.n_faces() / 20_000).map(|t| norm(sub(p[t[0] as usize], p[t[1] as usize]))).collect();
+    if e.is_empty() {
+        return 0.0;
+    }
+    e.sort_by(f64::total_cmp);
+    0.05 * e[e.len() / 2]
+}
+
+/// Fits every region of `seg`. Points: the region's vertices none of whose
+/// triangles lie in another region (its boundary belongs to two surfaces
+/// and, on a measured part, to neither), or all its vertices when those
+/// are too few.
+pub fn recognise(mesh: &Mesh, curv: &Curvatures, seg: &Segmentation, tolerance: f64) -> Vec<RegionFit> {
+    let nv = mesh.n_vertices();
+    const SHARED: u32 = u32::MAX - 1;
+    let mut owner = vec![u32::MAX; nv];
+    for (f, t) in mesh.faces().iter().enumerate() {
+        let r = seg.face_region[f];
+        for &v in t {
+            let o = &mut owner[v as usize];
+            *o = if *o == u32::MAX || *o == r { r } else { SHARED };
+        }
+    }
+    let mut inner: Vec<Vec<u32>> = vec![Vec::new(); seg.regions.len()];
+    let mut all: Vec<Vec<u32>> = vec![Vec::new(); seg.regions.len()];
+    let mut seen = vec![u32::MAX; nv];
+    for (f, t) in mesh.faces().iter().enumerate() {
+        let r = seg.face_region[f];
+        for &v in t {
+            if seen[v as usize] != r {
+                seen[v as usize] = r;
+                all[r as usize].push(v);
+            }
+        }
+    }
+    for v in 0..nv {
+        if owner[v] < SHARED {
+            inner[owner[v] as usize].push(v as u32);
+        }
+    }
+    seg.regions
+        .par_iter()
+        .map(|region| {
+            let r = region.id as usize;
+            let kinds = candidate_kinds(region.surface_type);
+            let idx = if inner[r].len() >= 2 * Kind::Torus.dof() { &inner[r] } else { &all[r] };
+            let finite = |v: &u32| curv.normals[*v as usize].iter().all(|x| x.is_finite());
+            let idx: Vec<u32> = idx.iter().copied().filter(finite).collect();
+            let points: Vec<V3> = idx.iter().map(|&v| mesh.positions()[v as usize]).collect();
+            let normals: Vec<V3> = idx.iter().map(|&v| curv.normals[v as usize]).collect();
+            let k1: Vec<f64> = idx.iter().map(|&v| curv.k1[v as usize]).collect();
+            let k2: Vec<f64> = idx.iter().map(|&v| curv.k2[v as usize]).collect();
+            let sample = Sample { points: &points, normals: &normals, k1: &k1, k2: &k2 };
+            let mut notes = Vec::new();
+            let mut best_miss: Option<(f64, &'static str)> = None;
+            for &kind in kinds {
+                match fit_trimmed(kind, &sample, tolerance) {
+                    Ok(f) if f.rms <= tolerance => return RegionFit { region: region.id, fit: Some(f), note: None },
+                    Ok(f) => {
+                        if best_miss.is_none_or(|b| f.rms < b.0) {
+                            best_miss = Some((f.rms, kind.name()));
+                        }
+                    }
+                    Err(e @ FitError::TooFewPoints { .. }) => {
+                        notes.push(e.to_string());
+                        break;
+                    }
+                    Err(e) => notes.push(e.to_string()),
+                }
+            }
+            if let Some((rms, name)) = best_miss {
+                notes.insert(0, format!("free-form: the closest primitive ({name}) has rms {rms:.3e}, above the tolerance {tolerance:.3e}"));
+            }
+            RegionFit { region: region.id, fit: None, note: Some(notes.join("; ")) }
+        })
+        .collect()
+}
+
+/// Fits `kind`, then refits up to three times on the points within 2.5 rms
+/// of the previous fit while at least 60 % of the points are: the
+/// few points a segmentation boundary takes from a tangent neighbour (a
+/// fillet's first ring on a plane) would otherwise bias a small radius by
+/// several per cent. `Fit::points` says how many were kept.
+pub fn fit_trimmed(kind: Kind, s: &Sample<'_>, tolerance: f64) -> Result<Fit, FitError> {
+    let mut f = fit(kind, s)?;
+    for _ in 0..3 {
+        // Noise-level fits are left alone; otherwise points beyond 2.5 rms
+        // (and beyond a hundredth of the tolerance) go.
+        let cut = (2.5 * f.rms).max(0.01 * tolerance);
+        if f.rms <= 0.01 * tolerance {
+            break;
+        }
+        let keep: Vec<usize> = (0..s.points.len()).filter(|&i| f.primitive.distance(s.points[i]).abs() <= cut).collect();
+        if keep.len() < (s.points.len() * 3).div_ceil(5) || keep.len() == f.points || keep.len() <= kind.dof() {
+            break;
+        }
+        let pick = |a: &[V3]| keep.iter().map(|&i| a[i]).collect::<Vec<V3>>();
+        let pick_f = |a: &[f64]| keep.iter().map(|&i| a[i]).collect::<Vec<f64>>();
+        let (p, n, k1, k2) = (pick(s.points), pick(s.normals), pick_f(s.k1), pick_f(s.k2));
+        match fit(kind, &Sample { points: &p, normals: &n, k1: &k1, k2: &k2 }) {
+            Ok(g) if g.rms < f.rms => f = g,
+            _ => break,
+        }
+    }
+    Ok(f)
+}
+
+/// Vertices a merge test fits at most (evenly taken).
+pub const MERGE_TEST_POINTS: usize = 400;
+
+/// A merge test for [`crate::geom::segmentation::segment_with`]: two
+/// regions may merge only if their union (up to [`MERGE_TEST_POINTS`] of
+/// its vertices, evenly taken) fits one primitive within `tolerance`. The
+/// thesis' D_ij looks at surface types, shared boundary and areas only, so
+/// on its own it merges a fillet into the cylinder it rounds (both ridges,
+/// one much smaller).
+///
+/// A union fits a kind only if each part does, so each region's fitting
+/// kinds are computed once per region state (keyed by its first triangle
+/// and size; regions are disjoint) and the union is tried only on the kinds
+/// both share: most refusals cost nothing.
+pub fn merge_test<'a>(mesh: &'a Mesh, curv: &'a Curvatures, tolerance: f64) -> impl Fn(&[u32], &[u32]) -> bool + Sync + 'a {
+    let cache: std::sync::Mutex<rustc_hash::FxHashMap<(u32, usize), Vec<Kind>>> = Default::default();
+    let fitting = move |faces: &[&[u32]], kinds: &[Kind]| -> Vec<Kind> {
+        let mut vs: Vec<u32> = faces.iter().flat_map(|fs| fs.iter()).flat_map(|&f| mesh.faces()[f as usize]).collect();
+        vs.sort_unstable();
+        vs.dedup();
+        let step = vs.len().div_ceil(MERGE_TEST_POINTS).max(1);
+        let vs: Vec<u32> = vs.into_iter().step_by(step).filter(|&v| curv.normals[v as usize].iter().all(|x| x.is_finite())).collect();
+        let points: Vec<V3> = vs.iter().map(|&v| mesh.positions()[v as usize]).collect();
+        let normals: Vec<V3> = vs.iter().map(|&v| curv.normals[v as usize]).collect();
+        let k1: Vec<f64> = vs.iter().map(|&v| curv.k1[v as usize]).collect();
+        let k2: Vec<f64> = vs.iter().map(|&v| curv.k2[v as usize]).collect();
+        let sample = Sample { points: &points, normals: &normals, k1: &k1, k2: &k2 };
+        kinds.iter().copied().filter(|&k| fit(k, &sample).is_ok_and(|f| f.rms <= tolerance)).collect()
+    };
+    const ALL: [Kind; 5] = [Kind::Plane, Kind::Sphere, Kind::Cylinder, Kind::Cone, Kind::Torus];
+    move |a: &[u32], b: &[u32]| {
+        let kinds_of = |fs: &[u32]| -> Vec<Kind> {
+            let key = (fs[0], fs.len());
+            if let Some(k) = cache.lock().unwrap().get(&key) {
+                return k.clone();
+            }
+            let k = fitting(&[fs], &ALL);
+            cache.lock().unwrap().insert(key, k.clone());
+            k
+        };
+        let (ka, kb) = (kinds_of(a), kinds_of(b));
+        let shared: Vec<Kind> = ka.into_iter().filter(|k| kb.contains(k)).collect();
+        // The first kind that fits the union is enough.
+        shared.iter().any(|&k| !fitting(&[a, b], &[k]).is_empty())
+    }
+}
+
+/// A nominal feature of the product model, in the part frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Nominal {
+    pub id: String,
+    pub primitive: Primitive,
+}
+
+/// How close a fit must be to a nominal feature to realise it.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct MatchTolerance {
+    /// Axis or normal directions, degrees.
+    pub angle_deg: f64,
+    /// Axis lines, centres, apexes and plane offsets, length.
+    pub position: f64,
+    /// Radii, relative.
+    pub size: f64,
+}
+
+impl MatchTolerance {
+    /// 2°, 1 % of the mesh's bounding-box diagonal, 5 % of a radius.
+    pub fn for_mesh(mesh: &Mesh) -> Self {
+        MatchTolerance { angle_deg: 2.0, position: 0.01 * mesh.bbox_diagonal(), size: 0.05 }
+    }
+}
+
+fn line_distance(p: V3, a: V3, d: V3) -> f64 {
+    let v = sub(p, a);
+    norm(sub(v, scale(d, dot(v, d))))
+}
+
+/// A normalised misfit (≤ 1 in every term to match), or None for another kind.
+pub fn misfit(fit: &Primitive, nominal: &Primitive, tol: &MatchTolerance) -> Option<f64> {
+    let ang = |a: V3, b: V3, signed: bool| {
+        let c = dot(normalize(a), normalize(b));
+        let c = if signed { c } else { c.abs() };
+        c.clamp(-1.0, 1.0).acos().to_degrees() / tol.angle_deg
+    };
+    let size = |a: f64, b: f64| (a - b).abs() / (b.abs().max(1e-300) * tol.size);
+    let terms: Vec<f64> = match (fit, nominal) {
+        (Primitive::Plane { point: p, normal: n }, Primitive::Plane { point: q, normal: m }) => vec![ang(*n, *m, true), dot(sub(*p, *q), *m).abs() / tol.position],
+        (Primitive::Sphere { center: c, radius: r }, Primitive::Sphere { center: d, radius: s }) => vec![norm(sub(*c, *d)) / tol.position, size(*r, *s)],
+        (Primitive::Cylinder { axis_point: a, axis_direction: d, radius: r }, Primitive::Cylinder { axis_point: b, axis_direction: e, radius: s }) => {
+            vec![ang(*d, *e, false), line_distance(*b, *a, *d) / tol.position, size(*r, *s)]
+        }
+        (Primitive::Cone { apex: a, axis_direction: d, half_angle_deg: t }, Primitive::Cone { apex: b, axis_direction: e, half_angle_deg: u }) => {
+            vec![ang(*d, *e, false), norm(sub(*a, *b)) / tol.position, (t - u).abs() / tol.angle_deg]
+        }
+        (Primitive::Torus { center: c, axis_direction: d, major_radius: r1, minor_radius: r2 }, Primitive::Torus { center: e, axis_direction: f, major_radius: s1, minor_radius: s2 }) => {
+            vec![ang(*d, *f, false), norm(sub(*c, *e)) / tol.position, size(*r1, *s1), size(*r2, *s2)]
+        }
+        _ => return None,
+    };
+    let worst = terms.iter().cloned().fold(0.0, f64::max);
+    (worst <= 1.0).then(|| terms.iter().sum())
+}
+
+/// For each fit (in order), the index of the nominal feature it realises
+/// (the smallest misfit within tolerance), or None. Several regions may
+/// realise one nominal face (a face split by the segmentation); a region
+/// realises at most one.
+pub fn match_nominals(fits: &[RegionFit], nominals: &[Nominal], tol: &MatchTolerance) -> Vec<Option<usize>> {
+    fits.iter()
+        .map(|rf| {
+            let f = rf.fit.as_ref()?;
+            nominals
+                .iter()
+                .enumerate()
+                .filter_map(|(i, n)| misfit(&f.primitive, &n.primitive, tol).map(|m| (m, i)))
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .map(|(_, i)| i)
+        })
+        .collect()
+}
