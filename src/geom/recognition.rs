@@ -158,7 +158,7 @@ pub fn fit_trimmed(kind: Kind, s: &Sample<'_>, tolerance: f64) -> Result<Fit, Fi
 }
 
 /// Vertices a merge test fits at most (evenly taken).
-pub const MERGE_TEST_POINTS: usize = 400;
+pub const MERGE_TEST_POINTS: usize = 300;
 
 /// A merge test for [`crate::geom::segmentation::segment_with`]: two
 /// regions may merge only if their union (up to [`MERGE_TEST_POINTS`] of
@@ -167,13 +167,14 @@ pub const MERGE_TEST_POINTS: usize = 400;
 /// on its own it merges a fillet into the cylinder it rounds (both ridges,
 /// one much smaller).
 ///
-/// A union fits a kind only if each part does, so each region's fitting
-/// kinds are computed once per region state (keyed by its first triangle
-/// and size; regions are disjoint) and the union is tried only on the kinds
-/// both share: most refusals cost nothing.
-pub fn merge_test<'a>(mesh: &'a Mesh, curv: &'a Curvatures, tolerance: f64) -> impl Fn(&[u32], &[u32]) -> bool + Sync + 'a {
-    let cache: std::sync::Mutex<rustc_hash::FxHashMap<(u32, usize), Vec<Kind>>> = Default::default();
-    let fitting = move |faces: &[&[u32]], kinds: &[Kind]| -> Vec<Kind> {
+/// Only kinds both regions' surface types allow are tried ([`candidate_kinds`];
+/// a plane region merges only as a plane). A union fits a kind only if each
+/// part does, so whether a part fits a kind is computed once per region
+/// state (keyed by its first triangle and size; regions are disjoint) and
+/// the union is tried only where both do: most refusals cost a cache look-up.
+pub fn merge_test<'a>(mesh: &'a Mesh, curv: &'a Curvatures, tolerance: f64) -> impl Fn(&[u32], RegionType, &[u32], RegionType) -> bool + Sync + 'a {
+    let cache: std::sync::Mutex<rustc_hash::FxHashMap<(u32, usize, Kind), bool>> = Default::default();
+    let fits = move |faces: &[&[u32]], kind: Kind| -> bool {
         let mut vs: Vec<u32> = faces.iter().flat_map(|fs| fs.iter()).flat_map(|&f| mesh.faces()[f as usize]).collect();
         vs.sort_unstable();
         vs.dedup();
@@ -184,23 +185,29 @@ pub fn merge_test<'a>(mesh: &'a Mesh, curv: &'a Curvatures, tolerance: f64) -> i
         let k1: Vec<f64> = vs.iter().map(|&v| curv.k1[v as usize]).collect();
         let k2: Vec<f64> = vs.iter().map(|&v| curv.k2[v as usize]).collect();
         let sample = Sample { points: &points, normals: &normals, k1: &k1, k2: &k2 };
-        kinds.iter().copied().filter(|&k| fit(k, &sample).is_ok_and(|f| f.rms <= tolerance)).collect()
+        fit(kind, &sample).is_ok_and(|f| f.rms <= tolerance)
     };
-    const ALL: [Kind; 5] = [Kind::Plane, Kind::Sphere, Kind::Cylinder, Kind::Cone, Kind::Torus];
-    move |a: &[u32], b: &[u32]| {
-        let kinds_of = |fs: &[u32]| -> Vec<Kind> {
-            let key = (fs[0], fs.len());
-            if let Some(k) = cache.lock().unwrap().get(&key) {
-                return k.clone();
+    move |a: &[u32], ta: RegionType, b: &[u32], tb: RegionType| {
+        let part_fits = |fs: &[u32], kind: Kind| -> bool {
+            // A region that did not fit a kind is not tried on it again as it
+            // grows (its first triangle stays its own): adding points to a
+            // set that misses a surface does not make it fit (bar rms averaging
+            // down, which the union test below still guards).
+            if cache.lock().unwrap().get(&(fs[0], 0, kind)) == Some(&false) {
+                return false;
             }
-            let k = fitting(&[fs], &ALL);
-            cache.lock().unwrap().insert(key, k.clone());
+            let key = (fs[0], fs.len(), kind);
+            if let Some(&k) = cache.lock().unwrap().get(&key) {
+                return k;
+            }
+            let k = fits(&[fs], kind);
+            cache.lock().unwrap().insert(if k { key } else { (fs[0], 0, kind) }, k);
             k
         };
-        let (ka, kb) = (kinds_of(a), kinds_of(b));
-        let shared: Vec<Kind> = ka.into_iter().filter(|k| kb.contains(k)).collect();
-        // The first kind that fits the union is enough.
-        shared.iter().any(|&k| !fitting(&[a, b], &[k]).is_empty())
+        // Kinds both surface types allow, simplest first; a kind is tried
+        // on the union only where each part fits it.
+        let kb = candidate_kinds(tb);
+        candidate_kinds(ta).iter().filter(|k| kb.contains(k)).any(|&k| part_fits(a, k) && part_fits(b, k) && fits(&[a, b], k))
     }
 }
 

@@ -139,8 +139,8 @@ pub enum SegmentError {
     NoFiniteCurvature(usize),
 }
 
-/// A caller's veto on merging two regions, given their triangles.
-pub type MergeTest<'a> = &'a (dyn Fn(&[u32], &[u32]) -> bool + Sync);
+/// A caller's veto on merging two regions, given their triangles and surface types.
+pub type MergeTest<'a> = &'a (dyn Fn(&[u32], RegionType, &[u32], RegionType) -> bool + Sync);
 
 /// Runs the whole chapter-5 pipeline, merging on D_ij alone (the thesis).
 pub fn segment(mesh: &Mesh, curv: &Curvatures, params: &Params) -> Result<Segmentation, SegmentError> {

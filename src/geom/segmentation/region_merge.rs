@@ -85,11 +85,11 @@ pub struct MergeReport {
 /// (edge points bound regions, they are not regions: thesis 5.5.1).
 /// Returns the new per-region types.
 ///
-/// `accept(faces_a, faces_b)` may veto a merge of two regions that are
+/// `accept(faces_a, type_a, faces_b, type_b)` may veto a merge of two regions that are
 /// both big enough to stand (the caller's geometric test, e.g. that the
 /// union still fits one primitive); a vetoed pair is not offered again
 /// until one of them changes.
-pub fn region_merge(mesh: &Mesh, labels: &mut [u32], types: &[RegionType], face_area: &[f64], stop: Stop, absorb_edges: bool, min_faces: usize, accept: Option<&(dyn Fn(&[u32], &[u32]) -> bool + Sync)>) -> (Vec<RegionType>, MergeReport) {
+pub fn region_merge(mesh: &Mesh, labels: &mut [u32], types: &[RegionType], face_area: &[f64], stop: Stop, absorb_edges: bool, min_faces: usize, accept: Option<&(dyn Fn(&[u32], RegionType, &[u32], RegionType) -> bool + Sync)>) -> (Vec<RegionType>, MergeReport) {
     let n = types.len();
     let p = mesh.positions();
     let mut area = vec![0.0; n];
@@ -173,7 +173,7 @@ pub fn region_merge(mesh: &Mesh, labels: &mut [u32], types: &[RegionType], face_
         }
         // The larger region survives, with its type and label (thesis).
         if let Some(accept) = accept {
-            if faces[i] >= min_faces && faces[j] >= min_faces && !accept(&members[i], &members[j]) {
+            if faces[i] >= min_faces && faces[j] >= min_faces && !accept(&members[i], types[i], &members[j], types[j]) {
                 vetoed += 1;
                 continue;
             }
