@@ -68,7 +68,7 @@ fn main() {
     params.crease_rings = rings;
     let c = estimate_with(&mesh, Method::ImplicitQuadric, CurvParams { rings });
     let t1 = std::time::Instant::now();
-    let tol = metrograph::geom::recognition::default_tolerance(&mesh);
+    let tol = metrograph::geom::recognition::default_tolerance(&mesh, &c);
     let test = metrograph::geom::recognition::merge_test(&mesh, &c, tol);
     let s = metrograph::geom::segmentation::segment_with(&mesh, &c, &params, if std::env::var("NO_GUARD").is_ok() { None } else { Some(&test) }).unwrap();
     let t2 = std::time::Instant::now();
@@ -110,7 +110,7 @@ fn main() {
     let faces_hit: std::collections::BTreeSet<i32> = majority.values().map(|x| x.0).collect();
     println!("regions {}, faces found {}, area correct {:.2} %", s.regions.len(), faces_hit.len(), 100.0 * correct / total);
     let t3 = std::time::Instant::now();
-    let fits = metrograph::geom::recognition::recognise(&mesh, &c, &s, metrograph::geom::recognition::default_tolerance(&mesh));
+    let fits = metrograph::geom::recognition::recognise(&mesh, &c, &s, metrograph::geom::recognition::default_tolerance(&mesh, &c));
     eprintln!("recognition {:.3} s", t3.elapsed().as_secs_f64());
     let faces_json = args[1].replace("_20k.ply", ".faces.json").replace("_200k.ply", ".faces.json").replace("_cadexport.ply", ".faces.json");
     let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(&faces_json).unwrap()).unwrap();

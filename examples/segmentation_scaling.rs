@@ -51,7 +51,7 @@ fn main() {
         let t0 = Instant::now();
         let c = estimate(&mesh, Method::ImplicitQuadric);
         tc.push(t0.elapsed().as_secs_f64());
-        let test = merge_test(&mesh, &c, default_tolerance(&mesh));
+        let test = merge_test(&mesh, &c, default_tolerance(&mesh, &c));
         let t1 = Instant::now();
         let s = segment_with(&mesh, &c, &Params { stop: Stop::Threshold(0.0), ..Params::default() }, Some(&test)).unwrap();
         tg.push(t1.elapsed().as_secs_f64());

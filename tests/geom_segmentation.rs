@@ -50,7 +50,7 @@ fn load(part: &str, noise: f64) -> (Mesh, Vec<i32>, serde_json::Value) {
 /// The pipeline `geom segment` runs by default.
 fn run(mesh: &Mesh) -> (Curvatures, Segmentation, Vec<RegionFit>) {
     let c = estimate(mesh, Method::ImplicitQuadric);
-    let tol = default_tolerance(mesh);
+    let tol = default_tolerance(mesh, &c);
     let test = merge_test(mesh, &c, tol);
     let params = Params { stop: Stop::Threshold(0.0), ..Params::default() };
     let s = segment_with(mesh, &c, &params, Some(&test)).unwrap();
@@ -252,7 +252,8 @@ fn bad_input_is_reported_not_guessed() {
     let id = s.regions.len() as u32;
     s.face_region[0] = id;
     s.regions.push(metrograph::geom::segmentation::Region { id, surface_type: Some(5), area: 0.0, faces: 1 });
-    let fits = recognise(&mesh, &estimate(&mesh, Method::ImplicitQuadric), &s, default_tolerance(&mesh));
+    let c = estimate(&mesh, Method::ImplicitQuadric);
+    let fits = recognise(&mesh, &c, &s, default_tolerance(&mesh, &c));
     assert!(fits[id as usize].fit.is_none());
     assert!(fits[id as usize].note.as_deref().unwrap_or("").contains("needs at least 4 points, the region has 3"), "{:?}", fits[id as usize].note);
 
@@ -290,7 +291,38 @@ fn bad_input_is_reported_not_guessed() {
     assert_eq!(s.report.non_finite_curvatures, 10);
     bad.k1.iter_mut().for_each(|k| *k = f64::NAN);
     assert_eq!(segment(&mesh, &bad, &Params::default()).unwrap_err(), SegmentError::NoFiniteCurvature(mesh.n_vertices()));
+    // Scans that cannot be meshed: too few points, a NaN, all on one line.
+    use metrograph::geom::triangulate_scan::{triangulate_scan, TriangulateError};
+    assert_eq!(triangulate_scan(&[[0.0; 3], [1.0, 0.0, 0.0]], 4.0).unwrap_err(), TriangulateError::TooFew(2));
+    assert_eq!(triangulate_scan(&[[0.0; 3], [1.0, 0.0, 0.0], [0.0, f64::NAN, 0.0]], 4.0).unwrap_err(), TriangulateError::NonFinite(2));
+    let line: Vec<[f64; 3]> = (0..50).map(|i| [i as f64 * 0.1, 0.0, 0.0]).collect();
+    assert_eq!(triangulate_scan(&line, 4.0).unwrap_err(), TriangulateError::Degenerate);
     // Arrays of another mesh.
     bad.k1.truncate(5);
     assert!(matches!(segment(&mesh, &bad, &Params::default()), Err(SegmentError::Mismatch { .. })));
+}
+
+#[test]
+fn issue5_simulated_laser_scan_once_triangulated() {
+    use metrograph::geom::triangulate_scan::triangulate_scan;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/multisensor/pump_cover/scan_view3.ply");
+    let bytes = std::fs::read(path).unwrap();
+    let (p, f) = read_ply(&bytes).unwrap();
+    assert!(f.is_empty(), "a scan is points only");
+    // Records: 3 doubles, int face_id (ground truth, read here only), float range_noise.
+    let h = bytes.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
+    let ids: Vec<i32> = (0..p.len()).map(|i| i32::from_le_bytes(bytes[h + 32 * i + 24..h + 32 * i + 28].try_into().unwrap())).collect();
+    let scan = triangulate_scan(&p, 4.0).unwrap();
+    assert_eq!(scan.overlaps, 0, "along the estimated view no two points coincide");
+    let by_bits: std::collections::HashMap<[u64; 3], usize> = p.iter().enumerate().map(|(i, q)| (q.map(f64::to_bits), i)).collect();
+    let (mesh, _) = build_mesh(p.clone(), scan.faces.iter().map(|t| t.map(u64::from)).collect(), BuildOptions::default()).unwrap();
+    // A triangle's true face: the one most of its points carry (the builder
+    // may split a non-manifold vertex, so points are found by coordinates).
+    let vid: Vec<i32> = mesh.positions().iter().map(|q| ids[by_bits[&q.map(f64::to_bits)]]).collect();
+    let tri_ids: Vec<i32> = mesh.faces().iter().map(|t| if vid[t[1] as usize] == vid[t[2] as usize] { vid[t[1] as usize] } else { vid[t[0] as usize] }).collect();
+    let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(data("pump_cover.faces.json")).unwrap()).unwrap();
+    let (_, s, fits) = run(&mesh);
+    let sc = score(&mesh, &tri_ids, &truth, &s, &fits);
+    eprintln!("pump cover scan view 3: {} regions, area correct {:.2} %, type correct {:.2} %", s.regions.len(), 100.0 * sc.area_correct, 100.0 * sc.type_correct);
+    assert!(sc.area_correct >= 0.90, "area correct {:.4}", sc.area_correct);
 }

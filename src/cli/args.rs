@@ -142,7 +142,8 @@ pub enum GeomCommand {
     /// Shape-index segmentation (thesis ch. 5), primitive fitting and recognition,
     /// and matching to nominal features.
     Segment {
-        /// A triangle mesh (.ply, .stl, .off, .obj).
+        /// A triangle mesh (.ply, .stl, .off, .obj), or a single-view scan (.ply without
+        /// faces, .xyz), triangulated along its estimated view direction.
         input: PathBuf,
         /// Write the mesh with per-face int `region` and `surface_type` and per-vertex int `surface_type`.
         #[arg(long, value_name = "OUT.ply")]

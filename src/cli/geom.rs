@@ -13,6 +13,13 @@ use super::args::CurvatureMethod;
 
 /// Reads and validates a mesh file, by extension.
 pub fn read_mesh(path: &Path) -> Result<(Mesh, RepairReport), Error> {
+    let (positions, faces, options) = read_mesh_arrays(path)?;
+    build_mesh(positions, faces, options).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
+}
+
+/// A mesh file's positions and faces before validation, with the build
+/// options its format needs.
+fn read_mesh_arrays(path: &Path) -> Result<(Vec<[f64; 3]>, Vec<[u64; 3]>, BuildOptions), Error> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
     let named = |e: crate::geom::io::ply::PlyError| Error::Input(format!("{}: {e}", path.display()));
@@ -27,10 +34,25 @@ pub fn read_mesh(path: &Path) -> Result<(Mesh, RepairReport), Error> {
         }
         "off" => crate::geom::io::off_obj::read_off(text()?).map_err(named)?,
         "obj" => crate::geom::io::off_obj::read_obj(text()?).map_err(named)?,
-        other => return Err(Error::Input(format!("{}: unknown mesh format `.{other}` (ply, stl, off, obj)", path.display()))),
+        "xyz" | "txt" => (crate::geom::io::xyz::read_xyz(text()?).map_err(named)?, Vec::new()),
+        other => return Err(Error::Input(format!("{}: unknown mesh format `.{other}` (ply, stl, off, obj; xyz for a scan)", path.display()))),
     };
-    drop(bytes); // the parsed arrays are all we keep
-    build_mesh(positions, faces, options).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
+    Ok((positions, faces, options))
+}
+
+/// A mesh, or a single-view scan (a point cloud: PLY without faces, XYZ)
+/// triangulated along its estimated view direction; the note says which.
+fn read_mesh_or_scan(path: &Path) -> Result<(Mesh, RepairReport, Option<serde_json::Value>), Error> {
+    let (positions, faces, options) = read_mesh_arrays(path)?;
+    if !faces.is_empty() {
+        let (m, r) = build_mesh(positions, faces, options).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+        return Ok((m, r, None));
+    }
+    let scan = crate::geom::triangulate_scan::triangulate_scan(&positions, 4.0).map_err(|e| Error::Input(format!("{}: cannot triangulate the scan: {e}", path.display())))?;
+    let note = serde_json::json!({ "triangulated_scan": { "view": scan.view, "spacing": scan.spacing, "overlaps": scan.overlaps, "dropped_triangles": scan.dropped, "max_edge_spacings": 4.0 } });
+    let faces = scan.faces.iter().map(|f| f.map(u64::from)).collect();
+    let (m, r) = build_mesh(positions, faces, options).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+    Ok((m, r, Some(note)))
 }
 
 fn stats(values: impl Iterator<Item = f64>) -> serde_json::Value {
@@ -322,14 +344,13 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
     }
     let nominals = nominal.map(read_nominals).transpose()?;
     let progress = super::progress::Progress::start(format!("reading {}", input.display()));
-    let (mesh, repairs) = read_mesh(input)?;
-    let tolerance = match o.fit_tolerance {
-        Some(t) if t.is_finite() && t > 0.0 => t,
-        Some(t) => return Err(Error::Usage(format!("--fit-tolerance must be a positive length, not {t}"))),
-        None => default_tolerance(&mesh),
-    };
+    let (mesh, repairs, scan) = read_mesh_or_scan(input)?;
+    if let Some(t) = o.fit_tolerance.filter(|t| !(t.is_finite() && *t > 0.0)) {
+        return Err(Error::Usage(format!("--fit-tolerance must be a positive length, not {t}")));
+    }
     progress.phase(format!("{}: curvature on {} vertices", input.display(), mesh.n_vertices()));
     let curv = estimate_with(&mesh, Method::ImplicitQuadric, Params::default());
+    let tolerance = o.fit_tolerance.unwrap_or_else(|| default_tolerance(&mesh, &curv));
     progress.phase(format!("{}: segmenting", input.display()));
     let t0 = Instant::now();
     let mut params = SegParams { edge_delta: o.edge_delta, crease_angle: (o.crease_angle > 0.0).then(|| o.crease_angle.to_radians()), ..SegParams::default() };
@@ -381,7 +402,7 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
         super::print_json(&serde_json::json!({
             "input": input.display().to_string(), "vertices": mesh.n_vertices(), "faces": mesh.n_faces(), "seconds": seconds,
             "algorithm": { "curvature": "implicit-quadric", "segmentation": params, "fit_tolerance": tolerance, "fit_guard": o.fit_guard, "match_tolerance": match_tol },
-            "repairs": repairs, "report": seg.report, "regions": regions, "unmatched_nominals": unmatched,
+            "repairs": repairs, "scan": scan, "report": seg.report, "regions": regions, "unmatched_nominals": unmatched,
         }))?;
     } else {
         println!("{}: {} vertices, {} faces; {} regions in {:.3} s", input.display(), mesh.n_vertices(), mesh.n_faces(), seg.regions.len(), seconds);

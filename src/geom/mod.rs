@@ -12,6 +12,7 @@ pub mod point_cloud;
 pub mod recognition;
 pub mod registration;
 pub mod segmentation;
+pub mod triangulate_scan;
 pub(crate) mod small_lsq;
 pub mod vec3;
 pub mod voronoi_area;

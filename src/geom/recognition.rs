@@ -44,18 +44,63 @@ impl RegionFit {
     }
 }
 
-/// The default fit tolerance: 5 % of the median edge length (well above a
-/// CAD mesh's vertices, which lie on the surface, and above scanner noise
-/// of 0.01 mm on a 1 mm mesh; well below the gap between a cylinder and a
-/// 1° cone over a hole).
-pub fn default_tolerance(mesh: &Mesh) -> f64 {
+/// The default fit tolerance: the larger of 5 % of the median edge length
+/// (well above a CAD mesh's vertices, which lie on the surface; well below
+/// the gap between a cylinder and a 1° cone over a hole) and three times
+/// the noise [`noise_sigma`] estimates (a dense scan: 0.3 mm spacing and
+/// 0.01 mm noise would otherwise put the noise at the tolerance).
+pub fn default_tolerance(mesh: &Mesh, curv: &Curvatures) -> f64 {
     let p = mesh.positions();
     let mut e: Vec<f64> = mesh.faces().iter().step_by(1 + mesh.n_faces() / 20_000).map(|t| norm(sub(p[t[0] as usize], p[t[1] as usize]))).collect();
     if e.is_empty() {
         return 0.0;
     }
     e.sort_by(f64::total_cmp);
-    0.05 * e[e.len() / 2]
+    (0.05 * e[e.len() / 2]).max(3.0 * noise_sigma(mesh, curv))
+}
+
+/// The vertex noise along the normal, estimated from the umbrella operator:
+/// a vertex's offset from the centroid of its one-ring along its normal,
+/// less what the estimated mean curvature explains (H times the mean
+/// squared neighbour distance over 2), as a robust spread (1.4826 × the
+/// median absolute value, over ≤ 20,000 interior vertices). i.i.d. noise
+/// σ gives an offset spread of σ √(1 + 1/k) for k neighbours; the factor is
+/// left in (it errs towards a larger tolerance). 0 on a CAD mesh.
+pub fn noise_sigma(mesh: &Mesh, curv: &Curvatures) -> f64 {
+    let p = mesh.positions();
+    let mut ring = Vec::new();
+    let step = 1 + mesh.n_vertices() / 20_000;
+    let mut r: Vec<f64> = Vec::new();
+    for v in (0..mesh.n_vertices()).step_by(step) {
+        if mesh.is_boundary_vertex(v as u32) {
+            continue;
+        }
+        let n = curv.normals[v];
+        let h = 0.5 * (curv.k1[v] + curv.k2[v]);
+        if !(h.is_finite() && n.iter().all(|x| x.is_finite())) {
+            continue;
+        }
+        mesh.one_ring(v as u32, &mut ring);
+        if ring.len() < 3 {
+            continue;
+        }
+        let mut c = [0.0; 3];
+        let mut d2 = 0.0;
+        for &u in &ring {
+            c = add(c, p[u as usize]);
+            d2 += dot(sub(p[u as usize], p[v]), sub(p[u as usize], p[v]));
+        }
+        let k = ring.len() as f64;
+        let offset = dot(sub(p[v], scale(c, 1.0 / k)), n);
+        // A surface bending away from the normal puts the vertex above its
+        // ring's centroid by about H · mean(d²) / 2.
+        r.push((offset - 0.5 * h * d2 / k).abs());
+    }
+    if r.is_empty() {
+        return 0.0;
+    }
+    r.sort_by(f64::total_cmp);
+    1.4826 * r[r.len() / 2]
 }
 
 /// Fits every region of `seg`. Points: the region's vertices none of whose
