@@ -70,7 +70,15 @@ fn main() {
     let t1 = std::time::Instant::now();
     let tol = metrograph::geom::recognition::default_tolerance(&mesh, &c);
     let test = metrograph::geom::recognition::merge_test(&mesh, &c, tol);
-    let s = metrograph::geom::segmentation::segment_with(&mesh, &c, &params, if std::env::var("NO_GUARD").is_ok() { None } else { Some(&test) }).unwrap();
+    let mut s = metrograph::geom::segmentation::segment_with(&mesh, &c, &params, if std::env::var("NO_GUARD").is_ok() { None } else { Some(&test) }).unwrap();
+    drop(test);
+    let t3 = std::time::Instant::now();
+    let mut fits0 = metrograph::geom::recognition::recognise(&mesh, &c, &s, tol);
+    if std::env::var("NO_REFINE").is_err() {
+        let moved = metrograph::geom::recognition::refine_boundaries(&mesh, &c, &mut s, &mut fits0, tol, 5);
+        eprintln!("boundary refinement moved {moved} triangles");
+    }
+    eprintln!("fits and boundary refinement {:.3} s", t3.elapsed().as_secs_f64());
     let t2 = std::time::Instant::now();
     eprintln!("curvature {:.3} s, segmentation {:.3} s; {:?}", (t1 - t0).as_secs_f64(), (t2 - t1).as_secs_f64(), s.report);
     if let Ok(fid) = std::env::var("DUMP_FACE") {
@@ -109,9 +117,7 @@ fn main() {
     let correct: f64 = majority.values().map(|x| x.1).sum();
     let faces_hit: std::collections::BTreeSet<i32> = majority.values().map(|x| x.0).collect();
     println!("regions {}, faces found {}, area correct {:.2} %", s.regions.len(), faces_hit.len(), 100.0 * correct / total);
-    let t3 = std::time::Instant::now();
-    let fits = metrograph::geom::recognition::recognise(&mesh, &c, &s, metrograph::geom::recognition::default_tolerance(&mesh, &c));
-    eprintln!("recognition {:.3} s", t3.elapsed().as_secs_f64());
+    let fits = fits0;
     let faces_json = args[1].replace("_20k.ply", ".faces.json").replace("_200k.ply", ".faces.json").replace("_cadexport.ply", ".faces.json");
     let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(&faces_json).unwrap()).unwrap();
     let ftype = |id: i32| truth["faces"][id as usize]["type"].as_str().unwrap().to_string();

@@ -31,8 +31,10 @@ fn main() {
     eprintln!("tolerance {tol:.4}, noise sigma {:.4}", metrograph::geom::recognition::noise_sigma(&mesh, &c));
     let test = merge_test(&mesh, &c, tol);
     let t2 = std::time::Instant::now();
-    let s = segment_with(&mesh, &c, &Params { stop: Stop::Threshold(0.0), ..Params::default() }, Some(&test)).unwrap();
-    let fits = recognise(&mesh, &c, &s, tol);
+    let mut s = segment_with(&mesh, &c, &Params { stop: Stop::Threshold(0.0), ..Params::default() }, Some(&test)).unwrap();
+    drop(test);
+    let mut fits = recognise(&mesh, &c, &s, tol);
+    metrograph::geom::recognition::refine_boundaries(&mesh, &c, &mut s, &mut fits, tol, 5);
     eprintln!("segmentation + fits {:.3} s", t2.elapsed().as_secs_f64());
     // The builder may split non-manifold vertices and drop isolated ones:
     // find each mesh vertex's input point by its coordinates.

@@ -7,7 +7,7 @@ use metrograph::geom::curvature::{estimate, Curvatures, Method};
 use metrograph::geom::fit::Primitive;
 use metrograph::geom::io::ply::read_ply;
 use metrograph::geom::mesh::{build_mesh, BuildOptions, Mesh};
-use metrograph::geom::recognition::{default_tolerance, merge_test, recognise, RegionFit};
+use metrograph::geom::recognition::{default_tolerance, merge_test, recognise, refine_boundaries, RegionFit};
 use metrograph::geom::segmentation::{segment, segment_with, Params, SegmentError, Segmentation, Stop};
 use std::collections::BTreeMap;
 
@@ -53,9 +53,10 @@ fn run(mesh: &Mesh) -> (Curvatures, Segmentation, Vec<RegionFit>) {
     let tol = default_tolerance(mesh, &c);
     let test = merge_test(mesh, &c, tol);
     let params = Params { stop: Stop::Threshold(0.0), ..Params::default() };
-    let s = segment_with(mesh, &c, &params, Some(&test)).unwrap();
+    let mut s = segment_with(mesh, &c, &params, Some(&test)).unwrap();
     drop(test);
-    let fits = recognise(mesh, &c, &s, tol);
+    let mut fits = recognise(mesh, &c, &s, tol);
+    refine_boundaries(mesh, &c, &mut s, &mut fits, tol, 5);
     (c, s, fits)
 }
 
@@ -120,8 +121,8 @@ fn check(part: &str, noise: f64, min_area: f64, min_type: f64) -> (Mesh, Vec<i32
 fn issue5_cad_meshes_segment_into_their_faces() {
     for part in ["pump_cover", "block", "turned"] {
         let (_, _, truth, s, fits, sc) = check(part, 0.0, 0.95, 0.90);
-        // Cylinders and spheres recognised as such, on regions that are their
-        // face (≥ 99 % of the region, ≥ 90 % of the face): radius within 0.1 %.
+        // Every region recognised as a cylinder or sphere whose majority face
+        // is one: radius within 0.1 % of nominal.
         let mut checked = 0;
         for (r, rf) in fits.iter().enumerate() {
             let (face, purity, cover) = sc.majority[r];
@@ -131,15 +132,13 @@ fn issue5_cad_meshes_segment_into_their_faces() {
                 Some(Primitive::Sphere { radius, .. }) if nominal["type"] == "sphere" => *radius,
                 _ => continue,
             };
-            if purity < 0.99 || cover < 0.9 {
-                continue;
-            }
+            let _ = (purity, cover);
             let want = nominal["radius"].as_f64().unwrap();
             assert!(((radius - want) / want).abs() < 1e-3, "{part} region {r} (face {face}): radius {radius} vs {want}");
             checked += 1;
         }
         eprintln!("{part}: {checked} cylinder/sphere radii within 0.1 %; {} regions", s.regions.len());
-        assert!(checked >= 2, "{part}: only {checked} cylinders or spheres to check");
+        assert!(checked >= 4, "{part}: only {checked} cylinders or spheres to check");
     }
 }
 

@@ -165,6 +165,10 @@ pub enum GeomCommand {
         /// Merge on D_ij alone, as the thesis (no check that a union fits one primitive).
         #[arg(long)]
         no_fit_guard: bool,
+        /// Leave region boundaries as the segmentation drew them (no moving of
+        /// triangles to the neighbour whose fitted primitive they lie on).
+        #[arg(long)]
+        no_refine: bool,
         /// Crease angle in degrees (0: curvedness edges only, as the thesis).
         #[arg(long, value_name = "DEG", default_value_t = 20.0)]
         crease_angle: f64,

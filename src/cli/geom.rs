@@ -272,6 +272,7 @@ pub struct SegmentOptions {
     pub threshold: Option<f64>,
     pub fit_tolerance: Option<f64>,
     pub fit_guard: bool,
+    pub refine: bool,
     pub crease_angle: f64,
     pub edge_delta: Option<f64>,
 }
@@ -329,7 +330,8 @@ fn primitive_parameters(p: &crate::geom::fit::Primitive) -> serde_json::Value {
 }
 
 pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &SegmentOptions, json: bool) -> Result<u8, Error> {
-    use crate::geom::recognition::{default_tolerance, match_nominals, merge_test, recognise, MatchTolerance};
+    use crate::geom::recognition::{default_tolerance, match_nominals, merge_test, recognise, refine_boundaries, MatchTolerance};
+    const BOUNDARY_ROUNDS: usize = 5;
     use crate::geom::segmentation::{segment_with, Params as SegParams, Stop};
     if let Some(t) = o.threshold {
         if !(t.is_finite() && t >= 0.0) {
@@ -360,9 +362,11 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
         (None, None) => Stop::Threshold(if o.fit_guard { 0.0 } else { 0.5 }),
     };
     let guard = merge_test(&mesh, &curv, tolerance);
-    let seg = segment_with(&mesh, &curv, &params, if o.fit_guard { Some(&guard) } else { None }).map_err(|e| Error::Input(format!("{}: {e}", input.display())))?;
+    let mut seg = segment_with(&mesh, &curv, &params, if o.fit_guard { Some(&guard) } else { None }).map_err(|e| Error::Input(format!("{}: {e}", input.display())))?;
+    drop(guard);
     progress.phase(format!("{}: fitting {} regions", input.display(), seg.regions.len()));
-    let fits = recognise(&mesh, &curv, &seg, tolerance);
+    let mut fits = recognise(&mesh, &curv, &seg, tolerance);
+    let boundary_moves = if o.refine { refine_boundaries(&mesh, &curv, &mut seg, &mut fits, tolerance, BOUNDARY_ROUNDS) } else { 0 };
     let match_tol = MatchTolerance::for_mesh(&mesh);
     let matches = nominals.as_ref().map(|n| match_nominals(&fits, n, &match_tol));
     let seconds = t0.elapsed().as_secs_f64();
@@ -401,7 +405,7 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
     if json {
         super::print_json(&serde_json::json!({
             "input": input.display().to_string(), "vertices": mesh.n_vertices(), "faces": mesh.n_faces(), "seconds": seconds,
-            "algorithm": { "curvature": "implicit-quadric", "segmentation": params, "fit_tolerance": tolerance, "fit_guard": o.fit_guard, "match_tolerance": match_tol },
+            "algorithm": { "curvature": "implicit-quadric", "segmentation": params, "fit_tolerance": tolerance, "fit_guard": o.fit_guard, "boundary_refinement_rounds": if o.refine { BOUNDARY_ROUNDS } else { 0 }, "boundary_moves": boundary_moves, "match_tolerance": match_tol },
             "repairs": repairs, "scan": scan, "report": seg.report, "regions": regions, "unmatched_nominals": unmatched,
         }))?;
     } else {

@@ -182,8 +182,8 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
         Command::Geom(args::GeomCommand::RegisterViews { views, method, rounds, out }) => {
             geom::register_views(&views, &method, rounds, out.as_deref(), json)
         }
-        Command::Geom(args::GeomCommand::Segment { input, out, regions, threshold, nominal, fit_tolerance, no_fit_guard, crease_angle, edge_delta }) => {
-            let options = geom::SegmentOptions { regions, threshold, fit_tolerance, fit_guard: !no_fit_guard, crease_angle, edge_delta };
+        Command::Geom(args::GeomCommand::Segment { input, out, regions, threshold, nominal, fit_tolerance, no_fit_guard, no_refine, crease_angle, edge_delta }) => {
+            let options = geom::SegmentOptions { regions, threshold, fit_tolerance, fit_guard: !no_fit_guard, refine: !no_refine, crease_angle, edge_delta };
             geom::segment(&input, out.as_deref(), nominal.as_deref(), &options, json)
         }
         Command::Geom(args::GeomCommand::Curvature { input, method, out, rings, plane_curvedness }) => {

@@ -173,6 +173,91 @@ pub fn recognise(mesh: &Mesh, curv: &Curvatures, seg: &Segmentation, tolerance: 
         .collect()
 }
 
+/// Moves triangles across region boundaries to the neighbouring region
+/// whose fitted primitive they lie on: a triangle goes to an edge-adjacent
+/// region when all three of its vertices are within the tolerance of that
+/// region's primitive and less than half as far from it as from its own
+/// region's. Then every region is refitted, for up to `rounds` rounds. This
+/// undoes what curvature blending does at tangent (G1) boundaries, where the
+/// first rings of a wall take the type of the fillet or corner they run
+/// into and its region then fits a compromise (measured on the block's R4
+/// pocket corners: 4 % off in radius before). Regions left without
+/// triangles are dropped and the rest renumbered by decreasing area, as the
+/// segmentation numbers them. Returns the triangles moved.
+pub fn refine_boundaries(mesh: &Mesh, curv: &Curvatures, seg: &mut Segmentation, fits: &mut Vec<RegionFit>, tolerance: f64, rounds: usize) -> usize {
+    let p = mesh.positions();
+    let mut moved = 0;
+    for _ in 0..rounds {
+        let labels = &seg.face_region;
+        let current: &[RegionFit] = fits;
+        let err = |reg: u32, t: &[u32; 3]| current[reg as usize].fit.as_ref().map(|x| t.iter().map(|&v| x.primitive.distance(p[v as usize]).abs()).fold(0.0, f64::max));
+        let proposals: Vec<(usize, u32)> = (0..mesh.n_faces())
+            .into_par_iter()
+            .filter_map(|f| {
+                let r = labels[f];
+                let t = &mesh.faces()[f];
+                let mut best: Option<(f64, u32)> = None;
+                for k in 0..3 {
+                    let o = mesh.opposite(3 * f as u32 + k);
+                    if o == crate::geom::mesh::NONE {
+                        continue;
+                    }
+                    let g = labels[(o / 3) as usize];
+                    if g == r {
+                        continue;
+                    }
+                    if let Some(e) = err(g, t) {
+                        if best.is_none_or(|b| e < b.0) {
+                            best = Some((e, g));
+                        }
+                    }
+                }
+                let (e, g) = best?;
+                let own = err(r, t).unwrap_or(f64::INFINITY);
+                (e <= tolerance && e < 0.5 * own).then_some((f, g))
+            })
+            .collect();
+        if proposals.is_empty() {
+            break;
+        }
+        moved += proposals.len();
+        for (f, g) in proposals {
+            seg.face_region[f] = g;
+        }
+        renumber_regions(mesh, seg);
+        *fits = recognise(mesh, curv, seg, tolerance);
+    }
+    moved
+}
+
+/// Recounts regions' areas and triangles from `face_region`, drops empty
+/// ones and renumbers by decreasing area (ties by the old id).
+fn renumber_regions(mesh: &Mesh, seg: &mut Segmentation) {
+    let p = mesh.positions();
+    let n = seg.regions.len();
+    let mut area = vec![0.0; n];
+    let mut faces = vec![0usize; n];
+    for (f, t) in mesh.faces().iter().enumerate() {
+        let r = seg.face_region[f] as usize;
+        area[r] += 0.5 * norm(cross(sub(p[t[1] as usize], p[t[0] as usize]), sub(p[t[2] as usize], p[t[0] as usize])));
+        faces[r] += 1;
+    }
+    let mut order: Vec<usize> = (0..n).filter(|&r| faces[r] > 0).collect();
+    order.sort_by(|&a, &b| area[b].total_cmp(&area[a]).then(a.cmp(&b)));
+    let mut new_id = vec![u32::MAX; n];
+    for (k, &r) in order.iter().enumerate() {
+        new_id[r] = k as u32;
+    }
+    for l in seg.face_region.iter_mut() {
+        *l = new_id[*l as usize];
+    }
+    seg.regions = order
+        .iter()
+        .enumerate()
+        .map(|(k, &r)| crate::geom::segmentation::Region { id: k as u32, surface_type: seg.regions[r].surface_type, area: area[r], faces: faces[r] })
+        .collect();
+}
+
 /// Fits `kind`, then refits up to three times on the points within 2.5 rms
 /// of the previous fit while at least 60 % of the points are: the
 /// few points a segmentation boundary takes from a tangent neighbour (a
