@@ -288,7 +288,7 @@ pub fn fit_trimmed(kind: Kind, s: &Sample<'_>, tolerance: f64) -> Result<Fit, Fi
 }
 
 /// Vertices a merge test fits at most (evenly taken).
-pub const MERGE_TEST_POINTS: usize = 300;
+pub const MERGE_TEST_POINTS: usize = 200;
 
 /// A merge test for [`crate::geom::segmentation::segment_with`]: two
 /// regions may merge only if their union (up to [`MERGE_TEST_POINTS`] of
@@ -305,11 +305,19 @@ pub const MERGE_TEST_POINTS: usize = 300;
 pub fn merge_test<'a>(mesh: &'a Mesh, curv: &'a Curvatures, tolerance: f64) -> impl Fn(&[u32], RegionType, &[u32], RegionType) -> bool + Sync + 'a {
     let cache: std::sync::Mutex<rustc_hash::FxHashMap<(u32, usize, Kind), bool>> = Default::default();
     let fits = move |faces: &[&[u32]], kind: Kind| -> bool {
-        let mut vs: Vec<u32> = faces.iter().flat_map(|fs| fs.iter()).flat_map(|&f| mesh.faces()[f as usize]).collect();
+        // Every step-th triangle's corners, cycling, so the cost is set by
+        // MERGE_TEST_POINTS and not by the regions' size (a plate of 400k
+        // triangles is tested against each fragment it meets).
+        let total: usize = faces.iter().map(|fs| fs.len()).sum();
+        let step = total.div_ceil(MERGE_TEST_POINTS).max(1);
+        let mut vs: Vec<u32> = faces.iter().flat_map(|fs| fs.iter()).step_by(step).enumerate().map(|(k, &f)| mesh.faces()[f as usize][k % 3]).collect();
+        if total < MERGE_TEST_POINTS {
+            // Small regions: all their vertices.
+            vs = faces.iter().flat_map(|fs| fs.iter()).flat_map(|&f| mesh.faces()[f as usize]).collect();
+        }
         vs.sort_unstable();
         vs.dedup();
-        let step = vs.len().div_ceil(MERGE_TEST_POINTS).max(1);
-        let vs: Vec<u32> = vs.into_iter().step_by(step).filter(|&v| curv.normals[v as usize].iter().all(|x| x.is_finite())).collect();
+        vs.retain(|&v| curv.normals[v as usize].iter().all(|x| x.is_finite()));
         let points: Vec<V3> = vs.iter().map(|&v| mesh.positions()[v as usize]).collect();
         let normals: Vec<V3> = vs.iter().map(|&v| curv.normals[v as usize]).collect();
         let k1: Vec<f64> = vs.iter().map(|&v| curv.k1[v as usize]).collect();
