@@ -112,6 +112,12 @@ fn geom_segment_matches_the_block_to_its_nominal_faces() {
     let v: serde_json::Value = serde_json::from_str(&json).unwrap();
     let regions = v["regions"].as_array().unwrap();
     assert_eq!(v["vertices"], 20379);
+    // The run's provenance: software, version, inputs and output by content hash.
+    assert_eq!(v["run"]["command"], "geom segment");
+    assert_eq!(v["run"]["inputs"].as_array().unwrap().len(), 2, "mesh and nominal features");
+    let hash = |p: &std::path::Path| metrograph::store::sha256_hex(&std::fs::read(p).unwrap());
+    assert_eq!(v["run"]["inputs"][0]["sha256"], hash(&common::repo().join("tests/data/cad/block_20k.ply")));
+    assert_eq!(v["run"]["outputs"][0]["sha256"], hash(&out));
     assert!(v["seconds"].as_f64().unwrap() > 0.0);
     // Every B-rep face of the block is realised by a region, and every region realises one.
     assert_eq!(v["unmatched_nominals"], serde_json::json!([]), "{json}");

@@ -55,6 +55,24 @@ fn read_mesh_or_scan(path: &Path) -> Result<(Mesh, RepairReport, Option<serde_js
     Ok((m, r, Some(note)))
 }
 
+/// What a `geom` run read and wrote, by content hash, and which software
+/// did it: the run's provenance record in its JSON output (`run`).
+fn run_record(command: &str, inputs: &[&Path], outputs: &[&Path]) -> serde_json::Value {
+    let files = |paths: &[&Path]| -> Vec<serde_json::Value> {
+        paths
+            .iter()
+            .map(|p| {
+                let sha = std::fs::read(p).ok().map(|b| crate::store::sha256_hex(&b));
+                serde_json::json!({ "file": p.display().to_string(), "sha256": sha })
+            })
+            .collect()
+    };
+    serde_json::json!({
+        "software": "metrograph", "version": env!("CARGO_PKG_VERSION"), "command": command,
+        "inputs": files(inputs), "outputs": files(outputs),
+    })
+}
+
 fn stats(values: impl Iterator<Item = f64>) -> serde_json::Value {
     let mut v: Vec<f64> = values.filter(|x| x.is_finite()).collect();
     if v.is_empty() {
@@ -111,7 +129,9 @@ pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, ring
     progress.finish();
     let k1 = stats((0..n).filter(|&v| interior(v)).map(|v| c.k1[v]));
     let k2 = stats((0..n).filter(|&v| interior(v)).map(|v| c.k2[v]));
+    let outputs: Vec<&Path> = out.into_iter().collect();
     let summary = serde_json::json!({
+        "run": run_record("geom curvature", &[input], &outputs),
         "input": input.display().to_string(), "vertices": n, "faces": mesh.n_faces(), "method": method.name(),
         "params": if method.uses_rings() { serde_json::json!({ "rings": params.rings }) } else { serde_json::json!({}) }, "seconds": seconds, "plane_curvedness": plane, "repairs": repairs, "k1": k1, "k2": k2,
     });
@@ -186,7 +206,9 @@ pub fn register(scene: &Path, model: &Path, method: &RegisterMethod, out: Option
         write_ply(&mut w, &moved, &[], &[]).map_err(|e| Error::Output(format!("{}: {e}", path.display())))?;
     }
     progress.finish();
+    let outputs: Vec<&Path> = out.into_iter().collect();
     let summary = serde_json::json!({
+        "run": run_record("geom register", &[scene, model], &outputs),
         "scene": scene.display().to_string(), "model": model.display().to_string(),
         "matrix": r.transform.matrix(), "iterations": r.iterations, "rmse": r.rmse, "overlap": r.overlap,
         "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "options": options,
@@ -245,7 +267,10 @@ pub fn register_views(views: &[std::path::PathBuf], method: &RegisterMethod, rou
             })
         })
         .collect();
+    let outputs: Vec<&Path> = out.into_iter().collect();
+    let inputs: Vec<&Path> = views.iter().map(|p| p.as_path()).collect();
     let summary = serde_json::json!({
+        "run": run_record("geom register-views", &inputs, &outputs),
         "views": per, "rounds": r.rounds, "last_change_deg": r.last_change.0, "last_change_length": r.last_change.1,
         "seconds": seconds, "options": options,
     });
@@ -403,7 +428,11 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
         nominals.as_ref().unwrap().iter().enumerate().filter(|(i, _)| !hit.contains(i)).map(|(_, n)| n.id.clone()).collect()
     });
     if json {
+        let mut inputs = vec![input];
+        inputs.extend(nominal);
+        let outputs: Vec<&Path> = out.into_iter().collect();
         super::print_json(&serde_json::json!({
+            "run": run_record("geom segment", &inputs, &outputs),
             "input": input.display().to_string(), "vertices": mesh.n_vertices(), "faces": mesh.n_faces(), "seconds": seconds,
             "algorithm": { "curvature": "implicit-quadric", "segmentation": params, "fit_tolerance": tolerance, "fit_guard": o.fit_guard, "boundary_refinement_rounds": if o.refine { BOUNDARY_ROUNDS } else { 0 }, "boundary_moves": boundary_moves, "match_tolerance": match_tol },
             "repairs": repairs, "scan": scan, "report": seg.report, "regions": regions, "unmatched_nominals": unmatched,
