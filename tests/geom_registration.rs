@@ -243,15 +243,25 @@ fn geom_register_command_prints_the_documented_json() {
 /// and shifts, registered onto view 2 with the defaults. Principal poses
 /// turn with the data, so the coarse step does not depend on the start.
 /// `METROGRAPH_TRIALS=100 cargo test --release --test geom_registration
-/// random_starts -- --nocapture` gives the benchmark figure; CI runs 6.
+/// random_initial -- --nocapture` gives the benchmark figure; CI runs 6.
+/// `METROGRAPH_FINE=icp|cfr` measures another fine step on the same
+/// starts: it must reach the true basin (0.5°, 1 mm) in 95 % of them;
+/// the default must also be within metrology tolerance (0.02°, 0.1 mm).
 #[test]
 fn issue_4_random_initial_rotations_converge() {
     let n: usize = std::env::var("METROGRAPH_TRIALS").ok().and_then(|v| v.parse().ok()).unwrap_or(6);
+    let fine = match std::env::var("METROGRAPH_FINE").as_deref() {
+        Ok("icp") => Fine::PointToPoint,
+        Ok("cfr") => Fine::Cfr { lambda: 0.8 },
+        _ => Fine::PointToPlane,
+    };
+    let strict = fine == Fine::PointToPlane;
+    let options = Options { fine, ..Options::default() };
     let (s, m) = (cloud("scan_view1.ply"), cloud("scan_view2.ply"));
     let truth = to_part("scan_view2.ply").inverse().after(&to_part("scan_view1.ply"));
     let mut rng = metrograph::geom::mesh::generate::SplitMix(2024);
     let mut u = || 0.5 * (rng.symmetric() + 1.0);
-    let mut ok = 0;
+    let (mut ok, mut basin) = (0, 0);
     for trial in 0..n {
         let (u1, u2, u3) = (u(), u(), u());
         let (a, b) = ((1.0 - u1).sqrt(), u1.sqrt());
@@ -262,14 +272,16 @@ fn issue_4_random_initial_rotations_converge() {
         let mut spin = if angle > 1e-9 { Rigid::rotation(axis, angle) } else { Rigid::IDENTITY };
         spin.t = [200.0 * (u() - 0.5), 200.0 * (u() - 0.5), 200.0 * (u() - 0.5)];
         let moved = PointCloud::new(s.positions().iter().map(|p| spin.apply(*p)).collect()).unwrap();
-        let r = register(&moved, &m, &Options::default()).unwrap();
+        let r = register(&moved, &m, &options).unwrap();
         let (de, mm) = errors(&r.transform.after(&spin), &truth, &s);
         let good = de <= 0.02 && mm <= 0.1;
         ok += good as usize;
+        basin += (de <= 0.5 && mm <= 1.0) as usize;
         eprintln!("trial {trial}: start {:.1}°, result {de:.4}° {mm:.4} mm {}", spin.angle_deg(), if good { "ok" } else { "FAILED" });
     }
-    eprintln!("{ok} of {n} trials converged");
-    assert!(ok as f64 >= 0.95 * n as f64, "{ok} of {n}");
+    eprintln!("{fine:?}: {ok} of {n} trials within 0.02° / 0.1 mm, {basin} of {n} within 0.5° / 1 mm");
+    let counted = if strict { ok } else { basin };
+    assert!(counted as f64 >= 0.95 * n as f64, "{fine:?}: {counted} of {n}");
 }
 
 /// The three pump-cover views into view 1's frame from their own random
