@@ -132,3 +132,31 @@ fn geom_segment_matches_the_block_to_its_nominal_faces() {
     std::fs::write(&bad, r#"[{"id": "x", "type": "nurbs"}]"#).unwrap();
     check(&store, &["geom", "segment", "tests/data/cad/block_20k.ply", "--nominal", bad.to_str().unwrap()], 3, &[], &["unknown type `nurbs`"]);
 }
+
+#[test]
+fn geom_segment_meshes_a_point_cloud_as_one_scanner_view() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("store");
+    // A 40 × 20 mm height field at 0.5 mm, tilted, as XYZ text: a plane
+    // with a cylindrical groove of radius 5 mm along y.
+    let mut text = String::new();
+    for j in 0..=40 {
+        for i in 0..=80 {
+            let (x, y) = (-20.0 + 0.5 * i as f64, 0.5 * j as f64);
+            let z = if x.abs() < 4.0 { 3.0 - (25.0 - x * x).sqrt() } else { 0.0 };
+            // Turned by atan(0.3) about y (and scaled by √1.09): the view is not z.
+            text.push_str(&format!("{} {} {}\n", x + 0.3 * z, y, z - 0.3 * x));
+        }
+    }
+    let xyz = dir.path().join("scan.xyz");
+    std::fs::write(&xyz, text).unwrap();
+    let json = check(&store, &["--json", "geom", "segment", xyz.to_str().unwrap()], 0, &["\"triangulated_scan\""], &[]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    assert_eq!(v["vertices"], 81 * 41);
+    assert_eq!(v["scan"]["triangulated_scan"]["overlaps"], 0, "{json}");
+    assert!(v["faces"].as_u64().unwrap() > 2 * 70 * 35, "most of the grid is meshed: {json}");
+    assert!(!v["regions"].as_array().unwrap().is_empty());
+    // Two points are no scan.
+    std::fs::write(&xyz, "0 0 0\n1 0 0\n").unwrap();
+    check(&store, &["geom", "segment", xyz.to_str().unwrap()], 3, &[], &["cannot triangulate the scan: 2 points"]);
+}
