@@ -159,7 +159,8 @@ pub enum GeomCommand {
         /// with `id`, `type` and the parameters named as in the output).
         #[arg(long, value_name = "FEATURES.json")]
         nominal: Option<PathBuf>,
-        /// Fit tolerance (rms, input units; default 5 % of the median edge length).
+        /// Fit tolerance (rms, input units; default the larger of 5 % of the median edge
+        /// length and 3 × the estimated vertex noise).
         #[arg(long, value_name = "T")]
         fit_tolerance: Option<f64>,
         /// Merge on D_ij alone, as the thesis (no check that a union fits one primitive).
