@@ -7,7 +7,7 @@
 use nalgebra::{DMatrix, DVector};
 
 /// Residual r_i(x): the signed orthogonal distance of point i. The
-/// Jacobian is taken by central differences (the models are a few lines of
+/// Jacobian is taken by forward differences (the models are a few lines of
 /// closed-form distance; 2 × #params evaluations per row cost less than a
 /// hand-derived Jacobian costs to keep right).
 pub trait Model {
@@ -22,15 +22,16 @@ pub trait Model {
         }
     }
     fn jacobian_row(&self, x: &[f64], i: usize, row: &mut [f64]) {
+        // Forward differences: #params + 1 evaluations a row instead of
+        // 2 × #params. The Jacobian only steers the steps; the residuals
+        // that decide convergence are exact, so the optimum is the same.
         let mut y = x.to_vec();
+        let r0 = self.residual(x, i);
         for j in 0..x.len() {
-            let h = 1e-6 * x[j].abs().max(1.0);
+            let h = 1e-7 * x[j].abs().max(1.0);
             y[j] = x[j] + h;
-            let a = self.residual(&y, i);
-            y[j] = x[j] - h;
-            let b = self.residual(&y, i);
+            row[j] = (self.residual(&y, i) - r0) / h;
             y[j] = x[j];
-            row[j] = (a - b) / (2.0 * h);
         }
     }
 }
