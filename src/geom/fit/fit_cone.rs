@@ -4,31 +4,14 @@
 //! generator through the apex is perpendicular to it, so the apex solves
 //! Σ (n·(a − q))² → min. Then Levenberg–Marquardt on ρ cos θ − h sin θ.
 
-use super::levenberg_marquardt::{levenberg_marquardt, Model};
-use super::{centroid, scatter_axes, FitError, Primitive, Sample};
+use super::levenberg_marquardt::levenberg_marquardt;
+use super::{axis_at, centroid, normalise_axis, scatter_axes, FitError, Primitive, PrimitiveModel, Sample};
 use crate::geom::small_lsq::NormalEquations;
 use crate::geom::vec3::*;
 
-struct ConeModel<'a>(&'a [V3]);
-
-impl Model for ConeModel<'_> {
-    fn n_params(&self) -> usize {
-        7
-    }
-    fn n_residuals(&self) -> usize {
-        self.0.len()
-    }
-    fn residual(&self, x: &[f64], i: usize) -> f64 {
-        let d = normalize([x[3], x[4], x[5]]);
-        let v = sub(self.0[i], [x[0], x[1], x[2]]);
-        let h = dot(v, d);
-        let rho = norm(sub(v, scale(d, h)));
-        rho * x[6].cos() - h * x[6].sin()
-    }
-    fn normalise(&self, x: &mut [f64]) {
-        let d = normalize([x[3], x[4], x[5]]);
-        x[3..6].copy_from_slice(&d);
-    }
+/// Parameters: apex (3), axis (3), half angle in radians.
+fn cone_at(x: &[f64]) -> Primitive {
+    Primitive::Cone { apex: [x[0], x[1], x[2]], axis_direction: axis_at(x), half_angle_deg: x[6].to_degrees() }
 }
 
 pub fn fit_cone(s: &Sample<'_>) -> Result<Primitive, FitError> {
@@ -48,7 +31,8 @@ pub fn fit_cone(s: &Sample<'_>) -> Result<Primitive, FitError> {
     }
     let mean_nd = s.normals.iter().map(|n| dot(*n, d)).sum::<f64>() / s.normals.len() as f64;
     let theta = mean_nd.abs().min(1.0).asin();
-    let (x, _) = levenberg_marquardt(&ConeModel(&pts), vec![apex[0], apex[1], apex[2], d[0], d[1], d[2], theta.max(1e-3)], 50);
+    let model = PrimitiveModel { points: &pts, n_params: 7, at: cone_at, normalise: normalise_axis };
+    let (x, _) = levenberg_marquardt(&model, vec![apex[0], apex[1], apex[2], d[0], d[1], d[2], theta.max(1e-3)], 50);
     let mut d = [x[3], x[4], x[5]];
     let mut t = x[6];
     // (d, θ) and (−d, −θ) are one cone; report θ in (0°, 90°).

@@ -1,24 +1,10 @@
 //! Sphere: the algebraic fit |q|² = 2 c·q + k for a start, then
 //! Levenberg–Marquardt on |q − c| − r.
 
-use super::levenberg_marquardt::{levenberg_marquardt, Model};
-use super::{centroid, FitError, Primitive, Sample};
+use super::levenberg_marquardt::levenberg_marquardt;
+use super::{centroid, FitError, Primitive, PrimitiveModel, Sample};
 use crate::geom::small_lsq::NormalEquations;
 use crate::geom::vec3::*;
-
-struct SphereModel<'a>(&'a [V3]);
-
-impl Model for SphereModel<'_> {
-    fn n_params(&self) -> usize {
-        4
-    }
-    fn n_residuals(&self) -> usize {
-        self.0.len()
-    }
-    fn residual(&self, x: &[f64], i: usize) -> f64 {
-        norm(sub(self.0[i], [x[0], x[1], x[2]])) - x[3]
-    }
-}
 
 pub fn fit_sphere(s: &Sample<'_>) -> Result<Primitive, FitError> {
     let o = centroid(s.points);
@@ -33,6 +19,7 @@ pub fn fit_sphere(s: &Sample<'_>) -> Result<Primitive, FitError> {
     if !(r2 > 0.0) {
         return Err(FitError::Degenerate { kind: "sphere", why: "no real radius" });
     }
-    let (x, _) = levenberg_marquardt(&SphereModel(&pts), vec![c[0], c[1], c[2], r2.sqrt()], 50);
+    let model = PrimitiveModel { points: &pts, n_params: 4, at: |x| Primitive::Sphere { center: [x[0], x[1], x[2]], radius: x[3] }, normalise: |_| {} };
+    let (x, _) = levenberg_marquardt(&model, vec![c[0], c[1], c[2], r2.sqrt()], 50);
     Ok(Primitive::Sphere { center: add([x[0], x[1], x[2]], o), radius: x[3].abs() })
 }

@@ -5,30 +5,13 @@
 //! Levenberg–Marquardt on √((ρ − R)² + h²) − r. The better of the two
 //! starts is kept.
 
-use super::levenberg_marquardt::{levenberg_marquardt, Model};
-use super::{canonical_axis, centroid, circle_2d, scatter_axes, FitError, Primitive, Sample};
+use super::levenberg_marquardt::levenberg_marquardt;
+use super::{axis_at, canonical_axis, centroid, circle_2d, normalise_axis, scatter_axes, FitError, Primitive, PrimitiveModel, Sample};
 use crate::geom::vec3::*;
 
-struct TorusModel<'a>(&'a [V3]);
-
-impl Model for TorusModel<'_> {
-    fn n_params(&self) -> usize {
-        8
-    }
-    fn n_residuals(&self) -> usize {
-        self.0.len()
-    }
-    fn residual(&self, x: &[f64], i: usize) -> f64 {
-        let d = normalize([x[3], x[4], x[5]]);
-        let v = sub(self.0[i], [x[0], x[1], x[2]]);
-        let h = dot(v, d);
-        let rho = norm(sub(v, scale(d, h)));
-        ((rho - x[6]).powi(2) + h * h).sqrt() - x[7]
-    }
-    fn normalise(&self, x: &mut [f64]) {
-        let d = normalize([x[3], x[4], x[5]]);
-        x[3..6].copy_from_slice(&d);
-    }
+/// Parameters: centre (3), axis (3), major radius, minor radius.
+fn torus_at(x: &[f64]) -> Primitive {
+    Primitive::Torus { center: [x[0], x[1], x[2]], axis_direction: axis_at(x), major_radius: x[6], minor_radius: x[7] }
 }
 
 pub fn fit_torus(s: &Sample<'_>) -> Result<Primitive, FitError> {
@@ -50,7 +33,8 @@ pub fn fit_torus(s: &Sample<'_>) -> Result<Primitive, FitError> {
         let flat: Vec<[f64; 2]> = spine.iter().map(|p| [dot(sub(*p, m), u.0), dot(sub(*p, m), u.1)]).collect();
         let Some((c2, big_r)) = circle_2d(&flat) else { continue };
         let c = add(m, add(scale(u.0, c2[0]), scale(u.1, c2[1])));
-        let (x, rms) = levenberg_marquardt(&TorusModel(&pts), vec![c[0], c[1], c[2], d[0], d[1], d[2], big_r, r0], 50);
+        let model = PrimitiveModel { points: &pts, n_params: 8, at: torus_at, normalise: normalise_axis };
+        let (x, rms) = levenberg_marquardt(&model, vec![c[0], c[1], c[2], d[0], d[1], d[2], big_r, r0], 50);
         if rms.is_finite() && best.as_ref().is_none_or(|b| rms < b.0) {
             best = Some((rms, x));
         }

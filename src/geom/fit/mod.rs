@@ -160,6 +160,45 @@ pub fn fit(kind: Kind, s: &Sample<'_>) -> Result<Fit, FitError> {
     Ok(quality(primitive, s.points))
 }
 
+/// The Levenberg–Marquardt model of a fit: the residual of point i is
+/// [`Primitive::distance`] of the primitive `at(x)`, so every fit minimises
+/// exactly the distance its rms and form deviation report.
+pub(crate) struct PrimitiveModel<'a> {
+    pub points: &'a [V3],
+    pub n_params: usize,
+    /// The primitive a parameter vector stands for (unit axes normalised here,
+    /// as the Jacobian's differences move them off unit length).
+    pub at: fn(&[f64]) -> Primitive,
+    /// Back onto the parameters' manifold after a step.
+    pub normalise: fn(&mut [f64]),
+}
+
+impl levenberg_marquardt::Model for PrimitiveModel<'_> {
+    fn n_params(&self) -> usize {
+        self.n_params
+    }
+    fn n_residuals(&self) -> usize {
+        self.points.len()
+    }
+    fn residual(&self, x: &[f64], i: usize) -> f64 {
+        (self.at)(x).distance(self.points[i])
+    }
+    fn normalise(&self, x: &mut [f64]) {
+        (self.normalise)(x)
+    }
+}
+
+/// The unit axis stored at x[3..6].
+pub(crate) fn axis_at(x: &[f64]) -> V3 {
+    normalize([x[3], x[4], x[5]])
+}
+
+/// Puts the axis at x[3..6] back to unit length.
+pub(crate) fn normalise_axis(x: &mut [f64]) {
+    let d = axis_at(x);
+    x[3..6].copy_from_slice(&d);
+}
+
 /// rms and peak-to-valley of `primitive` on `points`.
 pub fn quality(primitive: Primitive, points: &[V3]) -> Fit {
     let (mut lo, mut hi, mut ss) = (f64::INFINITY, f64::NEG_INFINITY, 0.0);
