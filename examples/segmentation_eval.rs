@@ -14,6 +14,10 @@ use metrograph::geom::io::ply::read_ply;
 use metrograph::geom::mesh::{build_mesh, BuildOptions};
 use metrograph::geom::segmentation::{Params, Stop};
 
+#[path = "common/segmentation_score.rs"]
+mod segmentation_score;
+use segmentation_score::Score;
+
 fn face_ids(bytes: &[u8], n_vertices: usize, n_faces: usize) -> Vec<i32> {
     let h = bytes.windows(11).position(|w| w == b"end_header\n").unwrap() + 11;
     let mut pos = h + n_vertices * 28;
@@ -93,30 +97,9 @@ fn main() {
         }
         eprintln!("face {fid}: (initial, refined) type counts {hist:?}");
     }
-    // Majority face of each region, by area.
-    let pos = mesh.positions();
-    let area = |t: &[u32; 3]| {
-        let (a, b, cc) = (pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]);
-        let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-        let v = [cc[0] - a[0], cc[1] - a[1], cc[2] - a[2]];
-        0.5 * ((u[1] * v[2] - u[2] * v[1]).powi(2) + (u[2] * v[0] - u[0] * v[2]).powi(2) + (u[0] * v[1] - u[1] * v[0]).powi(2)).sqrt()
-    };
-    let mut by: std::collections::BTreeMap<(u32, i32), f64> = Default::default();
-    let mut total = 0.0;
-    for (t, tri) in mesh.faces().iter().enumerate() {
-        *by.entry((s.face_region[t], ids[t])).or_default() += area(tri);
-        total += area(tri);
-    }
-    let mut majority: std::collections::BTreeMap<u32, (i32, f64)> = Default::default();
-    for (&(r, id), &a) in &by {
-        let e = majority.entry(r).or_insert((id, a));
-        if a > e.1 {
-            *e = (id, a);
-        }
-    }
-    let correct: f64 = majority.values().map(|x| x.1).sum();
-    let faces_hit: std::collections::BTreeSet<i32> = majority.values().map(|x| x.0).collect();
-    println!("regions {}, faces found {}, area correct {:.2} %", s.regions.len(), faces_hit.len(), 100.0 * correct / total);
+    let score = Score::of(&mesh, &s.face_region, |t| ids[t]);
+    let (majority, total) = (&score.majority, score.total);
+    println!("regions {}, faces found {}, area correct {:.2} %", s.regions.len(), score.faces_found(), 100.0 * score.area_correct());
     let fits = fits0;
     let faces_json = args[1].replace("_20k.ply", ".faces.json").replace("_200k.ply", ".faces.json").replace("_cadexport.ply", ".faces.json");
     let truth: serde_json::Value = serde_json::from_slice(&std::fs::read(&faces_json).unwrap()).unwrap();
@@ -144,9 +127,4 @@ fn main() {
         }
     }
     println!("primitive type right for {:.2} % of the area", 100.0 * type_ok / total);
-    for r in s.regions.iter().take(0) {
-        let m = majority[&r.id];
-        let parts: Vec<String> = by.iter().filter(|(k, a)| k.0 == r.id && **a > 0.02 * r.area).map(|(k, a)| format!("{}:{:.0}%", k.1, 100.0 * a / r.area)).collect();
-        println!("  region {:3} type {:?} area {:9.2} faces {:6} majority face {:3} ({:.1} %) [{}]", r.id, r.surface_type, r.area, r.faces, m.0, 100.0 * m.1 / r.area, parts.join(" "));
-    }
 }

@@ -12,6 +12,10 @@ use metrograph::geom::recognition::{default_tolerance, merge_test, recognise};
 use metrograph::geom::segmentation::{segment_with, Params, Stop};
 use metrograph::geom::triangulate_scan::triangulate_scan;
 
+#[path = "common/segmentation_score.rs"]
+mod segmentation_score;
+use segmentation_score::Score;
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let bytes = std::fs::read(&args[1]).unwrap();
@@ -45,26 +49,8 @@ fn main() {
         let v = t.map(|i| vid[i as usize]);
         if v[1] == v[2] { v[1] } else { v[0] }
     };
-    let area = |t: &[u32; 3]| {
-        let (a, b, cc) = (pos[t[0] as usize], pos[t[1] as usize], pos[t[2] as usize]);
-        let u = [b[0] - a[0], b[1] - a[1], b[2] - a[2]];
-        let v = [cc[0] - a[0], cc[1] - a[1], cc[2] - a[2]];
-        0.5 * ((u[1] * v[2] - u[2] * v[1]).powi(2) + (u[2] * v[0] - u[0] * v[2]).powi(2) + (u[0] * v[1] - u[1] * v[0]).powi(2)).sqrt()
-    };
-    let mut by: std::collections::BTreeMap<(u32, i32), f64> = Default::default();
-    let mut total = 0.0;
-    for (t, tri) in mesh.faces().iter().enumerate() {
-        *by.entry((s.face_region[t], tri_truth(tri))).or_default() += area(tri);
-        total += area(tri);
-    }
-    let mut majority: std::collections::BTreeMap<u32, (i32, f64)> = Default::default();
-    for (&(r, id), &a) in &by {
-        let e = majority.entry(r).or_insert((id, a));
-        if a > e.1 {
-            *e = (id, a);
-        }
-    }
-    let correct: f64 = majority.values().map(|x| x.1).sum();
+    let score = Score::of(&mesh, &s.face_region, |t| tri_truth(&mesh.faces()[t]));
+    let majority = &score.majority;
     let mut typed = 0.0;
     for (r, rf) in s.regions.iter().zip(&fits) {
         let m = majority[&r.id];
@@ -75,6 +61,5 @@ fn main() {
             eprintln!("  region {} area {:.1} type {:?}: {} (true {want}, face {}) {:?}", r.id, r.area, r.surface_type, rf.primitive_name(), m.0, rf.note);
         }
     }
-    let found: std::collections::BTreeSet<i32> = majority.values().map(|x| x.0).collect();
-    println!("{}: {} points, {} regions, faces found {}, area correct {:.2} %, type correct {:.2} %", args[1], mesh.n_vertices(), s.regions.len(), found.len(), 100.0 * correct / total, 100.0 * typed / total);
+    println!("{}: {} points, {} regions, faces found {}, area correct {:.2} %, type correct {:.2} %", args[1], mesh.n_vertices(), s.regions.len(), score.faces_found(), 100.0 * score.area_correct(), 100.0 * typed / score.total);
 }

@@ -60,13 +60,6 @@ fn run(mesh: &Mesh) -> (Curvatures, Segmentation, Vec<RegionFit>) {
     (c, s, fits)
 }
 
-fn area(mesh: &Mesh, t: &[u32; 3]) -> f64 {
-    let p = mesh.positions();
-    let (a, b, c) = (p[t[0] as usize], p[t[1] as usize], p[t[2] as usize]);
-    let (u, v) = ([b[0] - a[0], b[1] - a[1], b[2] - a[2]], [c[0] - a[0], c[1] - a[1], c[2] - a[2]]);
-    0.5 * ((u[1] * v[2] - u[2] * v[1]).powi(2) + (u[2] * v[0] - u[0] * v[2]).powi(2) + (u[0] * v[1] - u[1] * v[0]).powi(2)).sqrt()
-}
-
 struct Score {
     /// Share of the area in a region whose majority (by area) B-rep face is its own face.
     area_correct: f64,
@@ -80,8 +73,8 @@ fn score(mesh: &Mesh, ids: &[i32], truth: &serde_json::Value, s: &Segmentation, 
     let mut by: BTreeMap<(u32, i32), f64> = BTreeMap::new();
     let mut face_area: BTreeMap<i32, f64> = BTreeMap::new();
     let mut total = 0.0;
-    for (t, tri) in mesh.faces().iter().enumerate() {
-        let a = area(mesh, tri);
+    for t in 0..mesh.n_faces() {
+        let a = mesh.face_area(t);
         *by.entry((s.face_region[t], ids[t])).or_default() += a;
         *face_area.entry(ids[t]).or_default() += a;
         total += a;
@@ -180,7 +173,7 @@ fn check_boundary(name: &str, mesh: &Mesh, kinds: [&str; 2], min_correct: f64) {
     let mut total = 0.0;
     for (t, tri) in mesh.faces().iter().enumerate() {
         let cx = (p[tri[0] as usize][0] + p[tri[1] as usize][0] + p[tri[2] as usize][0]) / 3.0;
-        let a = area(mesh, tri);
+        let a = mesh.face_area(t);
         *side.entry((cx > 0.0, s.face_region[t])).or_default() += a;
         total += a;
     }

@@ -233,14 +233,12 @@ pub fn refine_boundaries(mesh: &Mesh, curv: &Curvatures, seg: &mut Segmentation,
 /// Recounts regions' areas and triangles from `face_region`, drops empty
 /// ones and renumbers by decreasing area (ties by the old id).
 fn renumber_regions(mesh: &Mesh, seg: &mut Segmentation) {
-    let p = mesh.positions();
     let n = seg.regions.len();
     let mut area = vec![0.0; n];
     let mut faces = vec![0usize; n];
-    for (f, t) in mesh.faces().iter().enumerate() {
-        let r = seg.face_region[f] as usize;
-        area[r] += 0.5 * norm(cross(sub(p[t[1] as usize], p[t[0] as usize]), sub(p[t[2] as usize], p[t[0] as usize])));
-        faces[r] += 1;
+    for (f, &r) in seg.face_region.iter().enumerate() {
+        area[r as usize] += mesh.face_area(f);
+        faces[r as usize] += 1;
     }
     let mut order: Vec<usize> = (0..n).filter(|&r| faces[r] > 0).collect();
     order.sort_by(|&a, &b| area[b].total_cmp(&area[a]).then(a.cmp(&b)));

@@ -113,6 +113,13 @@ impl Mesh {
         dist
     }
 
+    /// The area of face `f`, in the input's length unit squared.
+    pub fn face_area(&self, f: usize) -> f64 {
+        use crate::geom::vec3::{cross, norm, sub};
+        let [a, b, c] = self.faces[f].map(|v| self.positions[v as usize]);
+        0.5 * norm(cross(sub(b, a), sub(c, a)))
+    }
+
     /// Axis-aligned bounding box diagonal length.
     pub fn bbox_diagonal(&self) -> f64 {
         let mut lo = [f64::INFINITY; 3];

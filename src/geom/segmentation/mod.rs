@@ -24,7 +24,6 @@ use crate::geom::curvature::shape_index::{default_plane_curvedness, surface_type
 use crate::geom::curvature::Curvatures;
 use crate::geom::mesh::{Mesh, VertexAdjacency};
 use crate::geom::normals::face_normals;
-use crate::geom::vec3::*;
 
 pub use region_merge::{MergeReport, RegionType, Stop};
 
@@ -239,8 +238,7 @@ pub fn segment_with(mesh: &Mesh, curv: &Curvatures, params: &Params, accept: Opt
     }
 
     // 6: merging.
-    let p = mesh.positions();
-    let face_area: Vec<f64> = mesh.faces().iter().map(|t| 0.5 * norm(cross(sub(p[t[1] as usize], p[t[0] as usize]), sub(p[t[2] as usize], p[t[0] as usize])))).collect();
+    let face_area: Vec<f64> = (0..mesh.n_faces()).map(|f| mesh.face_area(f)).collect();
     let (final_types, merge) = region_merge::region_merge(mesh, &mut face_region, &compact_types, &face_area, params.stop, params.absorb_edges, params.min_region_faces, accept);
     let mut regions: Vec<Region> = final_types.iter().enumerate().map(|(i, &t)| Region { id: i as u32, surface_type: t, area: 0.0, faces: 0 }).collect();
     for (f, &l) in face_region.iter().enumerate() {
