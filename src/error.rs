@@ -20,6 +20,8 @@ pub mod exit {
     pub const STORE: u8 = 4;
     /// Writing the output failed.
     pub const OUTPUT: u8 = 5;
+    /// A plan was refused: it collides, or is not in the status the command needs.
+    pub const REFUSED: u8 = 6;
 }
 
 /// Anything a metrograph command can fail with.
@@ -39,22 +41,30 @@ pub enum Error {
     /// Arguments that parse but do not go together.
     #[error("{0}")]
     Usage(String),
+    #[error(transparent)]
+    Plan(#[from] crate::planning::PlanError),
 }
 
 impl Error {
+    fn exit_code_of_store(e: &StoreError) -> u8 {
+        match e {
+            StoreError::MissingStore(_) | StoreError::Storage { .. } | StoreError::Wire { .. } | StoreError::Refused { .. } => exit::STORE,
+            _ => exit::BAD_INPUT,
+        }
+    }
+
     /// The process exit code for this error.
     pub fn exit_code(&self) -> u8 {
         match self {
-            Error::Store(e) => match e {
-                StoreError::MissingStore(_)
-                | StoreError::Storage { .. }
-                | StoreError::Wire { .. }
-                | StoreError::Refused { .. } => exit::STORE,
-                _ => exit::BAD_INPUT,
-            },
+            Error::Store(e) => Error::exit_code_of_store(e),
             Error::Query(_) | Error::Input(_) => exit::BAD_INPUT,
             Error::Output(_) => exit::OUTPUT,
             Error::Usage(_) => exit::USAGE,
+            Error::Plan(p) => match p {
+                crate::planning::PlanError::Store(e) => Error::exit_code_of_store(e),
+                crate::planning::PlanError::Refused(_) => exit::REFUSED,
+                _ => exit::BAD_INPUT,
+            },
         }
     }
 }

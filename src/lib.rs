@@ -7,6 +7,7 @@
 //! - [`shacl`]: SHACL validation over the store.
 //! - [`query`]: the SPARQL query library and parameter binding.
 //! - [`product`]: product models from CAD exports, synthetic models.
+//! - [`planning`]: measurement-strategy planning (A2): selection, plans, validation, DMIS.
 //! - [`cli`]: commands; `main.rs` only calls [`cli::main`].
 
 pub mod cli;
@@ -14,6 +15,7 @@ pub mod crosscheck_sophia;
 pub mod error;
 pub mod geom;
 pub mod ontology_files;
+pub mod planning;
 pub mod product;
 pub mod query;
 pub mod shacl;

@@ -26,5 +26,6 @@ pub const ONTOLOGY: &[BundledFile] = &[
 pub const CATALOGUE: &[BundledFile] = &[
     BundledFile { path: "ontology/catalogue/lurpa.ttl", text: include_str!("../ontology/catalogue/lurpa.ttl") },
     BundledFile { path: "ontology/catalogue/rules.ttl", text: include_str!("../ontology/catalogue/rules.ttl") },
+    BundledFile { path: "ontology/catalogue/selection.ttl", text: include_str!("../ontology/catalogue/selection.ttl") },
     BundledFile { path: "ontology/catalogue/algorithms.ttl", text: include_str!("../ontology/catalogue/algorithms.ttl") },
 ];

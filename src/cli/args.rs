@@ -11,7 +11,8 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 /// error; 3 bad input (a file that does not parse or violates the shapes, an
 /// unknown parameter, graph or IRI; nothing was written); 4 store unavailable
 /// (missing directory, database error, remote endpoint unreachable or
-/// refusing); 5 output could not be written.
+/// refusing); 5 output could not be written; 6 a plan was refused (a
+/// collision, or not in the status the command needs).
 #[derive(Debug, Parser)]
 #[command(name = "metrograph", version, about, long_about)]
 pub struct Cli {
@@ -106,6 +107,53 @@ pub enum Command {
     /// Geometry processing on mesh files.
     #[command(subcommand)]
     Geom(GeomCommand),
+    /// Measurement plans (thesis activity A2): create, show, validate, approve, export as DMIS.
+    #[command(subcommand)]
+    Plan(PlanCommand),
+}
+
+#[derive(Debug, Subcommand)]
+pub enum PlanCommand {
+    /// Select sensors by the store's rules and plan every toleranced
+    /// characteristic; writes the plan (status draft) as its own graph.
+    Create {
+        /// The mg:Workpiece IRI; may be left out when the store holds exactly one.
+        workpiece: Option<String>,
+        /// The mg:RuleSet to plan with (default: the store's default rule set).
+        #[arg(long, value_name = "RULESET")]
+        rules: Option<String>,
+        /// The workpiece mesh (PLY with a per-face `face_id`): touch points,
+        /// laser coverage and collision checks use it.
+        #[arg(long, value_name = "MESH.ply")]
+        mesh: Option<PathBuf>,
+    },
+    /// Print a plan's steps, decisions and gaps.
+    Show {
+        plan: String,
+    },
+    /// Collision-check every probe touch and move against the mesh; a clean plan becomes validated.
+    Validate {
+        plan: String,
+        /// The workpiece mesh (PLY with `face_id`).
+        #[arg(long, value_name = "MESH.ply")]
+        mesh: PathBuf,
+        /// Clearance between stylus and part, mm (default: the probe's mg:probeClearance).
+        #[arg(long, value_name = "MM")]
+        clearance: Option<f64>,
+    },
+    /// Approve a validated plan.
+    Approve {
+        plan: String,
+        /// Who approves (recorded with PROV).
+        #[arg(long, value_name = "NAME")]
+        by: String,
+    },
+    /// Write an approved plan as a DMIS (ISO 22093) program.
+    ExportDmis {
+        plan: String,
+        #[arg(long, value_name = "FILE.dmi")]
+        out: PathBuf,
+    },
 }
 
 #[derive(Debug, Subcommand)]

@@ -5,6 +5,7 @@
 mod args;
 mod geom;
 mod inspect;
+mod plan;
 mod progress;
 
 use std::io::Write as _;
@@ -188,6 +189,16 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
         }
         Command::Geom(args::GeomCommand::Curvature { input, method, out, rings, plane_curvedness }) => {
             geom::curvature(&input, method, out.as_deref(), rings, plane_curvedness, json)
+        }
+        Command::Plan(pc) => {
+            let store = open_store(&cli.store, false)?;
+            match pc {
+                args::PlanCommand::Create { workpiece, rules, mesh } => plan::create(&store, workpiece.as_deref(), rules.as_deref(), mesh.as_deref(), json),
+                args::PlanCommand::Show { plan } => plan::show(&store, &plan, json),
+                args::PlanCommand::Validate { plan, mesh, clearance } => plan::validate(&store, &plan, &mesh, clearance, json),
+                args::PlanCommand::Approve { plan, by } => plan::approve(&store, &plan, &by, json),
+                args::PlanCommand::ExportDmis { plan, out } => plan::export_dmis(&store, &plan, &out, json),
+            }
         }
         Command::Product(ProductCommand::Synthetic { features, iri }) => {
             NamedNode::new(&iri).map_err(|e| Error::Input(format!("--iri: {e}")))?;

@@ -3,6 +3,7 @@
 
 pub mod curvature;
 pub mod dihedral_angles;
+pub mod distance_segment_triangle;
 pub mod fit;
 pub mod io;
 pub mod kdtree;
@@ -12,6 +13,7 @@ pub mod point_cloud;
 pub mod recognition;
 pub mod registration;
 pub mod segmentation;
+pub mod triangle_bvh;
 pub mod triangulate_scan;
 pub(crate) mod small_lsq;
 pub mod vec3;

@@ -78,6 +78,14 @@ pub type PlyMesh = (Vec<[f64; 3]>, Vec<[u64; 3]>);
 
 /// Parses a PLY file's bytes.
 pub fn read_ply(bytes: &[u8]) -> Result<PlyMesh, PlyError> {
+    read_ply_with_face_label(bytes, None).map(|(m, _)| m)
+}
+
+/// Parses a PLY file's bytes and, when `label` names a scalar property of
+/// the face element (e.g. `face_id`, the B-rep face a triangle came from),
+/// returns it per output triangle (#F, repeated over a polygon's fan);
+/// `None` when the file has no such property.
+pub fn read_ply_with_face_label(bytes: &[u8], label: Option<&str>) -> Result<(PlyMesh, Option<Vec<i64>>), PlyError> {
     let header_end = find_header_end(bytes)?;
     let header = std::str::from_utf8(&bytes[..header_end]).map_err(|_| PlyError("header is not text".into()))?;
     let body = &bytes[header_end..];
@@ -125,6 +133,7 @@ pub fn read_ply(bytes: &[u8]) -> Result<PlyMesh, PlyError> {
     let mut reader = Body { bytes: body, pos: 0, format };
     let mut positions = Vec::new();
     let mut faces = Vec::new();
+    let mut labels: Option<Vec<i64>> = None;
     for el in &elements {
         // Every record takes at least one byte (binary) or two (ASCII): a
         // count beyond that cannot be true, whatever the header says.
@@ -148,12 +157,28 @@ pub fn read_ply(bytes: &[u8]) -> Result<PlyMesh, PlyError> {
         if is_vertex {
             positions.reserve(el.count as usize);
         }
+        let label_at = if is_face {
+            label.and_then(|l| el.props.iter().position(|p| matches!(p, Property::Scalar { name, .. } if name == l)))
+        } else {
+            None
+        };
+        if label_at.is_some() {
+            labels = Some(Vec::new());
+        }
         for r in 0..el.count {
             let mut p = [0.0; 3];
+            let faces_before = faces.len();
+            let mut this_label = 0i64;
             for (k, prop) in el.props.iter().enumerate() {
                 match prop {
                     Property::Scalar { ty, .. } => {
                         let v = reader.scalar(*ty).map_err(|m| PlyError(format!("{} {r}: {m}", el.name)))?;
+                        if label_at == Some(k) {
+                            if v.fract() != 0.0 || v.abs() > 9.0e15 {
+                                return err(format!("{} {r}: label {v} is not an integer", el.name));
+                            }
+                            this_label = v as i64;
+                        }
                         if is_vertex {
                             for c in 0..3 {
                                 if xyz[c] == Some(k) {
@@ -190,12 +215,15 @@ pub fn read_ply(bytes: &[u8]) -> Result<PlyMesh, PlyError> {
             if is_vertex {
                 positions.push(p);
             }
+            if let Some(l) = labels.as_mut().filter(|_| label_at.is_some()) {
+                l.extend(std::iter::repeat_n(this_label, faces.len() - faces_before));
+            }
             if format == Format::Ascii {
                 reader.end_line().map_err(|m| PlyError(format!("{} {r}: {m}", el.name)))?;
             }
         }
     }
-    Ok((positions, faces))
+    Ok(((positions, faces), labels))
 }
 
 fn find_header_end(bytes: &[u8]) -> Result<usize, PlyError> {

@@ -1,0 +1,362 @@
+//! A plan's life: create (A21–A24, written as one new graph), read back,
+//! validate (A25 collision checks against the workpiece mesh) and approve.
+//! Status changes rewrite the plan graph whole in one load transaction,
+//! keeping every earlier triple and adding the PROV activity; only a
+//! validated plan can be approved and only an approved one exported.
+
+use std::collections::{BTreeMap, HashMap, HashSet};
+
+use oxigraph::model::{NamedNode, Term, Triple};
+
+use super::collision::{check_touch, route, setup_up};
+use super::inputs::{self, local, FeatureGeom, Requirement, SensorInfo};
+use super::selection::{self, Assignment, Selection};
+use super::sequence::{build_steps, stylus_of, total_duration};
+use super::workpiece_mesh::WorkpieceMesh;
+use super::{plan_turtle, Gap, PlanError, ProbePoint, SensorKind, Step};
+use crate::store::{self, LoadOptions, QueryOutcome, Store};
+use crate::vocab;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    Draft,
+    Validated,
+    Approved,
+}
+
+impl Status {
+    pub fn local_name(self) -> &'static str {
+        match self {
+            Status::Draft => "Draft",
+            Status::Validated => "Validated",
+            Status::Approved => "Approved",
+        }
+    }
+    fn parse(s: &str) -> Option<Status> {
+        match s {
+            "Draft" => Some(Status::Draft),
+            "Validated" => Some(Status::Validated),
+            "Approved" => Some(Status::Approved),
+            _ => None,
+        }
+    }
+}
+
+/// A PROV activity on the plan (validation, approval).
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Activity {
+    pub class: &'static str,
+    pub label: String,
+    pub agent: String,
+    pub time: String,
+    pub result: String,
+}
+
+/// A plan as made by [`create`].
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Plan {
+    pub iri: String,
+    pub label: String,
+    pub workpiece: String,
+    pub rule_set: String,
+    pub status: Status,
+    pub created: String,
+    pub duration_s: f64,
+    pub sensor_changes: usize,
+    pub setup_changes: usize,
+    pub steps: Vec<Step>,
+    pub gaps: Vec<Gap>,
+    #[serde(skip)]
+    pub selection: Selection,
+    #[serde(skip)]
+    pub requirements: Vec<Requirement>,
+    #[serde(skip)]
+    pub pattern_assignments: Vec<Assignment>,
+    #[serde(skip)]
+    pub features: BTreeMap<String, FeatureGeom>,
+    pub mesh: Option<(String, String)>,
+    #[serde(skip)]
+    pub activities: Vec<Activity>,
+}
+
+impl Plan {
+    pub fn members_of(&self, feature: &str) -> Vec<String> {
+        self.features.get(feature).map(|f| f.members.clone()).unwrap_or_default()
+    }
+}
+
+fn rows(store: &Store, q: &str) -> Result<Vec<HashMap<String, Term>>, PlanError> {
+    let QueryOutcome::Solutions { variables, rows } = store.query(q)? else { return Ok(Vec::new()) };
+    Ok(rows.into_iter().map(|r| variables.iter().zip(r).filter_map(|(v, t)| t.map(|t| (v.as_str().to_owned(), t))).collect()).collect())
+}
+fn s(r: &HashMap<String, Term>, k: &str) -> Option<String> {
+    match r.get(k)? {
+        Term::NamedNode(n) => Some(n.as_str().to_owned()),
+        Term::Literal(l) => Some(l.value().to_owned()),
+        _ => None,
+    }
+}
+fn f(r: &HashMap<String, Term>, k: &str) -> Option<f64> {
+    s(r, k)?.parse().ok()
+}
+
+/// The UTC time now as xsd:dateTime (seconds).
+pub fn now() -> String {
+    crate::util::now_rfc3339()
+}
+
+/// The single workpiece of the store, or an error naming how many there are.
+pub fn only_workpiece(store: &Store) -> Result<String, PlanError> {
+    let r = rows(store, &format!("SELECT DISTINCT ?w WHERE {{ ?w a <{}> }} ORDER BY ?w", vocab::mg("Workpiece")))?;
+    match r.as_slice() {
+        [one] => Ok(s(one, "w").unwrap_or_default()),
+        [] => Err(PlanError::Input("the store holds no mg:Workpiece; load a product model first".into())),
+        many => Err(PlanError::Input(format!(
+            "the store holds {} workpieces ({}); name one",
+            many.len(),
+            many.iter().filter_map(|r| s(r, "w")).collect::<Vec<_>>().join(", ")
+        ))),
+    }
+}
+
+/// Plans a workpiece: A21 selection from the store's knowledge, A22–A24 per
+/// sensor, sequencing; the plan is returned, not yet written.
+pub fn create(store: &Store, workpiece: &str, ruleset: Option<&str>, mesh: Option<&WorkpieceMesh>) -> Result<Plan, PlanError> {
+    let known = rows(store, &format!("ASK {{ <{workpiece}> a <{}> }}", vocab::mg("Workpiece")));
+    let _ = known;
+    if let QueryOutcome::Boolean(false) = store.query(&format!("ASK {{ <{workpiece}> a <{}> }}", vocab::mg("Workpiece")))? {
+        return Err(PlanError::Input(format!("<{workpiece}> is not an mg:Workpiece in the store")));
+    }
+    if let Some(r) = ruleset {
+        if let QueryOutcome::Boolean(false) = store.query(&format!("ASK {{ <{r}> a <{}> }}", vocab::mg("RuleSet")))? {
+            return Err(PlanError::Input(format!("<{r}> is not an mg:RuleSet in the store")));
+        }
+    } else {
+        let defaults = rows(store, &format!("SELECT ?r WHERE {{ ?r <{}> true }}", vocab::mg("isDefaultRuleSet")))?;
+        if defaults.len() != 1 {
+            return Err(PlanError::Input(format!("the store has {} default rule sets (mg:isDefaultRuleSet true); name one with --rules", defaults.len())));
+        }
+    }
+    let p = inputs::params(workpiece, ruleset);
+    let features = inputs::features(store, workpiece)?;
+    if features.is_empty() {
+        return Err(PlanError::Input(format!("<{workpiece}> has no features (mg:hasFeature): nothing to plan")));
+    }
+    let reqs = inputs::requirements(store, &p)?;
+    if reqs.is_empty() {
+        return Err(PlanError::Input(format!("no feature of <{workpiece}> carries a toleranced characteristic, or the rule set is unknown: nothing to plan")));
+    }
+    let sensors: BTreeMap<String, SensorInfo> = inputs::sensors(store)?;
+    let checks = inputs::sensor_checks(store, &p)?;
+    let fired = inputs::fired_rules(store, &p)?;
+    let counts = inputs::point_counts(store, &p)?;
+    let sel = selection::select(&reqs, &checks, &fired, &sensors, &features);
+    let labels: HashMap<String, String> = reqs.iter().map(|r| (r.characteristic.clone(), r.label.clone())).collect();
+    let (steps, step_gaps) = build_steps(&sel.assignments, &features, &sensors, &counts, mesh, &labels);
+    let mut gaps = sel.gaps.clone();
+    gaps.extend(step_gaps);
+    let planned_features: HashSet<&str> = steps.iter().map(|s| s.feature.as_str()).collect();
+    let pattern_assignments: Vec<Assignment> = sel
+        .assignments
+        .iter()
+        .filter(|a| features.get(&a.feature).is_some_and(|f| f.is("FeaturePattern")))
+        .filter(|a| features[&a.feature].members.iter().all(|m| planned_features.contains(m.as_str())))
+        .cloned()
+        .collect();
+    for a in sel.assignments.iter().filter(|a| features.get(&a.feature).is_some_and(|f| f.is("FeaturePattern"))) {
+        if !pattern_assignments.iter().any(|p| p.characteristic == a.characteristic) {
+            gaps.push(Gap { characteristic: a.characteristic.clone(), characteristic_label: labels.get(&a.characteristic).cloned().unwrap_or_default(), feature: a.feature.clone(), reason: "a member's step could not be planned".into() });
+        }
+    }
+    if steps.is_empty() {
+        let why: Vec<String> = gaps.iter().map(|g| format!("{}: {}", g.characteristic_label, g.reason)).collect();
+        return Err(PlanError::Input(format!("no characteristic of <{workpiece}> can be planned: {}", why.join("; "))));
+    }
+    let (duration_s, sensor_changes, setup_changes) = total_duration(&steps, &sensors);
+    let rule_set = reqs[0].rule_set.clone();
+    let iri = next_plan_iri(store, workpiece)?;
+    let created = now();
+    Ok(Plan {
+        label: format!("measurement plan {} for {}", local(&iri), local(workpiece)),
+        iri,
+        workpiece: workpiece.to_owned(),
+        rule_set,
+        status: Status::Draft,
+        created,
+        duration_s,
+        sensor_changes,
+        setup_changes,
+        steps,
+        gaps,
+        selection: sel,
+        requirements: reqs,
+        pattern_assignments,
+        features,
+        mesh: mesh.map(|m| (m.source.clone(), m.sha256.clone())),
+        activities: Vec::new(),
+    })
+}
+
+fn next_plan_iri(store: &Store, workpiece: &str) -> Result<String, PlanError> {
+    let base = format!("{}/plan/", workpiece.trim_end_matches('/'));
+    let existing = rows(store, &format!("SELECT ?p WHERE {{ ?p a <{}> FILTER(STRSTARTS(STR(?p), \"{base}\")) }}", vocab::mg("MeasurementPlan")))?;
+    let n = existing.iter().filter_map(|r| s(r, "p")?.strip_prefix(&base)?.parse::<u64>().ok()).max().unwrap_or(0);
+    Ok(format!("{base}{}", n + 1))
+}
+
+/// Writes a new plan as its own graph (one transaction; shapes checked).
+pub fn write(store: &Store, plan: &Plan) -> Result<(), PlanError> {
+    let ttl = plan_turtle::plan_turtle(plan);
+    let doc = store::parse_bytes(&format!("plan {}", plan.iri), ttl.as_bytes(), oxigraph::io::RdfFormat::Turtle)?;
+    store.load(&[doc], &LoadOptions { graph: None, replace: false, skip_unchanged: false })?;
+    Ok(())
+}
+
+fn graph_of(plan: &str) -> NamedNode {
+    NamedNode::new_unchecked(format!("{plan}/graph"))
+}
+
+/// The plan's status, workpiece and whether it exists.
+pub fn status(store: &Store, plan: &str) -> Result<(Status, String), PlanError> {
+    let r = rows(store, &format!("SELECT ?s ?w WHERE {{ <{plan}> a <{mp}> ; <{st}> ?s ; <{pf}> ?w }}", mp = vocab::mg("MeasurementPlan"), st = vocab::mg("planStatus"), pf = vocab::mg("planFor")))?;
+    let row = r.first().ok_or_else(|| PlanError::Input(format!("<{plan}> is not a measurement plan in the store")))?;
+    let st = s(row, "s").as_deref().map(local).and_then(Status::parse).ok_or_else(|| PlanError::Input(format!("<{plan}> has no valid mg:planStatus")))?;
+    Ok((st, s(row, "w").unwrap_or_default()))
+}
+
+/// Rewrites the plan graph with a new status and one more activity.
+fn change_status(store: &Store, plan: &str, to: Status, activity: &Activity) -> Result<(), PlanError> {
+    let graph = graph_of(plan);
+    let old: Vec<Triple> = store.graph_triples(graph.as_ref())?;
+    let status_p = vocab::mg("planStatus");
+    let n_act = old.iter().filter(|t| t.predicate.as_str() == vocab::RDF_TYPE && matches!(&t.object, Term::NamedNode(c) if c.as_str() == vocab::mg("PlanValidation") || c.as_str() == vocab::mg("PlanApproval"))).count();
+    let mut text = String::new();
+    for t in &old {
+        if t.subject.to_string() == format!("<{plan}>") && t.predicate.as_str() == status_p {
+            continue;
+        }
+        text.push_str(&format!("{t} .\n"));
+    }
+    text.push_str(&format!("<{plan}> <{status_p}> <{}> .\n", vocab::mg(to.local_name())));
+    let a = format!("{plan}/activity/{}", n_act + 1);
+    let esc = crate::product::turtle::esc;
+    text.push_str(&format!(
+        "<{a}> <{rdf}> <{cls}> .\n<{a}> <{label}> \"{}\" .\n<{a}> <{prov}used> <{plan}> .\n<{a}> <{prov}wasAssociatedWith> _:agent{k} .\n_:agent{k} <{rdf}> <{prov}Agent> .\n_:agent{k} <{label}> \"{}\" .\n<{a}> <{prov}endedAtTime> \"{}\"^^<{xsd}dateTime> .\n<{a}> <{vr}> \"{}\" .\n",
+        esc(&activity.label), esc(&activity.agent), activity.time, esc(&activity.result),
+        k = n_act + 1, rdf = vocab::RDF_TYPE, cls = vocab::mg(activity.class), label = vocab::RDFS_LABEL, prov = vocab::PROV, xsd = vocab::XSD, vr = vocab::mg("validationResult")
+    ));
+    let doc = store::parse_bytes(&format!("plan {plan} ({})", to.local_name()), text.as_bytes(), oxigraph::io::RdfFormat::NTriples)?;
+    store.load(&[doc], &LoadOptions { graph: Some(graph), replace: true, skip_unchanged: false })?;
+    Ok(())
+}
+
+/// One stored probe step, as validation reads it.
+#[derive(Debug, Clone)]
+struct StoredProbeStep {
+    index: usize,
+    feature: String,
+    setup: u8,
+    stylus: [f64; 3],
+    points: Vec<(usize, ProbePoint)>,
+}
+
+fn stored_probe_steps(store: &Store, plan: &str) -> Result<Vec<StoredProbeStep>, PlanError> {
+    let q = format!(
+        "PREFIX mg: <{mg}> PREFIX qudt: <{qudt}>
+         SELECT ?i ?feature ?setup ?sx ?sy ?sz ?k ?px ?py ?pz ?ax ?ay ?az ?ad WHERE {{
+           <{plan}> mg:hasStep ?step . ?step mg:stepIndex ?i ; mg:measuresFeature ?feature ; mg:setupIndex ?setup ;
+             mg:viewDirection [ mg:x ?sx ; mg:y ?sy ; mg:z ?sz ] ; mg:hasProbePoint ?pt .
+           ?pt mg:pointIndex ?k ; mg:position [ mg:x ?px ; mg:y ?py ; mg:z ?pz ] ;
+             mg:approachDirection [ mg:x ?ax ; mg:y ?ay ; mg:z ?az ] ; mg:approachDistance/qudt:numericValue ?ad .
+         }} ORDER BY ?i ?k",
+        mg = vocab::MG,
+        qudt = vocab::QUDT
+    );
+    let mut out: Vec<StoredProbeStep> = Vec::new();
+    for r in rows(store, &q)? {
+        let (Some(i), Some(k)) = (f(&r, "i"), f(&r, "k")) else { continue };
+        let v = |a: &str, b: &str, c: &str| -> Option<[f64; 3]> { Some([f(&r, a)?, f(&r, b)?, f(&r, c)?]) };
+        let (Some(p), Some(a), Some(sd)) = (v("px", "py", "pz"), v("ax", "ay", "az"), v("sx", "sy", "sz")) else { continue };
+        let i = i as usize;
+        if out.last().is_none_or(|s| s.index != i) {
+            out.push(StoredProbeStep { index: i, feature: s(&r, "feature").unwrap_or_default(), setup: f(&r, "setup").unwrap_or(1.0) as u8, stylus: sd, points: Vec::new() });
+        }
+        let pt = ProbePoint { position: p, normal: [-a[0], -a[1], -a[2]], approach_mm: f(&r, "ad").unwrap_or(2.0), triangle: None };
+        out.last_mut().unwrap().points.push((k as usize, pt));
+    }
+    Ok(out)
+}
+
+/// What validation found.
+#[derive(Debug, Clone, serde::Serialize)]
+pub struct Validation {
+    pub plan: String,
+    pub validated: bool,
+    pub touches_checked: usize,
+    pub moves_checked: usize,
+    pub collisions: Vec<String>,
+    pub clearance_mm: f64,
+}
+
+/// A25: checks every touch and every move of every probe step against the
+/// mesh; marks the plan validated when nothing collides, else refuses.
+pub fn validate(store: &Store, plan: &str, mesh: &WorkpieceMesh, clearance: Option<f64>, agent: &str) -> Result<Validation, PlanError> {
+    let (st, workpiece) = status(store, plan)?;
+    if st == Status::Approved {
+        return Err(PlanError::Input(format!("<{plan}> is approved already; make a new plan to change it")));
+    }
+    let features = inputs::features(store, &workpiece)?;
+    let sensors = inputs::sensors(store)?;
+    let probe = sensors.values().find(|s| s.kind == Some(SensorKind::Probe));
+    let stylus = probe.map(|p| stylus_of(p, clearance)).unwrap_or(super::collision::Stylus { tip_radius: 1.0, stem_radius: 0.75, reach: 20.0, clearance: clearance.unwrap_or(0.5) });
+    let steps = stored_probe_steps(store, plan)?;
+    let mut collisions = Vec::new();
+    let (mut touches, mut moves) = (0, 0);
+    for step in &steps {
+        let own: HashSet<u32> = features.get(&step.feature).map(|f| mesh.triangles_of(&f.faces).into_iter().collect()).unwrap_or_default();
+        let (up, _) = setup_up(mesh.lo, mesh.hi, step.setup);
+        let safe = mesh.hi[2].max(-mesh.lo[2]).abs() + mesh.hi.iter().chain(mesh.lo.iter()).fold(0.0f64, |a, b| a.max(b.abs())) + 10.0;
+        let label = features.get(&step.feature).map_or(local(&step.feature).to_owned(), |f| f.label.clone());
+        for (k, pt) in &step.points {
+            touches += 1;
+            if let Err(e) = check_touch(mesh, pt, step.stylus, step.setup, &stylus, &own) {
+                collisions.push(format!("step {} ({label}), point {k} at ({:.3}, {:.3}, {:.3}): {e}", step.index, pt.position[0], pt.position[1], pt.position[2]));
+            }
+        }
+        for w in step.points.windows(2) {
+            moves += 1;
+            let pre = |p: &ProbePoint| crate::geom::vec3::add(p.position, crate::geom::vec3::scale(p.normal, stylus.tip_radius + p.approach_mm));
+            if let Err(e) = route(mesh, pre(&w[0].1), pre(&w[1].1), step.stylus, up, safe, &stylus) {
+                collisions.push(format!("step {} ({label}), move from point {} to point {}: {e}", step.index, w[0].0, w[1].0));
+            }
+        }
+    }
+    let validated = collisions.is_empty();
+    let result = if validated {
+        format!("no collision: {touches} touches and {moves} moves checked against {} (sha256 {}) with {} mm clearance", mesh.source, mesh.sha256, stylus.clearance)
+    } else {
+        format!("{} collisions: {}", collisions.len(), collisions.join("; "))
+    };
+    if validated {
+        change_status(store, plan, Status::Validated, &Activity { class: "PlanValidation", label: "collision check".into(), agent: agent.to_owned(), time: now(), result })?;
+    }
+    Ok(Validation { plan: plan.to_owned(), validated, touches_checked: touches, moves_checked: moves, collisions, clearance_mm: stylus.clearance })
+}
+
+/// Approves a validated plan in the name of `by`.
+pub fn approve(store: &Store, plan: &str, by: &str) -> Result<String, PlanError> {
+    if by.trim().is_empty() {
+        return Err(PlanError::Input("an approval needs the approver's name (--by NAME)".into()));
+    }
+    let (st, _) = status(store, plan)?;
+    match st {
+        Status::Draft => Err(PlanError::Refused(format!("<{plan}> is a draft: validate it first (`metrograph plan validate`)"))),
+        Status::Approved => Err(PlanError::Refused(format!("<{plan}> is approved already"))),
+        Status::Validated => {
+            let time = now();
+            change_status(store, plan, Status::Approved, &Activity { class: "PlanApproval", label: "approval".into(), agent: by.to_owned(), time: time.clone(), result: format!("approved by {by}") })?;
+            Ok(time)
+        }
+    }
+}
