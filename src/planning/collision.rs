@@ -29,6 +29,13 @@ pub fn setup_up(mesh_lo: V3, mesh_hi: V3, setup: u8) -> (V3, f64) {
     }
 }
 
+/// The height along the setup's up direction (see [`setup_up`]) at which
+/// moves between features pass: 10 mm above the top of the workpiece.
+pub fn safe_height(mesh_lo: V3, mesh_hi: V3, setup: u8) -> f64 {
+    let top = if setup == 2 { -mesh_lo[2] } else { mesh_hi[2] };
+    top + 10.0
+}
+
 fn above_table(p: V3, up: V3, table: f64, margin: f64) -> bool {
     dot(p, up) - table >= margin
 }
@@ -38,8 +45,9 @@ pub fn check_touch(mesh: &WorkpieceMesh, pt: &ProbePoint, stylus_dir: V3, setup:
     let (up, table) = setup_up(mesh.lo, mesh.hi, setup);
     let touch = add(pt.position, scale(pt.normal, s.tip_radius));
     let pre = add(pt.position, scale(pt.normal, s.tip_radius + pt.approach_mm));
-    let not_own = |t: u32| own.contains(&t);
-    if let Some((t, d)) = mesh.bvh.segment_within(pre, touch, s.tip_radius - 1e-6, &not_own) {
+    // The ball touches its own feature at the end of the approach: those triangles are skipped.
+    let skip_own = |t: u32| own.contains(&t);
+    if let Some((t, d)) = mesh.bvh.segment_within(pre, touch, s.tip_radius - 1e-6, &skip_own) {
         return Err(format!("the ball's approach passes {d:.3} mm from face {} (ball radius {} mm)", mesh.labels[t as usize], s.tip_radius));
     }
     for (what, c) in [("at the approach point", pre), ("at the touch", touch)] {
@@ -48,7 +56,7 @@ pub fn check_touch(mesh: &WorkpieceMesh, pt: &ProbePoint, stylus_dir: V3, setup:
         }
         let a = add(c, scale(stylus_dir, s.tip_radius));
         let b = add(c, scale(stylus_dir, s.reach));
-        if let Some((t, d)) = mesh.bvh.segment_within(a, b, s.stem_radius + s.clearance, &not_own) {
+        if let Some((t, d)) = mesh.bvh.segment_within(a, b, s.stem_radius + s.clearance, &skip_own) {
             return Err(format!("the stylus shaft {what} comes within {d:.3} mm of face {} (stem radius {} + clearance {} mm)", mesh.labels[t as usize], s.stem_radius, s.clearance));
         }
         // Along its own feature the shaft may run close (a stem in a bore), not touch.

@@ -8,15 +8,14 @@
 //! pass, never dropped. The statement forms are those
 //! [`super::dmis_grammar`] accepts; docs/planning.md lists them.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 use std::fmt::Write;
 
-use oxigraph::model::Term;
-
-use super::inputs::{self, local, FeatureGeom};
+use super::inputs::{self, local, num as fl, select as rows, text as st, FeatureGeom, Row};
+use super::lifecycle::stored_probe_steps;
 use super::lifecycle::{status, Status};
 use super::PlanError;
-use crate::store::{QueryOutcome, Store};
+use crate::store::Store;
 use crate::vocab;
 
 /// A written program.
@@ -42,22 +41,6 @@ fn n(v: f64) -> String {
     format!("{:.4}", if v == 0.0 { 0.0 } else { v })
 }
 
-type Row = HashMap<String, Term>;
-fn rows(store: &Store, q: &str) -> Result<Vec<Row>, PlanError> {
-    let QueryOutcome::Solutions { variables, rows } = store.query(q)? else { return Ok(Vec::new()) };
-    Ok(rows.into_iter().map(|r| variables.iter().zip(r).filter_map(|(v, t)| t.map(|t| (v.as_str().to_owned(), t))).collect()).collect())
-}
-fn st(r: &Row, k: &str) -> Option<String> {
-    match r.get(k)? {
-        Term::NamedNode(n) => Some(n.as_str().to_owned()),
-        Term::Literal(l) => Some(l.value().to_owned()),
-        _ => None,
-    }
-}
-fn fl(r: &Row, k: &str) -> Option<f64> {
-    st(r, k)?.parse().ok()
-}
-
 struct Tol {
     class: String,
     feature: String,
@@ -68,32 +51,56 @@ struct Tol {
     diametral: bool,
 }
 
-/// The DMIS TOL/ form of a characteristic.
-fn tol_statement(t: &Tol) -> Option<String> {
-    let dat = |v: &[String]| v.iter().map(|d| format!(",DAT({d})")).collect::<String>();
-    let z = t.zone;
-    let lim = || Some(format!("{},{}", n(t.lo?), n(t.hi?)));
-    Some(match t.class.as_str() {
-        "DiameterDimension" => format!("TOL/DIAM,{}", lim()?),
-        "RadiusDimension" => format!("TOL/RAD,{}", lim()?),
-        "DistanceDimension" => format!("TOL/DISTB,{}", lim()?),
-        "SizeDimension" => format!("TOL/WIDTH,{}", lim()?),
-        "AngleDimension" => format!("TOL/ANGL,{}", lim()?),
-        "Flatness" => format!("TOL/FLAT,{}", n(z?)),
-        "Straightness" => format!("TOL/STRGHT,{}", n(z?)),
-        "Roundness" => format!("TOL/CIRLTY,{}", n(z?)),
-        "Cylindricity" => format!("TOL/CYLCTY,{}", n(z?)),
-        "ProfileOfLine" => format!("TOL/PROFL,{}", n(z?)),
-        "ProfileOfSurface" => format!("TOL/PROFS,{}", n(z?)),
-        "Parallelism" => format!("TOL/PARLEL,{}{}", n(z?), dat(&t.datums)),
-        "Perpendicularity" => format!("TOL/PERP,{}{}", n(z?), dat(&t.datums)),
-        "Angularity" => format!("TOL/ANGLB,{}{}", n(z?), dat(&t.datums)),
-        "Position" => format!("TOL/POS,{},{}{}", if t.diametral { "3D" } else { "2D" }, n(z?), dat(&t.datums)),
-        "Concentricity" | "Coaxiality" => format!("TOL/COAXL,{}{}", n(z?), dat(&t.datums)),
-        "Symmetry" => format!("TOL/SYM,{}{}", n(z?), dat(&t.datums)),
-        "CircularRunout" => format!("TOL/CRNOUT,{}{}", n(z?), dat(&t.datums)),
-        "TotalRunout" => format!("TOL/TRNOUT,{}{}", n(z?), dat(&t.datums)),
+/// How a tolerance's values are written after its DMIS keyword.
+#[derive(Clone, Copy)]
+enum TolForm {
+    /// lower, upper deviation
+    Limits,
+    /// zone width
+    Zone,
+    /// zone width, datums
+    ZoneDatums,
+    /// 2D|3D, zone width, datums
+    Position,
+}
+
+/// The DMIS TOL/ keyword and form of a characteristic class (local name);
+/// `None` for a class DMIS has no tolerance for (and for super-classes).
+fn tol_kind(class: &str) -> Option<(&'static str, TolForm)> {
+    use TolForm::*;
+    Some(match class {
+        "DiameterDimension" => ("DIAM", Limits),
+        "RadiusDimension" => ("RAD", Limits),
+        "DistanceDimension" => ("DISTB", Limits),
+        "SizeDimension" => ("WIDTH", Limits),
+        "AngleDimension" => ("ANGL", Limits),
+        "Flatness" => ("FLAT", Zone),
+        "Straightness" => ("STRGHT", Zone),
+        "Roundness" => ("CIRLTY", Zone),
+        "Cylindricity" => ("CYLCTY", Zone),
+        "ProfileOfLine" => ("PROFL", Zone),
+        "ProfileOfSurface" => ("PROFS", Zone),
+        "Parallelism" => ("PARLEL", ZoneDatums),
+        "Perpendicularity" => ("PERP", ZoneDatums),
+        "Angularity" => ("ANGLB", ZoneDatums),
+        "Position" => ("POS", Position),
+        "Concentricity" | "Coaxiality" => ("COAXL", ZoneDatums),
+        "Symmetry" => ("SYM", ZoneDatums),
+        "CircularRunout" => ("CRNOUT", ZoneDatums),
+        "TotalRunout" => ("TRNOUT", ZoneDatums),
         _ => return None,
+    })
+}
+
+/// The DMIS TOL/ form of a characteristic; `None` when its values are missing.
+fn tol_statement(t: &Tol) -> Option<String> {
+    let (kw, form) = tol_kind(&t.class)?;
+    let dat = t.datums.iter().map(|d| format!(",DAT({d})")).collect::<String>();
+    Some(match form {
+        TolForm::Limits => format!("TOL/{kw},{},{}", n(t.lo?), n(t.hi?)),
+        TolForm::Zone => format!("TOL/{kw},{}", n(t.zone?)),
+        TolForm::ZoneDatums => format!("TOL/{kw},{}{dat}", n(t.zone?)),
+        TolForm::Position => format!("TOL/{kw},{},{}{dat}", if t.diametral { "3D" } else { "2D" }, n(t.zone?)),
     })
 }
 
@@ -138,9 +145,7 @@ pub fn export(store: &Store, plan: &str) -> Result<Program, PlanError> {
         prov = vocab::PROV
     );
     let step_rows = rows(store, &q)?;
-    let pts = rows(store, &format!(
-        "PREFIX mg: <{mg}> SELECT ?step ?k ?px ?py ?pz ?ax ?ay ?az WHERE {{ <{plan}> mg:hasStep ?step . ?step mg:hasProbePoint ?p .
-           ?p mg:pointIndex ?k ; mg:position [ mg:x ?px ; mg:y ?py ; mg:z ?pz ] ; mg:approachDirection [ mg:x ?ax ; mg:y ?ay ; mg:z ?az ] }} ORDER BY ?step ?k"))?;
+    let probe_steps = stored_probe_steps(store, plan)?;
     let passes = rows(store, &format!(
         "PREFIX mg: <{mg}> SELECT ?step ?k ?x0 ?y0 ?z0 ?x1 ?y1 ?z1 ?vx ?vy ?vz ?a ?b WHERE {{ <{plan}> mg:hasStep ?step . ?step mg:hasPass ?p .
            ?p mg:passIndex ?k ; mg:passStart [ mg:x ?x0 ; mg:y ?y0 ; mg:z ?z0 ] ; mg:passEnd [ mg:x ?x1 ; mg:y ?y1 ; mg:z ?z1 ] ;
@@ -163,7 +168,7 @@ pub fn export(store: &Store, plan: &str) -> Result<Program, PlanError> {
     for r in &tols {
         let (Some(c), Some(class)) = (st(r, "c"), st(r, "class")) else { continue };
         let class = local(&class).to_owned();
-        if tol_statement(&Tol { class: class.clone(), feature: String::new(), zone: Some(1.0), lo: Some(0.0), hi: Some(1.0), datums: vec![], diametral: false }).is_none() {
+        if tol_kind(&class).is_none() {
             continue; // a super-class row
         }
         tol_of.insert(c, Tol {
@@ -274,15 +279,14 @@ pub fn export(store: &Store, plan: &str) -> Result<Program, PlanError> {
                 if let (Some(a), Some(b)) = (fl(r, "a"), fl(r, "b")) {
                     let _ = writeln!(t, "$$ MG-HEAD A {} B {}", n(a), n(b));
                 }
-                let mine: Vec<&Row> = pts.iter().filter(|p| st(p, "step").as_deref() == Some(step.as_str())).collect();
+                let mine = probe_steps.iter().find(|p| p.index == *i).map_or(&[][..], |p| &p.points[..]);
                 let g = features.get(&f);
                 let _ = writeln!(t, "MEAS/{},F({}),{}", g.map_or("GSURF", meas_type), label(&f), mine.len());
-                for p in mine {
-                    let (px, py, pz) = (fl(p, "px").unwrap_or(0.0), fl(p, "py").unwrap_or(0.0), fl(p, "pz").unwrap_or(0.0));
-                    let (ax, ay, az) = (fl(p, "ax").unwrap_or(0.0), fl(p, "ay").unwrap_or(0.0), fl(p, "az").unwrap_or(-1.0));
-                    // GOTO the approach point (normal = −approach), then the touch.
-                    let _ = writeln!(t, "GOTO/{},{},{}", n(px - ax * approach * 2.0), n(py - ay * approach * 2.0), n(pz - az * approach * 2.0));
-                    let _ = writeln!(t, "PTMEAS/CART,{},{},{},{},{},{}", n(px), n(py), n(pz), n(-ax), n(-ay), n(-az));
+                for (_, q) in mine {
+                    let (p, nrm) = (q.position, q.normal);
+                    // GOTO a point out along the normal, then the touch, approached against the normal.
+                    let _ = writeln!(t, "GOTO/{},{},{}", n(p[0] + nrm[0] * approach * 2.0), n(p[1] + nrm[1] * approach * 2.0), n(p[2] + nrm[2] * approach * 2.0));
+                    let _ = writeln!(t, "PTMEAS/CART,{},{},{},{},{},{}", n(p[0]), n(p[1]), n(p[2]), n(nrm[0]), n(nrm[1]), n(nrm[2]));
                 }
                 t.push_str("ENDMES\n");
                 for c in &chars {

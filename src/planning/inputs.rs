@@ -4,7 +4,7 @@
 //! Everything is converted to typed rows here, so the rest of the module
 //! never sees RDF terms.
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::{BTreeMap, HashMap, HashSet};
 
 use oxigraph::model::Term;
 
@@ -13,43 +13,51 @@ use crate::query;
 use crate::store::{QueryOutcome, Store};
 use crate::vocab;
 
-type Row = HashMap<String, Term>;
+/// One solution: variable name → term (unbound variables absent).
+pub(super) type Row = HashMap<String, Term>;
+
+fn to_rows(outcome: QueryOutcome, what: &str) -> Result<Vec<Row>, PlanError> {
+    let QueryOutcome::Solutions { variables, rows } = outcome else {
+        return Err(PlanError::Input(format!("{what} is not a SELECT query")));
+    };
+    Ok(rows
+        .into_iter()
+        .map(|r| variables.iter().zip(r).filter_map(|(v, t)| t.map(|t| (v.as_str().to_owned(), t))).collect())
+        .collect())
+}
+
+/// Runs a SELECT text (planning's own reads of plan graphs and the catalogue).
+pub(super) fn select(store: &Store, q: &str) -> Result<Vec<Row>, PlanError> {
+    to_rows(store.query(q)?, "a planning query")
+}
 
 fn run(store: &Store, name: &str, params: &[(String, String)]) -> Result<Vec<Row>, PlanError> {
     let q = query::library().iter().find(|q| q.name == name).ok_or_else(|| PlanError::Input(format!("library query {name} missing")))?;
     let doc = q.doc()?;
     let bound = query::bind(&q.path(), q.text, &doc, params)?;
-    let QueryOutcome::Solutions { variables, rows } = store.query_bound(bound)? else {
-        return Err(PlanError::Input(format!("{name} is not a SELECT query")));
-    };
-    Ok(rows
-        .into_iter()
-        .map(|r| {
-            variables.iter().zip(r).filter_map(|(v, t)| t.map(|t| (v.as_str().to_owned(), t))).collect::<Row>()
-        })
-        .collect())
+    to_rows(store.query_bound(bound)?, name)
 }
 
-fn iri(r: &Row, k: &str) -> Option<String> {
+pub(super) fn iri(r: &Row, k: &str) -> Option<String> {
     match r.get(k) {
         Some(Term::NamedNode(n)) => Some(n.as_str().to_owned()),
         _ => None,
     }
 }
-fn text(r: &Row, k: &str) -> Option<String> {
+pub(super) fn text(r: &Row, k: &str) -> Option<String> {
     match r.get(k) {
         Some(Term::Literal(l)) => Some(l.value().to_owned()),
         Some(Term::NamedNode(n)) => Some(n.as_str().to_owned()),
         _ => None,
     }
 }
-fn num(r: &Row, k: &str) -> Option<f64> {
+pub(super) fn num(r: &Row, k: &str) -> Option<f64> {
     match r.get(k) {
         Some(Term::Literal(l)) => l.value().parse::<f64>().ok().filter(|x| x.is_finite()),
         _ => None,
     }
 }
-fn boolean(r: &Row, k: &str) -> Option<bool> {
+pub(super) fn boolean(r: &Row, k: &str) -> Option<bool> {
     match r.get(k) {
         Some(Term::Literal(l)) => match l.value() {
             "true" | "1" => Some(true),
@@ -87,11 +95,12 @@ pub struct Requirement {
 
 pub fn requirements(store: &Store, p: &[(String, String)]) -> Result<Vec<Requirement>, PlanError> {
     let mut out: Vec<Requirement> = Vec::new();
+    let mut seen: HashSet<String> = HashSet::new();
     for r in run(store, "select_measurement_requirements", p)? {
         let (Some(feature), Some(characteristic)) = (iri(&r, "feature"), iri(&r, "characteristic")) else { continue };
         let class = iri(&r, "characteristicClass").unwrap_or_default();
         // A characteristic typed with a class and its super-class gives two rows: keep the first (ordered by IRI).
-        if out.iter().any(|x| x.characteristic == characteristic) {
+        if !seen.insert(characteristic.clone()) {
             continue;
         }
         out.push(Requirement {
@@ -301,10 +310,8 @@ pub fn sensors(store: &Store) -> Result<BTreeMap<String, SensorInfo>, PlanError>
         mg = vocab::MG,
         qudt = vocab::QUDT
     );
-    let QueryOutcome::Solutions { variables, rows } = store.query(&q)? else { return Ok(BTreeMap::new()) };
     let mut out: BTreeMap<String, SensorInfo> = BTreeMap::new();
-    for r in rows {
-        let r: Row = variables.iter().zip(r).filter_map(|(v, t)| t.map(|t| (v.as_str().to_owned(), t))).collect();
+    for r in select(store, &q)? {
         let Some(s) = iri(&r, "sensor") else { continue };
         let e = out.entry(s.clone()).or_insert_with(|| SensorInfo { label: local(&s).to_owned(), iri: s.clone(), kind: None, params: BTreeMap::new() });
         if let Some(l) = text(&r, "label") {

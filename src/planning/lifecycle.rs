@@ -8,8 +8,8 @@ use std::collections::{BTreeMap, HashMap, HashSet};
 
 use oxigraph::model::{NamedNode, Term, Triple};
 
-use super::collision::{check_touch, route, setup_up};
-use super::inputs::{self, local, FeatureGeom, Requirement, SensorInfo};
+use super::collision::{check_touch, route, safe_height, setup_up};
+use super::inputs::{self, local, num as f, select as rows, text as s, FeatureGeom, Requirement, SensorInfo};
 use super::selection::{self, Assignment, Selection};
 use super::sequence::{build_steps, stylus_of, total_duration};
 use super::workpiece_mesh::WorkpieceMesh;
@@ -43,9 +43,9 @@ impl Status {
     }
 }
 
-/// A PROV activity on the plan (validation, approval).
-#[derive(Debug, Clone, serde::Serialize)]
-pub struct Activity {
+/// A PROV activity on the plan (validation, approval), added by a status change.
+#[derive(Debug, Clone)]
+struct Activity {
     pub class: &'static str,
     pub label: String,
     pub agent: String,
@@ -76,34 +76,12 @@ pub struct Plan {
     #[serde(skip)]
     pub features: BTreeMap<String, FeatureGeom>,
     pub mesh: Option<(String, String)>,
-    #[serde(skip)]
-    pub activities: Vec<Activity>,
 }
 
 impl Plan {
     pub fn members_of(&self, feature: &str) -> Vec<String> {
         self.features.get(feature).map(|f| f.members.clone()).unwrap_or_default()
     }
-}
-
-fn rows(store: &Store, q: &str) -> Result<Vec<HashMap<String, Term>>, PlanError> {
-    let QueryOutcome::Solutions { variables, rows } = store.query(q)? else { return Ok(Vec::new()) };
-    Ok(rows.into_iter().map(|r| variables.iter().zip(r).filter_map(|(v, t)| t.map(|t| (v.as_str().to_owned(), t))).collect()).collect())
-}
-fn s(r: &HashMap<String, Term>, k: &str) -> Option<String> {
-    match r.get(k)? {
-        Term::NamedNode(n) => Some(n.as_str().to_owned()),
-        Term::Literal(l) => Some(l.value().to_owned()),
-        _ => None,
-    }
-}
-fn f(r: &HashMap<String, Term>, k: &str) -> Option<f64> {
-    s(r, k)?.parse().ok()
-}
-
-/// The UTC time now as xsd:dateTime (seconds).
-pub fn now() -> String {
-    crate::util::now_rfc3339()
 }
 
 /// The single workpiece of the store, or an error naming how many there are.
@@ -123,8 +101,6 @@ pub fn only_workpiece(store: &Store) -> Result<String, PlanError> {
 /// Plans a workpiece: A21 selection from the store's knowledge, A22–A24 per
 /// sensor, sequencing; the plan is returned, not yet written.
 pub fn create(store: &Store, workpiece: &str, ruleset: Option<&str>, mesh: Option<&WorkpieceMesh>) -> Result<Plan, PlanError> {
-    let known = rows(store, &format!("ASK {{ <{workpiece}> a <{}> }}", vocab::mg("Workpiece")));
-    let _ = known;
     if let QueryOutcome::Boolean(false) = store.query(&format!("ASK {{ <{workpiece}> a <{}> }}", vocab::mg("Workpiece")))? {
         return Err(PlanError::Input(format!("<{workpiece}> is not an mg:Workpiece in the store")));
     }
@@ -156,16 +132,14 @@ pub fn create(store: &Store, workpiece: &str, ruleset: Option<&str>, mesh: Optio
     let (steps, step_gaps) = build_steps(&sel.assignments, &features, &sensors, &counts, mesh, &labels);
     let mut gaps = sel.gaps.clone();
     gaps.extend(step_gaps);
+    // A pattern's characteristic is measured through its members' steps:
+    // kept when every member got a step, a gap otherwise.
     let planned_features: HashSet<&str> = steps.iter().map(|s| s.feature.as_str()).collect();
-    let pattern_assignments: Vec<Assignment> = sel
-        .assignments
-        .iter()
-        .filter(|a| features.get(&a.feature).is_some_and(|f| f.is("FeaturePattern")))
-        .filter(|a| features[&a.feature].members.iter().all(|m| planned_features.contains(m.as_str())))
-        .cloned()
-        .collect();
+    let mut pattern_assignments: Vec<Assignment> = Vec::new();
     for a in sel.assignments.iter().filter(|a| features.get(&a.feature).is_some_and(|f| f.is("FeaturePattern"))) {
-        if !pattern_assignments.iter().any(|p| p.characteristic == a.characteristic) {
+        if features[&a.feature].members.iter().all(|m| planned_features.contains(m.as_str())) {
+            pattern_assignments.push(a.clone());
+        } else {
             gaps.push(Gap { characteristic: a.characteristic.clone(), characteristic_label: labels.get(&a.characteristic).cloned().unwrap_or_default(), feature: a.feature.clone(), reason: "a member's step could not be planned".into() });
         }
     }
@@ -176,7 +150,7 @@ pub fn create(store: &Store, workpiece: &str, ruleset: Option<&str>, mesh: Optio
     let (duration_s, sensor_changes, setup_changes) = total_duration(&steps, &sensors);
     let rule_set = reqs[0].rule_set.clone();
     let iri = next_plan_iri(store, workpiece)?;
-    let created = now();
+    let created = crate::util::now_rfc3339();
     Ok(Plan {
         label: format!("measurement plan {} for {}", local(&iri), local(workpiece)),
         iri,
@@ -194,7 +168,6 @@ pub fn create(store: &Store, workpiece: &str, ruleset: Option<&str>, mesh: Optio
         pattern_assignments,
         features,
         mesh: mesh.map(|m| (m.source.clone(), m.sha256.clone())),
-        activities: Vec::new(),
     })
 }
 
@@ -251,17 +224,18 @@ fn change_status(store: &Store, plan: &str, to: Status, activity: &Activity) -> 
     Ok(())
 }
 
-/// One stored probe step, as validation reads it.
+/// One stored probe step, as validation and the DMIS export read it back.
 #[derive(Debug, Clone)]
-struct StoredProbeStep {
-    index: usize,
-    feature: String,
-    setup: u8,
-    stylus: [f64; 3],
-    points: Vec<(usize, ProbePoint)>,
+pub(super) struct StoredProbeStep {
+    pub index: usize,
+    pub feature: String,
+    pub setup: u8,
+    pub stylus: [f64; 3],
+    /// (point index, point), in point order.
+    pub points: Vec<(usize, ProbePoint)>,
 }
 
-fn stored_probe_steps(store: &Store, plan: &str) -> Result<Vec<StoredProbeStep>, PlanError> {
+pub(super) fn stored_probe_steps(store: &Store, plan: &str) -> Result<Vec<StoredProbeStep>, PlanError> {
     let q = format!(
         "PREFIX mg: <{mg}> PREFIX qudt: <{qudt}>
          SELECT ?i ?feature ?setup ?sx ?sy ?sz ?k ?px ?py ?pz ?ax ?ay ?az ?ad WHERE {{
@@ -316,7 +290,7 @@ pub fn validate(store: &Store, plan: &str, mesh: &WorkpieceMesh, clearance: Opti
     for step in &steps {
         let own: HashSet<u32> = features.get(&step.feature).map(|f| mesh.triangles_of(&f.faces).into_iter().collect()).unwrap_or_default();
         let (up, _) = setup_up(mesh.lo, mesh.hi, step.setup);
-        let safe = mesh.hi[2].max(-mesh.lo[2]).abs() + mesh.hi.iter().chain(mesh.lo.iter()).fold(0.0f64, |a, b| a.max(b.abs())) + 10.0;
+        let safe = safe_height(mesh.lo, mesh.hi, step.setup);
         let label = features.get(&step.feature).map_or(local(&step.feature).to_owned(), |f| f.label.clone());
         for (k, pt) in &step.points {
             touches += 1;
@@ -339,7 +313,7 @@ pub fn validate(store: &Store, plan: &str, mesh: &WorkpieceMesh, clearance: Opti
         format!("{} collisions: {}", collisions.len(), collisions.join("; "))
     };
     if validated {
-        change_status(store, plan, Status::Validated, &Activity { class: "PlanValidation", label: "collision check".into(), agent: agent.to_owned(), time: now(), result })?;
+        change_status(store, plan, Status::Validated, &Activity { class: "PlanValidation", label: "collision check".into(), agent: agent.to_owned(), time: crate::util::now_rfc3339(), result })?;
     }
     Ok(Validation { plan: plan.to_owned(), validated, touches_checked: touches, moves_checked: moves, collisions, clearance_mm: stylus.clearance })
 }
@@ -354,7 +328,7 @@ pub fn approve(store: &Store, plan: &str, by: &str) -> Result<String, PlanError>
         Status::Draft => Err(PlanError::Refused(format!("<{plan}> is a draft: validate it first (`metrograph plan validate`)"))),
         Status::Approved => Err(PlanError::Refused(format!("<{plan}> is approved already"))),
         Status::Validated => {
-            let time = now();
+            let time = crate::util::now_rfc3339();
             change_status(store, plan, Status::Approved, &Activity { class: "PlanApproval", label: "approval".into(), agent: by.to_owned(), time: time.clone(), result: format!("approved by {by}") })?;
             Ok(time)
         }

@@ -1,11 +1,11 @@
 //! A plan as Turtle for its own named graph (`<plan>/graph`): the plan with
-//! its status and provenance, requirements, every sensor decision with its
+//! its status and provenance (validation and approval are added later by
+//! `lifecycle`), requirements, every sensor decision with its
 //! checks and fired rules, gaps, and the steps with their points or passes.
 
 use std::fmt::Write;
 
 use super::lifecycle::Plan;
-use super::selection::Verdict;
 use crate::product::turtle::{esc, num};
 
 fn point(p: [f64; 3], class: &str) -> String {
@@ -30,10 +30,6 @@ pub fn plan_turtle(p: &Plan) -> String {
         used.push(format!("<{iri}/input/mesh>"));
     }
     let _ = writeln!(t, "<{iri}/planning> a prov:Activity ; rdfs:label \"measurement planning\" ; prov:used {} ;\n    prov:wasAssociatedWith <{sw}> ; mg:usedAlgorithm mg:algorithm-measurement-planning ;\n    prov:endedAtTime \"{}\"^^xsd:dateTime .", used.join(" , "), p.created);
-    for (k, a) in p.activities.iter().enumerate() {
-        let _ = writeln!(t, "<{iri}/activity/{}> a mg:{} ; rdfs:label \"{}\" ; prov:used <{iri}> ;\n    prov:wasAssociatedWith [ a prov:Agent ; rdfs:label \"{}\" ] ;\n    prov:endedAtTime \"{}\"^^xsd:dateTime ; mg:validationResult \"{}\" .",
-            k + 1, a.class, esc(&a.label), esc(&a.agent), a.time, esc(&a.result));
-    }
     for (k, r) in p.requirements.iter().enumerate() {
         let (Some(target), Some(rule)) = (r.target_mm, &r.decision_rule) else { continue };
         let _ = writeln!(t, "<{iri}> mg:hasRequirement <{iri}/requirement/{}> .\n<{iri}/requirement/{}> a mg:MeasurementRequirement ; mg:forCharacteristic <{}> ; mg:derivedByRule <{rule}> ;\n    mg:targetUncertainty {} .", k + 1, k + 1, r.characteristic, qv(target, "MilliM"));
@@ -49,7 +45,6 @@ pub fn plan_turtle(p: &Plan) -> String {
             let _ = write!(t, " ;\n    mg:hasCheck [ a mg:ConstraintCheck ; mg:checkKind \"{}\" ; mg:passes {} ; mg:reason \"{}\" ]", c.kind, c.passes, esc(&c.reason));
         }
         t.push_str(" .\n");
-        let _ = d.verdict == Verdict::Chosen;
     }
     for (k, g) in p.gaps.iter().enumerate() {
         let _ = writeln!(t, "<{iri}> mg:hasGap <{iri}/gap/{}> .\n<{iri}/gap/{}> a mg:PlanningGap ; mg:forCharacteristic <{}> ; mg:aboutFeature <{}> ; mg:reason \"{}\" .", k + 1, k + 1, g.characteristic, g.feature, esc(&g.reason));

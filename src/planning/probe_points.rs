@@ -14,7 +14,7 @@
 
 use std::collections::{HashMap, HashSet};
 
-use super::collision::{check_touch, setup_up, Stylus};
+use super::collision::{check_touch, Stylus};
 use super::inputs::FeatureGeom;
 use super::workpiece_mesh::WorkpieceMesh;
 use super::ProbePoint;
@@ -104,23 +104,25 @@ pub fn place_on_mesh(mesh: &WorkpieceMesh, feature: &FeatureGeom, n: usize, min:
     if cands.len() < min {
         return Err(format!("only {} places on the feature lie {margin} mm from its edges with room for a {} mm ball (at least {min} needed)", cands.len(), 2.0 * s.tip_radius));
     }
-    let mut best: Option<(usize, f64, f64, u8, Vec<usize>)> = None;
+    // (A, B, setup, indices of the candidates it reaches)
+    let mut best: Option<(f64, f64, u8, Vec<usize>)> = None;
     'setups: for setup in [1u8, 2] {
         for a in [0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0] {
             let bs: &[f64] = if a == 0.0 { &[0.0] } else { &[0.0, 45.0, 90.0, 135.0, 180.0, 225.0, 270.0, 315.0] };
             for &b in bs {
                 let dir = stylus_direction(a, b, setup);
                 let ok: Vec<usize> = (0..cands.len()).filter(|&i| check_touch(mesh, &cands[i], dir, setup, s, &own).is_ok()).collect();
-                if best.as_ref().is_none_or(|x| ok.len() > x.4.len()) {
-                    best = Some((0, a, b, setup, ok.clone()));
+                let enough = ok.len() >= n.max(min);
+                if best.as_ref().is_none_or(|x| ok.len() > x.3.len()) {
+                    best = Some((a, b, setup, ok));
                 }
-                if ok.len() >= n.max(min) {
+                if enough {
                     break 'setups;
                 }
             }
         }
     }
-    let (_, a, b, setup, ok) = best.expect("at least one orientation was tried");
+    let (a, b, setup, ok) = best.expect("at least one orientation was tried");
     if ok.len() < min {
         return Err(format!("no stylus orientation reaches {min} points without collision (best: {} of {} candidates at A {a}°, B {b}°, setup {setup})", ok.len(), cands.len()));
     }
@@ -131,8 +133,6 @@ pub fn place_on_mesh(mesh: &WorkpieceMesh, feature: &FeatureGeom, n: usize, min:
     let mut points: Vec<ProbePoint> = picked.iter().map(|&k| cands[ok[k]].clone()).collect();
     order_nearest(&mut points);
     let note = if points.len() < n { format!("; only {} of {n} points are reachable", points.len()) } else { String::new() };
-    let (up, _) = setup_up(mesh.lo, mesh.hi, setup);
-    let _ = up;
     Ok(ProbePlan { points, stylus: stylus_direction(a, b, setup), head_a: a, head_b: b, setup, note })
 }
 

@@ -94,7 +94,7 @@ struct Eval<'a> {
     error_mm: f64,
 }
 
-fn evaluate<'a>(req: &Requirement, s: &'a SensorInfo, check: Option<&SensorCheck>, rules: &'a [FiredRule]) -> Eval<'a> {
+fn evaluate<'a>(s: &'a SensorInfo, check: Option<&SensorCheck>, rules: &'a [FiredRule]) -> Eval<'a> {
     let mut checks = Vec::new();
     match check {
         Some(c) => {
@@ -124,7 +124,6 @@ fn evaluate<'a>(req: &Requirement, s: &'a SensorInfo, check: Option<&SensorCheck
         }
     }
     let passes = checks.iter().all(|c| c.passes);
-    let _ = req;
     Eval {
         sensor: s,
         passes,
@@ -182,7 +181,7 @@ pub fn select(
             .map(|s| {
                 let key = (req.characteristic.clone(), s.iri.clone());
                 let fr = rules.get(&(req.feature.clone(), s.iri.clone())).map_or(&none[..], |v| &v[..]);
-                evaluate(req, s, checks.get(&key), fr)
+                evaluate(s, checks.get(&key), fr)
             })
             .collect();
         evals.sort_by(rank);
