@@ -20,10 +20,7 @@ fn check(store: &metrograph::store::Store, q: &query::LibraryQuery) {
 #[test]
 fn every_library_query_answers_as_expected_on_the_example_part() {
     let store = common::example_store_with_fixture();
-    // A plan made by the planner (no mesh: deterministic), for the plan queries' examples.
-    let mut plan = metrograph::planning::lifecycle::create(&store, "https://w3id.org/metrograph/example/pump-cover", None, None).unwrap();
-    plan.created = "2026-12-01T00:00:00Z".into(); // a fixed time: the graph's hash is in select_model_graphs
-    metrograph::planning::lifecycle::write(&store, &plan).unwrap();
+    common::add_example_plan(&store);
     for q in query::library() {
         check(&store, q);
     }

@@ -29,6 +29,7 @@ fn remote_store_loads_refuses_and_answers_like_the_embedded_one() {
     store.load(&[product], &LoadOptions::default()).unwrap();
     let fixture = parse_file(std::path::Path::new("tests/data/kb/pump-cover-inspection.trig")).unwrap();
     store.load(&[fixture], &LoadOptions::default()).unwrap();
+    common::add_example_plan(&store);
     let report = store.validate().unwrap();
     assert!(report.conforms(), "{}", report.describe());
     assert!(report.checks > 300, "remote validation checked only {} nodes", report.checks);

@@ -28,6 +28,15 @@ pub fn example_store_with_fixture() -> Store {
     store
 }
 
+/// Adds the plan the library queries' examples name (plan/1 of the pump
+/// cover), made by the planner without a mesh at a fixed time, so that its
+/// graph and hash are the same on every backend and every run.
+pub fn add_example_plan(store: &Store) {
+    let mut plan = metrograph::planning::lifecycle::create(store, "https://w3id.org/metrograph/example/pump-cover", None, None).expect("plan");
+    plan.created = "2026-12-01T00:00:00Z".into();
+    metrograph::planning::lifecycle::write(store, &plan).expect("write plan");
+}
+
 pub fn load(store: &Store, path: &Path) {
     // Relative to the package root (the tests' working directory), so the
     // registry records the same path on every machine.
