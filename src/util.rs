@@ -1,4 +1,4 @@
-//! Small helpers with no better home: timestamps.
+//! Small helpers with no better home: timestamps, phase timing.
 
 use std::time::{SystemTime, UNIX_EPOCH};
 
@@ -24,6 +24,27 @@ pub fn rfc3339_from_unix(secs: i64) -> String {
     let m = if mp < 10 { mp + 3 } else { mp - 9 };
     let y = if m <= 2 { y + 1 } else { y };
     format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
+}
+
+/// Phase timing on stderr when `METROGRAPH_TIMING=1`: how the 1,000-feature
+/// planning benchmark was taken apart. Silent otherwise.
+pub struct Timing {
+    what: &'static str,
+    on: bool,
+    last: std::cell::Cell<std::time::Instant>,
+}
+
+impl Timing {
+    pub fn new(what: &'static str) -> Self {
+        Timing { what, on: std::env::var("METROGRAPH_TIMING").as_deref() == Ok("1"), last: std::cell::Cell::new(std::time::Instant::now()) }
+    }
+    pub fn mark(&self, phase: &str) {
+        if self.on {
+            let now = std::time::Instant::now();
+            eprintln!("metrograph: {}: {phase}: {:.3} s", self.what, (now - self.last.get()).as_secs_f64());
+            self.last.set(now);
+        }
+    }
 }
 
 #[cfg(test)]

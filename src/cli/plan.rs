@@ -85,13 +85,17 @@ pub fn create(store: &Store, workpiece: Option<&str>, rules: Option<&str>, mesh:
     let rules = rules.map(|r| check_iri("--rules", r)).transpose()?;
     let mesh = mesh.map(read_mesh).transpose()?;
     eprintln!("metrograph: planning <{wp}>");
+    let timing = crate::util::Timing::new("plan create");
     let plan = lifecycle::create(store, &wp, rules.as_deref(), mesh.as_ref())?;
+    timing.mark("create");
     lifecycle::write(store, &plan)?;
+    timing.mark("write");
     if json {
         super::print_json(&plan_json(&plan))?;
     } else {
         super::write_stdout(plan_table(&plan).as_bytes())?;
     }
+    timing.mark("output");
     Ok(exit::OK)
 }
 

@@ -13,6 +13,7 @@ use std::fmt::Write;
 
 use super::inputs::{self, local, num as fl, select as rows, text as st, FeatureGeom, Row};
 use super::lifecycle::stored_probe_steps;
+use super::sequence::stylus_of;
 use super::lifecycle::{status, Status};
 use super::PlanError;
 use crate::store::Store;
@@ -273,19 +274,30 @@ pub fn export(store: &Store, plan: &str) -> Result<Program, PlanError> {
                     let _ = writeln!(t, "SNSLCT/S({})", label(&s));
                     current_sensor = s.clone();
                 }
-                let approach = sensors.get(&s).and_then(|x| x.mm("approachDistance")).unwrap_or(2.0);
+                let stored = probe_steps.iter().find(|p| p.index == *i);
+                let mine = stored.map_or(&[][..], |p| &p.points[..]);
+                let Some(probe) = sensors.get(&s) else {
+                    return Err(PlanError::Input(format!("step {i} uses <{s}>, which the catalogue does not describe")));
+                };
+                let tip = stylus_of(probe, None).tip_radius;
+                // The step's stored approach: the least of its points', so
+                // the controller never starts a touch further out than
+                // validation checked.
+                let approach = stored.map_or(2.0, |p| p.approach_mm);
                 let _ = writeln!(t, "SNSET/APPRCH,{}", n(approach));
                 let _ = writeln!(t, "SNSET/RETRCT,{}", n(approach));
                 if let (Some(a), Some(b)) = (fl(r, "a"), fl(r, "b")) {
                     let _ = writeln!(t, "$$ MG-HEAD A {} B {}", n(a), n(b));
                 }
-                let mine = probe_steps.iter().find(|p| p.index == *i).map_or(&[][..], |p| &p.points[..]);
                 let g = features.get(&f);
                 let _ = writeln!(t, "MEAS/{},F({}),{}", g.map_or("GSURF", meas_type), label(&f), mine.len());
                 for (_, q) in mine {
                     let (p, nrm) = (q.position, q.normal);
-                    // GOTO a point out along the normal, then the touch, approached against the normal.
-                    let _ = writeln!(t, "GOTO/{},{},{}", n(p[0] + nrm[0] * approach * 2.0), n(p[1] + nrm[1] * approach * 2.0), n(p[2] + nrm[2] * approach * 2.0));
+                    // GOTO the tip centre at the point's own approach
+                    // distance out along the normal (the pre-touch position
+                    // validation checked), then the touch against the normal.
+                    let out = tip + q.approach_mm;
+                    let _ = writeln!(t, "GOTO/{},{},{}", n(p[0] + nrm[0] * out), n(p[1] + nrm[1] * out), n(p[2] + nrm[2] * out));
                     let _ = writeln!(t, "PTMEAS/CART,{},{},{},{},{},{}", n(p[0]), n(p[1]), n(p[2]), n(nrm[0]), n(nrm[1]), n(nrm[2]));
                 }
                 t.push_str("ENDMES\n");

@@ -35,7 +35,12 @@ fn run(store: &Store, name: &str, params: &[(String, String)]) -> Result<Vec<Row
     let q = query::library().iter().find(|q| q.name == name).ok_or_else(|| PlanError::Input(format!("library query {name} missing")))?;
     let doc = q.doc()?;
     let bound = query::bind(&q.path(), q.text, &doc, params)?;
-    to_rows(store.query_bound(bound)?, name)
+    let started = std::time::Instant::now();
+    let rows = to_rows(store.query_bound(bound)?, name)?;
+    if std::env::var("METROGRAPH_TIMING").as_deref() == Ok("1") {
+        eprintln!("metrograph: query {name}: {} rows, {:.3} s", rows.len(), started.elapsed().as_secs_f64());
+    }
+    Ok(rows)
 }
 
 pub(super) fn iri(r: &Row, k: &str) -> Option<String> {

@@ -13,7 +13,7 @@ use super::inputs::{self, local, num as f, select as rows, text as s, FeatureGeo
 use super::selection::{self, Assignment, Selection};
 use super::sequence::{build_steps, stylus_of, total_duration};
 use super::workpiece_mesh::WorkpieceMesh;
-use super::{plan_turtle, Gap, PlanError, ProbePoint, SensorKind, Step};
+use super::{plan_graph, Gap, PlanError, ProbePoint, SensorKind, Step};
 use crate::store::{self, LoadOptions, QueryOutcome, Store};
 use crate::vocab;
 
@@ -76,6 +76,46 @@ pub struct Plan {
     #[serde(skip)]
     pub features: BTreeMap<String, FeatureGeom>,
     pub mesh: Option<(String, String)>,
+    /// What the plan was made from, each pinned by its content hash.
+    pub inputs: Vec<PlanInput>,
+}
+
+/// One input of a plan: a model graph as the registry hashed it when the
+/// plan was made, or the workpiece mesh file.
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct PlanInput {
+    /// Last segment of the input entity's IRI, `<plan>/input/{key}`.
+    pub key: String,
+    pub label: String,
+    pub graph: Option<String>,
+    pub file: Option<String>,
+    pub sha256: String,
+}
+
+/// The graphs a plan of `workpiece` reads (the ontology, the catalogue, the
+/// workpiece's product model and any other knowledge graph a user loaded,
+/// e.g. rule overrides), with their registry hashes, plus the mesh.
+pub fn plan_inputs(store: &Store, workpiece: &str, mesh: Option<&WorkpieceMesh>) -> Result<Vec<PlanInput>, PlanError> {
+    let mut out = Vec::new();
+    let mut others = 0;
+    for g in store.graphs()? {
+        let (key, label) = match g.kind.as_deref() {
+            Some("OntologyGraph") => ("ontology".to_owned(), "ontology and shapes".to_owned()),
+            Some("CatalogueGraph") => ("catalogue".to_owned(), "equipment catalogue and selection knowledge".to_owned()),
+            Some("ProductGraph") if g.describes.as_deref() == Some(workpiece) => ("product".to_owned(), "product model".to_owned()),
+            Some("OtherGraph") | None => {
+                others += 1;
+                (format!("graph-{others}"), format!("knowledge graph {}", g.source.clone().unwrap_or_default()))
+            }
+            _ => continue,
+        };
+        let Some(sha256) = g.sha256 else { continue };
+        out.push(PlanInput { key, label, graph: Some(g.graph), file: None, sha256 });
+    }
+    if let Some(m) = mesh {
+        out.push(PlanInput { key: "mesh".into(), label: "workpiece mesh".into(), graph: None, file: Some(m.source.clone()), sha256: m.sha256.clone() });
+    }
+    Ok(out)
 }
 
 impl Plan {
@@ -114,22 +154,36 @@ pub fn create(store: &Store, workpiece: &str, ruleset: Option<&str>, mesh: Optio
             return Err(PlanError::Input(format!("the store has {} default rule sets (mg:isDefaultRuleSet true); name one with --rules", defaults.len())));
         }
     }
+    let timing = crate::util::Timing::new("plan");
+    // Planning reads only knowledge (ontology, catalogue, product models and
+    // whatever overrides a user loaded), never earlier plans, executions or
+    // analyses: a snapshot of those graphs keeps the queries independent of
+    // how many plans the store already holds.
+    let snapshot = store.snapshot_of(|kind| !matches!(kind, Some("PlanGraph" | "ExecutionGraph" | "AnalysisGraph")))?;
+    let full = store;
+    let store = snapshot.as_ref().unwrap_or(store);
+    timing.mark("snapshot");
     let p = inputs::params(workpiece, ruleset);
-    let features = inputs::features(store, workpiece)?;
+    // The six input queries are independent reads of one snapshot: two at a time.
+    let ((features, reqs), ((sensors, checks), (fired, counts))) = rayon::join(
+        || rayon::join(|| inputs::features(store, workpiece), || inputs::requirements(store, &p)),
+        || rayon::join(|| rayon::join(|| inputs::sensors(store), || inputs::sensor_checks(store, &p)), || rayon::join(|| inputs::fired_rules(store, &p), || inputs::point_counts(store, &p))),
+    );
+    timing.mark("input queries");
+    let features = features?;
     if features.is_empty() {
         return Err(PlanError::Input(format!("<{workpiece}> has no features (mg:hasFeature): nothing to plan")));
     }
-    let reqs = inputs::requirements(store, &p)?;
+    let reqs = reqs?;
     if reqs.is_empty() {
         return Err(PlanError::Input(format!("no feature of <{workpiece}> carries a toleranced characteristic, or the rule set is unknown: nothing to plan")));
     }
-    let sensors: BTreeMap<String, SensorInfo> = inputs::sensors(store)?;
-    let checks = inputs::sensor_checks(store, &p)?;
-    let fired = inputs::fired_rules(store, &p)?;
-    let counts = inputs::point_counts(store, &p)?;
+    let sensors: BTreeMap<String, SensorInfo> = sensors?;
+    let (checks, fired, counts) = (checks?, fired?, counts?);
     let sel = selection::select(&reqs, &checks, &fired, &sensors, &features);
     let labels: HashMap<String, String> = reqs.iter().map(|r| (r.characteristic.clone(), r.label.clone())).collect();
     let (steps, step_gaps) = build_steps(&sel.assignments, &features, &sensors, &counts, mesh, &labels);
+    timing.mark("selection and steps");
     let mut gaps = sel.gaps.clone();
     gaps.extend(step_gaps);
     // A pattern's characteristic is measured through its members' steps:
@@ -149,7 +203,8 @@ pub fn create(store: &Store, workpiece: &str, ruleset: Option<&str>, mesh: Optio
     }
     let (duration_s, sensor_changes, setup_changes) = total_duration(&steps, &sensors);
     let rule_set = reqs[0].rule_set.clone();
-    let iri = next_plan_iri(store, workpiece)?;
+    let iri = next_plan_iri(full, workpiece)?;
+    let inputs = plan_inputs(full, workpiece, mesh)?;
     let created = crate::util::now_rfc3339();
     Ok(Plan {
         label: format!("measurement plan {} for {}", local(&iri), local(workpiece)),
@@ -168,6 +223,7 @@ pub fn create(store: &Store, workpiece: &str, ruleset: Option<&str>, mesh: Optio
         pattern_assignments,
         features,
         mesh: mesh.map(|m| (m.source.clone(), m.sha256.clone())),
+        inputs,
     })
 }
 
@@ -180,9 +236,10 @@ fn next_plan_iri(store: &Store, workpiece: &str) -> Result<String, PlanError> {
 
 /// Writes a new plan as its own graph (one transaction; shapes checked).
 pub fn write(store: &Store, plan: &Plan) -> Result<(), PlanError> {
-    let ttl = plan_turtle::plan_turtle(plan);
-    let doc = store::parse_bytes(&format!("plan {}", plan.iri), ttl.as_bytes(), oxigraph::io::RdfFormat::Turtle)?;
-    store.load(&[doc], &LoadOptions { graph: None, replace: false, skip_unchanged: false })?;
+    let timing = crate::util::Timing::new("plan write");
+    let doc = plan_graph::plan_document(plan);
+    timing.mark("triples");
+    store.load_owned(vec![doc], &LoadOptions { graph: None, replace: false, skip_unchanged: false })?;
     Ok(())
 }
 
@@ -220,7 +277,7 @@ fn change_status(store: &Store, plan: &str, to: Status, activity: &Activity) -> 
         k = n_act + 1, rdf = vocab::RDF_TYPE, cls = vocab::mg(activity.class), label = vocab::RDFS_LABEL, prov = vocab::PROV, xsd = vocab::XSD, vr = vocab::mg("validationResult")
     ));
     let doc = store::parse_bytes(&format!("plan {plan} ({})", to.local_name()), text.as_bytes(), oxigraph::io::RdfFormat::NTriples)?;
-    store.load(&[doc], &LoadOptions { graph: Some(graph), replace: true, skip_unchanged: false })?;
+    store.load_owned(vec![doc], &LoadOptions { graph: Some(graph), replace: true, skip_unchanged: false })?;
     Ok(())
 }
 
@@ -229,8 +286,11 @@ fn change_status(store: &Store, plan: &str, to: Status, activity: &Activity) -> 
 pub(super) struct StoredProbeStep {
     pub index: usize,
     pub feature: String,
+    pub sensor: String,
     pub setup: u8,
     pub stylus: [f64; 3],
+    /// The step's approach and retract distance (mm), DMIS SNSET/APPRCH.
+    pub approach_mm: f64,
     /// (point index, point), in point order.
     pub points: Vec<(usize, ProbePoint)>,
 }
@@ -238,11 +298,12 @@ pub(super) struct StoredProbeStep {
 pub(super) fn stored_probe_steps(store: &Store, plan: &str) -> Result<Vec<StoredProbeStep>, PlanError> {
     let q = format!(
         "PREFIX mg: <{mg}> PREFIX qudt: <{qudt}>
-         SELECT ?i ?feature ?setup ?sx ?sy ?sz ?k ?px ?py ?pz ?ax ?ay ?az ?ad WHERE {{
-           <{plan}> mg:hasStep ?step . ?step mg:stepIndex ?i ; mg:measuresFeature ?feature ; mg:setupIndex ?setup ;
-             mg:viewDirection [ mg:x ?sx ; mg:y ?sy ; mg:z ?sz ] ; mg:hasProbePoint ?pt .
+         SELECT ?i ?feature ?sensor ?setup ?sx ?sy ?sz ?sad ?k ?px ?py ?pz ?ax ?ay ?az ?ad WHERE {{
+           <{plan}> mg:hasStep ?step . ?step mg:stepIndex ?i ; mg:measuresFeature ?feature ; mg:usesSensor ?sensor ; mg:setupIndex ?setup ;
+             mg:viewDirection [ mg:x ?sx ; mg:y ?sy ; mg:z ?sz ] ; mg:approachDistance/qudt:numericValue ?sad ; mg:hasProbePoint ?pt .
            ?pt mg:pointIndex ?k ; mg:position [ mg:x ?px ; mg:y ?py ; mg:z ?pz ] ;
-             mg:approachDirection [ mg:x ?ax ; mg:y ?ay ; mg:z ?az ] ; mg:approachDistance/qudt:numericValue ?ad .
+             mg:approachDirection [ mg:x ?ax ; mg:y ?ay ; mg:z ?az ] .
+           OPTIONAL {{ ?pt mg:approachDistance/qudt:numericValue ?ad }}
          }} ORDER BY ?i ?k",
         mg = vocab::MG,
         qudt = vocab::QUDT
@@ -252,11 +313,12 @@ pub(super) fn stored_probe_steps(store: &Store, plan: &str) -> Result<Vec<Stored
         let (Some(i), Some(k)) = (f(&r, "i"), f(&r, "k")) else { continue };
         let v = |a: &str, b: &str, c: &str| -> Option<[f64; 3]> { Some([f(&r, a)?, f(&r, b)?, f(&r, c)?]) };
         let (Some(p), Some(a), Some(sd)) = (v("px", "py", "pz"), v("ax", "ay", "az"), v("sx", "sy", "sz")) else { continue };
+        let Some(step_approach) = f(&r, "sad") else { continue };
         let i = i as usize;
         if out.last().is_none_or(|s| s.index != i) {
-            out.push(StoredProbeStep { index: i, feature: s(&r, "feature").unwrap_or_default(), setup: f(&r, "setup").unwrap_or(1.0) as u8, stylus: sd, points: Vec::new() });
+            out.push(StoredProbeStep { index: i, feature: s(&r, "feature").unwrap_or_default(), sensor: s(&r, "sensor").unwrap_or_default(), setup: f(&r, "setup").unwrap_or(1.0) as u8, stylus: sd, approach_mm: step_approach, points: Vec::new() });
         }
-        let pt = ProbePoint { position: p, normal: [-a[0], -a[1], -a[2]], approach_mm: f(&r, "ad").unwrap_or(2.0), triangle: None };
+        let pt = ProbePoint { position: p, normal: [-a[0], -a[1], -a[2]], approach_mm: f(&r, "ad").unwrap_or(step_approach), triangle: None };
         out.last_mut().unwrap().points.push((k as usize, pt));
     }
     Ok(out)
@@ -282,12 +344,17 @@ pub fn validate(store: &Store, plan: &str, mesh: &WorkpieceMesh, clearance: Opti
     }
     let features = inputs::features(store, &workpiece)?;
     let sensors = inputs::sensors(store)?;
-    let probe = sensors.values().find(|s| s.kind == Some(SensorKind::Probe));
-    let stylus = probe.map(|p| stylus_of(p, clearance)).unwrap_or(super::collision::Stylus { tip_radius: 1.0, stem_radius: 0.75, reach: 20.0, clearance: clearance.unwrap_or(0.5) });
     let steps = stored_probe_steps(store, plan)?;
     let mut collisions = Vec::new();
     let (mut touches, mut moves) = (0, 0);
+    let mut clearance_used = clearance;
     for step in &steps {
+        // Each step is checked with its own probe's stylus, as the catalogue describes it.
+        let probe = sensors.get(&step.sensor).filter(|s| s.kind == Some(SensorKind::Probe)).ok_or_else(|| {
+            PlanError::Input(format!("step {} of <{plan}> touches with <{}>, which the catalogue does not describe as a touch probe", step.index, step.sensor))
+        })?;
+        let stylus = stylus_of(probe, clearance);
+        clearance_used = Some(stylus.clearance);
         let own: HashSet<u32> = features.get(&step.feature).map(|f| mesh.triangles_of(&f.faces).into_iter().collect()).unwrap_or_default();
         let (up, _) = setup_up(mesh.lo, mesh.hi, step.setup);
         let safe = safe_height(mesh.lo, mesh.hi, step.setup);
@@ -307,15 +374,16 @@ pub fn validate(store: &Store, plan: &str, mesh: &WorkpieceMesh, clearance: Opti
         }
     }
     let validated = collisions.is_empty();
+    let clearance_mm = clearance_used.unwrap_or(0.0);
     let result = if validated {
-        format!("no collision: {touches} touches and {moves} moves checked against {} (sha256 {}) with {} mm clearance", mesh.source, mesh.sha256, stylus.clearance)
+        format!("no collision: {touches} touches and {moves} moves checked against {} (sha256 {}) with {clearance_mm} mm clearance", mesh.source, mesh.sha256)
     } else {
         format!("{} collisions: {}", collisions.len(), collisions.join("; "))
     };
     if validated {
         change_status(store, plan, Status::Validated, &Activity { class: "PlanValidation", label: "collision check".into(), agent: agent.to_owned(), time: crate::util::now_rfc3339(), result })?;
     }
-    Ok(Validation { plan: plan.to_owned(), validated, touches_checked: touches, moves_checked: moves, collisions, clearance_mm: stylus.clearance })
+    Ok(Validation { plan: plan.to_owned(), validated, touches_checked: touches, moves_checked: moves, collisions, clearance_mm })
 }
 
 /// Approves a validated plan in the name of `by`.

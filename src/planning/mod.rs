@@ -3,7 +3,7 @@
 //! ([`selection`]), A22 laser views ([`laser_views`]), A23 touch points
 //! ([`probe_points`]), A24 confocal raster ([`confocal_raster`]), A25
 //! validation ([`collision`]) and approval, the sequence and time estimate
-//! ([`sequence`]), the plan graph ([`plan_turtle`]) and the DMIS program
+//! ([`sequence`]), the plan graph ([`plan_graph`]) and the DMIS program
 //! ([`dmis_program`], checked by [`dmis_grammar`]).
 //!
 //! Knowledge is data: the decision rule, the selection rules and the
@@ -22,7 +22,7 @@ pub mod dmis_program;
 pub mod inputs;
 pub mod laser_views;
 pub mod lifecycle;
-pub mod plan_turtle;
+pub mod plan_graph;
 pub mod probe_points;
 pub mod selection;
 pub mod sequence;

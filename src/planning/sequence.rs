@@ -44,7 +44,7 @@ pub fn build_steps(
     let mut groups: BTreeMap<(String, String, Configuration), Vec<&Assignment>> = BTreeMap::new();
     for a in assignments {
         if features.get(&a.feature).is_some_and(|f| f.is("FeaturePattern")) {
-            continue; // evaluated from its members' steps (see plan_turtle)
+            continue; // evaluated from its members' steps (see plan_graph)
         }
         groups.entry((a.feature.clone(), a.sensor.clone(), a.configuration)).or_default().push(a);
     }

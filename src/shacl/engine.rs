@@ -763,18 +763,44 @@ pub(crate) fn validate(view: &dyn View, focus: Option<&std::collections::HashSet
         }
         Some(focus) => {
             let targeted: Vec<usize> = (0..shapes.shapes.len()).filter(|&i| !shapes.shapes[i].targets.is_empty()).collect();
+            // Shapes targeted by class alone apply by a node's types: that
+            // answer is cached per set of types (a plan graph has 100,000
+            // nodes of a dozen kinds). The others are asked node by node.
+            let (by_class, other): (Vec<usize>, Vec<usize>) =
+                targeted.iter().partition(|&&i| shapes.shapes[i].targets.iter().all(|t| matches!(t, Target::Class(_))));
+            let mut for_types: HashMap<Vec<Term>, Rc<Vec<usize>>> = HashMap::default();
             let rdf_type = iri(vocab::RDF_TYPE);
             // Results are sorted at the end; the visiting order does not matter.
             for node in focus.iter() {
-                let mut classes: HashSet<Term> = HashSet::default();
-                for t in view.objects(node, &rdf_type)? {
-                    classes.extend(ctx.super_closure(&t)?.iter().cloned());
+                let mut types = view.objects(node, &rdf_type)?;
+                types.sort_by(|a, b| a.to_string().cmp(&b.to_string()));
+                let applicable = match for_types.get(&types) {
+                    Some(a) => Rc::clone(a),
+                    None => {
+                        let mut classes: HashSet<Term> = HashSet::default();
+                        for t in &types {
+                            classes.extend(ctx.super_closure(t)?.iter().cloned());
+                        }
+                        let a: Rc<Vec<usize>> = Rc::new(
+                            by_class
+                                .iter()
+                                .copied()
+                                .filter(|&i| shapes.shapes[i].targets.iter().any(|t| matches!(t, Target::Class(c) if classes.contains(c))))
+                                .collect(),
+                        );
+                        for_types.insert(types, Rc::clone(&a));
+                        a
+                    }
+                };
+                for &idx in applicable.iter() {
+                    report.checks += 1;
+                    ctx.check(idx, node, &mut report.results)?;
                 }
-                for &idx in &targeted {
+                for &idx in &other {
                     let mut applies = false;
                     for t in &shapes.shapes[idx].targets {
                         applies |= match t {
-                            Target::Class(c) => classes.contains(c),
+                            Target::Class(c) => ctx.is_instance(node, c)?,
                             Target::Node(n) => n == node,
                             Target::SubjectsOf(p) => !view.objects(node, p)?.is_empty(),
                             Target::ObjectsOf(p) => !view.subjects(p, node)?.is_empty(),

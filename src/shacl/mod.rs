@@ -33,7 +33,8 @@ pub fn validate_store(
     store: &oxigraph::store::Store,
     focus: Option<&HashSet<Term>>,
 ) -> Result<ValidationReport, StoreError> {
-    engine::validate(&view::IndexedView::of_store(store)?, focus)
+    let quads = store.iter().collect::<Result<Vec<_>, _>>().map_err(|e| StoreError::storage("validation", e))?;
+    engine::validate(&view::IndexedView::of_store(store, &quads), focus)
 }
 
 /// Validates `focus` (the subjects of `new`) in the store as it would be

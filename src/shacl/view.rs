@@ -12,7 +12,7 @@ use std::collections::HashSet;
 
 use rustc_hash::FxHashMap as HashMap;
 
-use oxigraph::model::{GraphNameRef, NamedNode, NamedOrBlankNodeRef, Quad, Term, TermRef};
+use oxigraph::model::{GraphNameRef, NamedNode, NamedNodeRef, NamedOrBlankNodeRef, Quad, Term, TermRef};
 use oxigraph::sparql::SparqlEvaluator;
 
 use crate::store::{collect_results, QueryOutcome, StoreError};
@@ -72,74 +72,90 @@ impl Base<'_> {
     }
 }
 
-/// Quads in memory, optionally over a committed base store.
+/// Quads in memory, optionally over a committed base store. The indexes
+/// borrow the caller's quads (no term is copied to build them: a 250,000-
+/// quad plan graph indexes in a fraction of the time owned keys took).
 pub(crate) struct IndexedView<'a> {
-    by_subject: HashMap<Term, Vec<(NamedNode, Term)>>,
-    by_object: HashMap<Term, Vec<(NamedNode, Term)>>,
-    by_predicate: HashMap<NamedNode, Vec<(Term, Term)>>,
+    by_subject: HashMap<TermRef<'a>, Vec<(NamedNodeRef<'a>, TermRef<'a>)>>,
+    by_object: HashMap<TermRef<'a>, Vec<(NamedNodeRef<'a>, TermRef<'a>)>>,
+    by_predicate: HashMap<NamedNodeRef<'a>, Vec<(TermRef<'a>, TermRef<'a>)>>,
     base: Option<Base<'a>>,
-    /// For SPARQL constraints: the store to run them on, or the quads to
-    /// build a scratch store from (lazily) when there is a base.
+    /// For SPARQL constraints: the store to run them on, or (over a base)
+    /// a scratch store built on first use from `sparql_context` and the new quads.
     sparql_store: Option<&'a oxigraph::store::Store>,
-    scratch_quads: Vec<Quad>,
+    new: &'a [Quad],
+    sparql_context: Vec<Quad>,
     scratch: RefCell<Option<oxigraph::store::Store>>,
     in_base_as_subject: RefCell<HashMap<Term, bool>>,
     in_base_as_object: RefCell<HashMap<Term, bool>>,
+    base_objects: RefCell<HashMap<(Term, NamedNode), Vec<Term>>>,
 }
 
+type Indexes<'a> = (
+    HashMap<TermRef<'a>, Vec<(NamedNodeRef<'a>, TermRef<'a>)>>,
+    HashMap<TermRef<'a>, Vec<(NamedNodeRef<'a>, TermRef<'a>)>>,
+    HashMap<NamedNodeRef<'a>, Vec<(TermRef<'a>, TermRef<'a>)>>,
+);
+
 impl<'a> IndexedView<'a> {
-    fn index(quads: impl IntoIterator<Item = Quad>) -> (HashMap<Term, Vec<(NamedNode, Term)>>, HashMap<Term, Vec<(NamedNode, Term)>>, HashMap<NamedNode, Vec<(Term, Term)>>) {
-        let mut by_subject: HashMap<Term, Vec<(NamedNode, Term)>> = HashMap::default();
-        let mut by_object: HashMap<Term, Vec<(NamedNode, Term)>> = HashMap::default();
-        let mut by_predicate: HashMap<NamedNode, Vec<(Term, Term)>> = HashMap::default();
+    fn index(quads: &'a [Quad]) -> Indexes<'a> {
+        let mut by_subject: HashMap<TermRef<'a>, Vec<(NamedNodeRef<'a>, TermRef<'a>)>> = HashMap::default();
+        let mut by_object: HashMap<TermRef<'a>, Vec<(NamedNodeRef<'a>, TermRef<'a>)>> = HashMap::default();
+        let mut by_predicate: HashMap<NamedNodeRef<'a>, Vec<(TermRef<'a>, TermRef<'a>)>> = HashMap::default();
         for q in quads {
-            let s: Term = q.subject.into();
-            by_subject.entry(s.clone()).or_default().push((q.predicate.clone(), q.object.clone()));
-            by_object.entry(q.object.clone()).or_default().push((q.predicate.clone(), s.clone()));
-            by_predicate.entry(q.predicate).or_default().push((s, q.object));
+            let s: TermRef<'a> = match &q.subject {
+                oxigraph::model::NamedOrBlankNode::NamedNode(n) => n.as_ref().into(),
+                oxigraph::model::NamedOrBlankNode::BlankNode(b) => b.as_ref().into(),
+            };
+            let (p, o) = (q.predicate.as_ref(), q.object.as_ref());
+            by_subject.entry(s).or_default().push((p, o));
+            by_object.entry(o).or_default().push((p, s));
+            by_predicate.entry(p).or_default().push((s, o));
         }
         (by_subject, by_object, by_predicate)
     }
 
-    /// Every quad of `store`, indexed in memory (whole-store validation).
-    pub fn of_store(store: &'a oxigraph::store::Store) -> Result<Self, StoreError> {
-        let quads = store.iter().collect::<Result<Vec<_>, _>>().map_err(storage)?;
+    /// Every quad of `store` (read by the caller into `quads`), for
+    /// whole-store validation.
+    pub fn of_store(store: &'a oxigraph::store::Store, quads: &'a [Quad]) -> Self {
         let (by_subject, by_object, by_predicate) = Self::index(quads);
-        Ok(IndexedView {
+        IndexedView {
             by_subject,
             by_object,
             by_predicate,
             base: None,
             sparql_store: Some(store),
-            scratch_quads: Vec::new(),
+            new: &[],
+            sparql_context: Vec::new(),
             scratch: RefCell::new(None),
             in_base_as_subject: RefCell::new(HashMap::default()),
             in_base_as_object: RefCell::new(HashMap::default()),
-        })
+            base_objects: RefCell::new(HashMap::default()),
+        }
     }
 
     /// New quads over a committed base (load validation). SPARQL
     /// constraints see the new quads plus `sparql_context` (the ontology).
-    pub fn layered(new: &[Quad], base: Base<'a>, sparql_context: Vec<Quad>) -> Self {
-        let (by_subject, by_object, by_predicate) = Self::index(new.iter().cloned());
-        let mut scratch_quads = sparql_context;
-        scratch_quads.extend(new.iter().cloned());
+    pub fn layered(new: &'a [Quad], base: Base<'a>, sparql_context: Vec<Quad>) -> Self {
+        let (by_subject, by_object, by_predicate) = Self::index(new);
         IndexedView {
             by_subject,
             by_object,
             by_predicate,
             base: Some(base),
             sparql_store: None,
-            scratch_quads,
+            new,
+            sparql_context,
             scratch: RefCell::new(None),
             in_base_as_subject: RefCell::new(HashMap::default()),
             in_base_as_object: RefCell::new(HashMap::default()),
+            base_objects: RefCell::new(HashMap::default()),
         }
     }
 
     fn base_has(&self, t: &Term, as_subject: bool) -> Result<bool, StoreError> {
         let Some(base) = &self.base else { return Ok(false) };
-        if matches!(t, Term::BlankNode(_)) && self.by_subject.contains_key(t) {
+        if matches!(t, Term::BlankNode(_)) && self.by_subject.contains_key(&t.as_ref()) {
             return Ok(false); // parser-minted, fresh
         }
         let cache = if as_subject { &self.in_base_as_subject } else { &self.in_base_as_object };
@@ -171,33 +187,49 @@ impl<'a> IndexedView<'a> {
 impl View for IndexedView<'_> {
     fn objects(&self, s: &Term, p: &NamedNode) -> Result<Vec<Term>, StoreError> {
         let mut out = Vec::new();
-        if let Some(v) = self.by_subject.get(s) {
+        if let Some(v) = self.by_subject.get(&s.as_ref()) {
+            let p = p.as_ref();
             for (pp, o) in v {
-                if pp == p {
-                    push_unique(&mut out, o.clone());
+                if *pp == p {
+                    push_unique(&mut out, o.into_owned());
                 }
             }
         }
         if self.base_has(s, true)? {
+            // Cached: the same few base nodes (sensors, features, classes)
+            // are asked about once per referring node, thousands of times.
+            let key = (s.clone(), p.clone());
+            if let Some(v) = self.base_objects.borrow().get(&key) {
+                for o in v {
+                    push_unique(&mut out, o.clone());
+                }
+                return Ok(out);
+            }
             let base = self.base.as_ref().expect("base_has implies a base");
+            let mut found = Vec::new();
             if let Some(sr) = subject_ref(s) {
                 for q in base.store.quads_for_pattern(Some(sr), Some(p.as_ref()), None, None) {
                     let q = q.map_err(storage)?;
                     if base.visible(&q) {
-                        push_unique(&mut out, q.object);
+                        push_unique(&mut found, q.object);
                     }
                 }
             }
+            for o in &found {
+                push_unique(&mut out, o.clone());
+            }
+            self.base_objects.borrow_mut().insert(key, found);
         }
         Ok(out)
     }
 
     fn subjects(&self, p: &NamedNode, o: &Term) -> Result<Vec<Term>, StoreError> {
         let mut out = Vec::new();
-        if let Some(v) = self.by_object.get(o) {
+        if let Some(v) = self.by_object.get(&o.as_ref()) {
+            let p = p.as_ref();
             for (pp, s) in v {
-                if pp == p {
-                    push_unique(&mut out, s.clone());
+                if *pp == p {
+                    push_unique(&mut out, s.into_owned());
                 }
             }
         }
@@ -215,7 +247,8 @@ impl View for IndexedView<'_> {
     }
 
     fn predicate_objects(&self, s: &Term) -> Result<Vec<(NamedNode, Term)>, StoreError> {
-        let mut out: Vec<(NamedNode, Term)> = self.by_subject.get(s).cloned().unwrap_or_default();
+        let mut out: Vec<(NamedNode, Term)> =
+            self.by_subject.get(&s.as_ref()).map_or_else(Vec::new, |v| v.iter().map(|(p, o)| (p.into_owned(), o.into_owned())).collect());
         if self.base_has(s, true)? {
             let base = self.base.as_ref().expect("base_has implies a base");
             if let Some(sr) = subject_ref(s) {
@@ -233,7 +266,8 @@ impl View for IndexedView<'_> {
     }
 
     fn with_predicate(&self, p: &NamedNode) -> Result<Vec<(Term, Term)>, StoreError> {
-        let mut out: Vec<(Term, Term)> = self.by_predicate.get(p).cloned().unwrap_or_default();
+        let mut out: Vec<(Term, Term)> =
+            self.by_predicate.get(&p.as_ref()).map_or_else(Vec::new, |v| v.iter().map(|(s, o)| (s.into_owned(), o.into_owned())).collect());
         if let Some(base) = &self.base {
             for q in base.store.quads_for_pattern(None, Some(p.as_ref()), None, None) {
                 let q = q.map_err(storage)?;
@@ -251,7 +285,7 @@ impl View for IndexedView<'_> {
         }
         if self.scratch.borrow().is_none() {
             let store = oxigraph::store::Store::new().map_err(storage)?;
-            store.extend(self.scratch_quads.iter().cloned()).map_err(storage)?;
+            store.extend(self.sparql_context.iter().chain(self.new.iter()).cloned()).map_err(storage)?;
             *self.scratch.borrow_mut() = Some(store);
         }
         let guard = self.scratch.borrow();

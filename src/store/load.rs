@@ -135,17 +135,23 @@ impl Store {
     /// with the new graphs conforms to the shapes for every node the new
     /// data describe; otherwise nothing is written.
     pub fn load(&self, docs: &[RdfDocument], opts: &LoadOptions) -> Result<LoadReport, StoreError> {
+        self.load_inner(docs.to_vec(), opts, false)
+    }
+
+    /// [`Store::load`] for documents the caller gives up: their quads move
+    /// into the store instead of being copied (what large loads want).
+    pub fn load_owned(&self, docs: Vec<RdfDocument>, opts: &LoadOptions) -> Result<LoadReport, StoreError> {
         self.load_inner(docs, opts, false)
     }
 
     /// Loads the bundled ontology and catalogue (the reserved graphs).
     pub(crate) fn load_reserved(&self, docs: &[RdfDocument], graph: NamedNode) -> Result<LoadReport, StoreError> {
         let opts = LoadOptions { graph: Some(graph), replace: true, skip_unchanged: true };
-        self.load_inner(docs, &opts, true)
+        self.load_inner(docs.to_vec(), &opts, true)
     }
 
-    fn load_inner(&self, docs: &[RdfDocument], opts: &LoadOptions, reserved_ok: bool) -> Result<LoadReport, StoreError> {
-        let timing = Timing::new();
+    fn load_inner(&self, docs: Vec<RdfDocument>, opts: &LoadOptions, reserved_ok: bool) -> Result<LoadReport, StoreError> {
+        let timing = crate::util::Timing::new("load");
         let planned = self.plan_graphs(docs, opts, reserved_ok)?;
         timing.mark("plan graphs");
         let registry = self.registry_hashes()?;
@@ -187,31 +193,51 @@ impl Store {
             return Ok(report);
         }
         let replaced: Vec<NamedNode> = to_write.iter().filter(|p| p.exists).map(|p| p.graph.clone()).collect();
-        let mut new_quads: Vec<Quad> = Vec::new();
-        for p in &to_write {
-            new_quads.extend(p.triples.iter().map(|t| t.clone().in_graph(p.graph.clone())));
-            new_quads.extend(registry_quads(p));
+        // The triples move into quads (no copy); the focus nodes are their
+        // subjects, which parsers emit in runs, so each run is hashed once.
+        let mut new_quads: Vec<Quad> = Vec::with_capacity(to_write.iter().map(|p| p.triples.len() + 8).sum());
+        let mut focus: HashSet<Term> = HashSet::new();
+        for p in &mut to_write {
+            let registry = registry_quads(p);
+            let mut last: Option<NamedOrBlankNode> = None;
+            for t in std::mem::take(&mut p.triples) {
+                if last.as_ref() != Some(&t.subject) {
+                    last = Some(t.subject.clone());
+                    focus.insert(Term::from(t.subject.clone()));
+                }
+                new_quads.push(t.in_graph(p.graph.clone()));
+            }
+            new_quads.extend(registry);
         }
-        let focus: HashSet<Term> = to_write
-            .iter()
-            .flat_map(|p| p.triples.iter().map(|t| Term::from(t.subject.clone())))
-            .collect();
         let checks_shapes = !reserved_ok;
         let hidden: HashSet<NamedNode> = replaced.iter().cloned().collect();
         if let Some(local) = self.local() {
+            // New graphs only go through Oxigraph's bulk loader, started
+            // before validation so that its threads encode and sort while the
+            // shapes are checked. Nothing reaches the store before commit,
+            // and a loader dropped uncommitted deletes its files. One batch
+            // per core: each batch is encoded on its own thread, and the
+            // default batch (a million quads) would leave the other core idle.
+            let loader = if replaced.is_empty() {
+                let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+                let per_thread_kquads = new_quads.len().div_ceil(threads * 1000).max(1);
+                let mut loader = local.bulk_loader().with_num_threads(threads).with_max_memory_size_in_megabytes(per_thread_kquads * threads);
+                loader.load_quads(new_quads.iter().cloned()).map_err(|e| StoreError::storage(self.location(), e))?;
+                Some(loader)
+            } else {
+                None
+            };
             if checks_shapes {
                 let context = shacl::graph_quads(local, &nn(vocab::GRAPH_ONTOLOGY))?;
                 timing.mark("prepare quads");
                 let report = shacl::validate_load(&new_quads, local, hidden, context, &focus)?;
                 timing.mark("validate");
                 if !report.conforms() {
-                    return Err(StoreError::ShapesViolated(Box::new(report.with_sources(&to_write_sources(&to_write)))));
+                    drop(loader);
+                    return Err(StoreError::ShapesViolated(Box::new(report.with_sources(&to_write_sources(&to_write, &new_quads)))));
                 }
             }
-            if replaced.is_empty() {
-                // New graphs only: Oxigraph's bulk loader, atomic until commit.
-                let mut loader = local.bulk_loader();
-                loader.load_quads(new_quads).map_err(|e| StoreError::storage(self.location(), e))?;
+            if let Some(loader) = loader {
                 loader.commit().map_err(|e| StoreError::storage(self.location(), e))?;
                 timing.mark("bulk load and commit");
             } else {
@@ -230,7 +256,7 @@ impl Store {
                 let context = shacl::graph_quads(&snapshot, &nn(vocab::GRAPH_ONTOLOGY))?;
                 let report = shacl::validate_load(&new_quads, &snapshot, hidden, context, &focus)?;
                 if !report.conforms() {
-                    return Err(StoreError::ShapesViolated(Box::new(report.with_sources(&to_write_sources(&to_write)))));
+                    return Err(StoreError::ShapesViolated(Box::new(report.with_sources(&to_write_sources(&to_write, &new_quads)))));
                 }
             }
             endpoint.update(&remote_load_update(&replaced, &new_quads))?;
@@ -238,14 +264,17 @@ impl Store {
         Ok(report)
     }
 
-    fn plan_graphs(&self, docs: &[RdfDocument], opts: &LoadOptions, reserved_ok: bool) -> Result<Vec<PlannedGraph>, StoreError> {
+    fn plan_graphs(&self, docs: Vec<RdfDocument>, opts: &LoadOptions, reserved_ok: bool) -> Result<Vec<PlannedGraph>, StoreError> {
         let mut by_graph: BTreeMap<String, PlannedGraph> = BTreeMap::new();
         for doc in docs {
             let mut groups: BTreeMap<Option<NamedNode>, Vec<Triple>> = BTreeMap::new();
-            for q in &doc.quads {
-                let g = match &q.graph_name {
+            if doc.quads.is_empty() {
+                return Err(StoreError::Unloadable { source_name: doc.source.clone(), message: "the document holds no triples".into() });
+            }
+            for q in doc.quads {
+                let g = match q.graph_name {
                     GraphName::DefaultGraph => opts.graph.clone(),
-                    GraphName::NamedNode(n) => Some(n.clone()),
+                    GraphName::NamedNode(n) => Some(n),
                     GraphName::BlankNode(_) => {
                         return Err(StoreError::Unloadable {
                             source_name: doc.source.clone(),
@@ -253,10 +282,7 @@ impl Store {
                         })
                     }
                 };
-                groups.entry(g).or_default().push(Triple::new(q.subject.clone(), q.predicate.clone(), q.object.clone()));
-            }
-            if doc.quads.is_empty() {
-                return Err(StoreError::Unloadable { source_name: doc.source.clone(), message: "the document holds no triples".into() });
+                groups.entry(g).or_default().push(Triple::new(q.subject, q.predicate, q.object));
             }
             for (g, triples) in groups {
                 let (root, kind) = model_root(&triples)
@@ -420,10 +446,15 @@ impl Store {
     }
 }
 
-fn to_write_sources(planned: &[PlannedGraph]) -> Vec<(String, Vec<Term>)> {
+/// Each source file with the subjects it brought (to name the file of a
+/// violation); read from the quads, as the planned graphs gave theirs up.
+fn to_write_sources(planned: &[PlannedGraph], quads: &[Quad]) -> Vec<(String, Vec<Term>)> {
     planned
         .iter()
-        .map(|p| (p.source.clone(), p.triples.iter().map(|t| Term::from(t.subject.clone())).collect()))
+        .map(|p| {
+            let graph = GraphName::NamedNode(p.graph.clone());
+            (p.source.clone(), quads.iter().filter(|q| q.graph_name == graph).map(|q| Term::from(q.subject.clone())).collect())
+        })
         .collect()
 }
 
@@ -483,23 +514,4 @@ fn remote_load_update(replaced: &[NamedNode], quads: &[Quad]) -> String {
     }
     u.push('}');
     u
-}
-
-/// Phase timing on stderr when METROGRAPH_TIMING=1 (for profiling loads).
-struct Timing {
-    on: bool,
-    last: std::cell::Cell<std::time::Instant>,
-}
-
-impl Timing {
-    fn new() -> Self {
-        Timing { on: std::env::var("METROGRAPH_TIMING").as_deref() == Ok("1"), last: std::cell::Cell::new(std::time::Instant::now()) }
-    }
-    fn mark(&self, what: &str) {
-        if self.on {
-            let now = std::time::Instant::now();
-            eprintln!("metrograph: load: {what}: {:.3} s", (now - self.last.get()).as_secs_f64());
-            self.last.set(now);
-        }
-    }
 }

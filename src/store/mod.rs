@@ -224,6 +224,30 @@ impl Store {
         Ok(scratch)
     }
 
+    /// For an embedded store: the graphs `keep` accepts (by registry kind:
+    /// "ProductGraph", "CatalogueGraph", …; `None` for unregistered graphs)
+    /// copied into a fresh in-memory store, for read-only work that runs many
+    /// queries over a small part of a large store. A consistent snapshot,
+    /// and Oxigraph's in-memory indexes answer these joins several times
+    /// faster than RocksDB iterators (docs/planning.md has the figures).
+    /// A remote backend gets `None`: its queries stay on the server.
+    pub fn snapshot_of(&self, keep: impl Fn(Option<&str>) -> bool) -> Result<Option<Store>, StoreError> {
+        let Backend::Local(store) = &self.backend else { return Ok(None) };
+        let scratch = oxigraph::store::Store::new().map_err(|e| StoreError::storage("memory", e))?;
+        for g in self.graphs()? {
+            if !keep(g.kind.as_deref()) {
+                continue;
+            }
+            let graph = NamedNode::new_unchecked(g.graph);
+            let quads = store
+                .quads_for_pattern(None, None, None, Some(GraphNameRef::NamedNode(graph.as_ref())))
+                .collect::<Result<Vec<_>, _>>()
+                .map_err(|e| StoreError::storage(&self.location, e))?;
+            scratch.extend(quads).map_err(|e| StoreError::storage("memory", e))?;
+        }
+        Ok(Some(Store { backend: Backend::Local(scratch), location: format!("{} (in-memory snapshot)", self.location) }))
+    }
+
     /// The local Oxigraph store, when the backend is local.
     pub(crate) fn local(&self) -> Option<&oxigraph::store::Store> {
         match &self.backend {
