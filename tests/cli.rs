@@ -49,6 +49,39 @@ fn readme_main_job_inspect_builds_validates_and_answers_the_library() {
 }
 
 #[test]
+fn issue_6_inspect_plans_validates_approves_and_writes_dmis_beside_the_store() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("store");
+    let dmi = dir.path().join("pump-cover.dmi");
+    let json = check(&store, &["--json", "inspect", "examples/pump-cover"], 0, &[], &["planning <https://w3id.org/metrograph/example/pump-cover>"]);
+    let v: serde_json::Value = serde_json::from_str(&json).unwrap();
+    let plan = &v["plans"][0];
+    assert_eq!(plan["plan"], "https://w3id.org/metrograph/example/pump-cover/plan/1");
+    assert_eq!((plan["reused"].as_bool(), plan["validated"].as_bool(), plan["approved"].as_bool()), (Some(false), Some(true), Some(true)), "{plan}");
+    assert_eq!(plan["unplanned"].as_array().map(Vec::len), Some(0), "{plan}");
+    assert_eq!(plan["dmis"]["file"].as_str().map(std::path::PathBuf::from), Some(dmi.clone()));
+    // The program on disk is the one reported, and it passes our DMIS grammar
+    // with every toleranced characteristic reported once.
+    let text = std::fs::read_to_string(&dmi).unwrap();
+    assert_eq!(plan["dmis"]["sha256"].as_str(), Some(metrograph::store::sha256_hex(text.as_bytes()).as_str()));
+    let summary = metrograph::planning::dmis_grammar::check(&text).unwrap_or_else(|e| panic!("{e:?}"));
+    assert_eq!(Some(summary.tolerances as u64), plan["dmis"]["characteristics"].as_u64());
+    // The explanation query was asked about this plan.
+    let explained = v["queries"].as_array().unwrap().iter().find(|q| q["query"] == "select_sensor_choice_explanation").unwrap();
+    assert_eq!(explained["params"]["plan"], plan["plan"]);
+    assert!(!explained["results"]["results"]["bindings"].as_array().unwrap().is_empty());
+    // Again: nothing it reads changed, so the approved plan is kept and the
+    // program left alone.
+    let out = check(&store, &["inspect", "examples/pump-cover"], 0, &["same content hashes): kept", "unchanged"], &[]);
+    assert!(out.contains("pump-cover/plan/1>"), "{out}");
+    assert!(!out.contains("pump-cover/plan/2"), "{out}");
+    // The store records who approved it and what it was made from.
+    let q = "PREFIX prov: <http://www.w3.org/ns/prov#> PREFIX mg: <https://w3id.org/metrograph#> \
+             SELECT ?graph WHERE { <https://w3id.org/metrograph/example/pump-cover/plan/1/planning> prov:used ?e . ?e prov:specializationOf ?graph ; mg:sha256 ?h } ORDER BY ?graph";
+    check(&store, &["query", "--sparql", q, "--format", "tsv"], 0, &["<https://w3id.org/metrograph/example/pump-cover/graph>", "<https://w3id.org/metrograph/graph/catalogue>"], &[]);
+}
+
+#[test]
 fn init_load_query_export_graphs_drop() {
     let dir = tempfile::tempdir().unwrap();
     let store = dir.path().join("store");

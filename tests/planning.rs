@@ -147,7 +147,8 @@ fn issue_6_bad_input_is_refused_and_leaves_the_store_as_it_was() {
           mg:ruleCondition [ mg:comparator ">" ; mg:leftOperand [ mg:operandOf mg:TheSensor ; mg:operandProperty mg:noSuchThing ] ;
                              mg:rightOperand [ mg:operandOf mg:TheFeature ; mg:operandProperty mg:nominalDiameter ] ] ."#;
     let e = load_ttl(&store, "bad-rule.ttl", bad_rule, "https://example.org/g1").unwrap_err().to_string();
-    assert!(e.contains("bad-rule.ttl") && e.contains("QuantityOperand") && e.contains("SPARQL constraint"), "{e}");
+    // The innermost reason reaches the user: the operand shape's own message and the property.
+    assert!(e.contains("bad-rule.ttl") && e.contains("QuantityOperand") && e.contains("cannot compare an unknown property") && e.contains("noSuchThing"), "{e}");
     // A sensor without a repeatability: refused.
     let bad_sensor = r#"@prefix mg: <https://w3id.org/metrograph#> . @prefix rdfs: <http://www.w3.org/2000/01/rdf-schema#> .
         <https://example.org/s> a mg:TouchTriggerProbe ; rdfs:label "probe without data" ; mg:isContact true ; mg:scale mg:MacroScale ."#;
@@ -194,10 +195,13 @@ fn issue_6_validate_refuses_collisions_then_approve_and_export_dmis() {
     let v = lifecycle::validate(&store, &p.iri, &m, Some(3.0), "test").unwrap();
     assert!(!v.validated);
     assert!(v.collisions.iter().any(|c| c.contains("(pin hole), point")), "{:?}", v.collisions);
+    // The scanner's body is checked along its passes too: with 3 mm it dips under the table.
+    assert!(v.collisions.iter().any(|c| c.contains("Kreon Zephyr KZ25 pass") && c.contains("sensor body")), "{:?}", v.collisions);
     assert_eq!(lifecycle::status(&store, &p.iri).unwrap().0, lifecycle::Status::Draft);
     let v = lifecycle::validate(&store, &p.iri, &m, None, "test").unwrap();
     assert!(v.validated, "{:?}", v.collisions);
     assert!(v.touches_checked >= 100);
+    assert!(v.sensor_poses_checked >= 20, "{}", v.sensor_poses_checked);
     lifecycle::approve(&store, &p.iri, "A. Metrologist").unwrap();
     assert_eq!(lifecycle::status(&store, &p.iri).unwrap().0, lifecycle::Status::Approved);
     let prog = dmis_program::export(&store, &p.iri).unwrap();

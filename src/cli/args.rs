@@ -95,10 +95,13 @@ pub enum Command {
     Drop {
         graph: String,
     },
-    /// The main job on an example directory: build the store from the
-    /// ontology and the directory's models, validate it and answer the query library.
+    /// The main job on a part's directory: build the store from the ontology
+    /// and the directory's models and validate it; plan each workpiece,
+    /// validate the plan against the mesh in DIR/cad/*.ply, approve it and
+    /// write its DMIS program beside the store (WORKPIECE.dmi); answer the
+    /// query library. An approved plan whose inputs are unchanged is kept.
     Inspect {
-        /// A directory holding the part's product model (*.ttl, *.trig).
+        /// A directory holding the part's product model (*.ttl, *.trig) and, in cad/, one PLY mesh with face_id.
         dir: PathBuf,
     },
     /// Product models.

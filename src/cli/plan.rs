@@ -137,7 +137,7 @@ pub fn validate(store: &Store, plan: &str, mesh: &Path, clearance: Option<f64>, 
     if json {
         super::print_json(&serde_json::to_value(&v).map_err(|e| Error::Output(e.to_string()))?)?;
     } else {
-        let mut t = format!("plan <{plan}>: {} touches and {} moves checked with {} mm clearance\n", v.touches_checked, v.moves_checked, v.clearance_mm);
+        let mut t = format!("plan <{plan}>: {} touches, {} moves and {} scanner poses checked with {} mm clearance\n", v.touches_checked, v.moves_checked, v.sensor_poses_checked, v.clearance_mm);
         if v.validated {
             t.push_str("validated: no collision\n");
         } else {

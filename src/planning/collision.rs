@@ -1,14 +1,15 @@
 //! A25's geometric checks: a touch (ball path from the approach point to
 //! the contact, the stylus shaft at both) and a move (the ball swept along
 //! a segment) against the workpiece mesh and the table, the stylus modelled
-//! as a capsule. Used when placing points (to skip inaccessible ones) and
+//! as a capsule; and a non-contact sensor's body along its scan passes.
+//! Used when planning (to skip inaccessible points and colliding views) and
 //! again when validating a stored plan, with the clearance given then.
 
 use std::collections::HashSet;
 
 use super::workpiece_mesh::WorkpieceMesh;
-use super::ProbePoint;
-use crate::geom::vec3::{add, dot, scale, V3};
+use super::{ProbePoint, ScanPass};
+use crate::geom::vec3::{add, dot, norm, scale, sub, V3};
 
 /// The stylus and the margins, in mm.
 #[derive(Debug, Clone, Copy, serde::Serialize)]
@@ -94,4 +95,105 @@ pub fn route(mesh: &WorkpieceMesh, from: V3, to: V3, stylus_dir: V3, up: V3, saf
         check_move(mesh, a, b, s)?;
     }
     Ok(vec![ua, ub, to])
+}
+
+/// A non-contact sensor's front end as a capsule on its optical axis: from
+/// its front face, `standoff` back from the measured point, a further
+/// `length` back, `radius` around. Millimetres.
+#[derive(Debug, Clone, Copy, serde::Serialize)]
+pub struct SensorBody {
+    pub standoff: f64,
+    pub radius: f64,
+    pub length: f64,
+}
+
+/// The body at one pose: measuring `at` along `view` (unit, from the sensor
+/// towards the surface), kept `margin` from the workpiece and the table.
+pub fn check_sensor_pose(mesh: &WorkpieceMesh, at: V3, view: V3, body: &SensorBody, setup: u8, margin: f64) -> Result<(), String> {
+    let (up, table) = setup_up(mesh.lo, mesh.hi, setup);
+    let front = sub(at, scale(view, body.standoff));
+    // Capsule axis from one radius behind the front face (the cap just
+    // reaches the face) to the back of the body.
+    let a = sub(front, scale(view, body.radius));
+    let b = sub(front, scale(view, body.length.max(body.radius)));
+    if let Some((t, d)) = mesh.bvh.segment_within(a, b, body.radius + margin, &|_| false) {
+        return Err(format!("the sensor body (radius {} mm) comes within {:.3} mm of face {} (margin {margin} mm)", body.radius, (d - body.radius).max(0.0), mesh.labels[t as usize]));
+    }
+    for c in [a, b] {
+        if !above_table(c, up, table, body.radius + margin) {
+            return Err(format!("the sensor body reaches below the table of setup {setup}"));
+        }
+    }
+    Ok(())
+}
+
+/// Every pose the body takes along `passes`: poses at most `radius` apart
+/// along each pass (its ends included), each checked with the margin
+/// widened by half that spacing so the swept body is covered; poses within
+/// a quarter radius of one already checked are skipped (a confocal raster's
+/// thousands of short lines sweep a few millimetres). `Err` names the pass.
+pub fn check_scan_passes(mesh: &WorkpieceMesh, passes: &[ScanPass], body: &SensorBody, setup: u8, clearance: f64) -> Result<usize, String> {
+    let step = body.radius.max(0.5);
+    let margin = clearance + step / 2.0;
+    let mut checked: Vec<V3> = Vec::new();
+    for (k, p) in passes.iter().enumerate() {
+        let len = norm(sub(p.end, p.start));
+        let n = ((len / step).ceil() as usize).clamp(1, 10_000);
+        for i in 0..=n {
+            let at = add(p.start, scale(sub(p.end, p.start), i as f64 / n as f64));
+            if checked.iter().any(|c| norm(sub(*c, at)) < step / 4.0) {
+                continue;
+            }
+            check_sensor_pose(mesh, at, p.view, body, setup, margin).map_err(|e| format!("pass {} at ({:.3}, {:.3}, {:.3}): {e}", k + 1, at[0], at[1], at[2]))?;
+            checked.push(at);
+        }
+    }
+    Ok(checked.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A 100 mm square plate in z = 10 (one face): the table is its own plane.
+    fn plate() -> WorkpieceMesh {
+        let ply = "ply\nformat ascii 1.0\nelement vertex 4\nproperty double x\nproperty double y\nproperty double z\n\
+                   element face 2\nproperty list uchar int vertex_indices\nproperty int face_id\nend_header\n\
+                   -50 -50 10\n50 -50 10\n50 50 10\n-50 50 10\n3 0 1 2 7\n3 0 2 3 7\n";
+        WorkpieceMesh::from_ply("plate", ply.as_bytes()).unwrap()
+    }
+
+    fn check(at: V3, view: V3, margin: f64, expected: Result<(), &str>) {
+        let body = SensorBody { standoff: 90.0, radius: 30.0, length: 120.0 };
+        let got = check_sensor_pose(&plate(), at, view, &body, 1, margin);
+        match (got, expected) {
+            (Ok(()), Ok(())) => {}
+            (Err(e), Err(part)) => assert!(e.contains(part), "{e}"),
+            (got, want) => panic!("at {at:?} along {view:?}: got {got:?}, expected {want:?}"),
+        }
+    }
+
+    #[test]
+    fn check_sensor_pose_on_a_plate() {
+        // From above at standoff: the body's cap is 90 mm over the plate.
+        check([0.0, 0.0, 10.0], [0.0, 0.0, -1.0], 0.5, Ok(()));
+        // A margin larger than the standoff: the body comes too close.
+        check([0.0, 0.0, 10.0], [0.0, 0.0, -1.0], 95.0, Err("comes within"));
+        // Sideways at table height: half the body would be under the table.
+        check([0.0, 0.0, 10.0], [1.0, 0.0, 0.0], 0.5, Err("below the table"));
+        // Sideways from 40 mm up: clear of the plate and of the table.
+        check([-200.0, 0.0, 50.0], [1.0, 0.0, 0.0], 0.5, Ok(()));
+    }
+
+    #[test]
+    fn check_scan_passes_names_the_pass_that_collides() {
+        let body = SensorBody { standoff: 90.0, radius: 30.0, length: 120.0 };
+        let pass = |z: f64| ScanPass { start: [-40.0, 0.0, z], end: [40.0, 0.0, z], view: [0.0, 0.0, -1.0], head_a: 0.0, head_b: 0.0 };
+        let n = check_scan_passes(&plate(), &[pass(10.0)], &body, 1, 0.5).unwrap();
+        // 80 mm at one pose per radius (30 mm): 4 poses.
+        assert_eq!(n, 4);
+        // A pass "measured" 100 mm under the plate puts the body through it.
+        let e = check_scan_passes(&plate(), &[pass(10.0), pass(-100.0)], &body, 1, 0.5).unwrap_err();
+        assert!(e.starts_with("pass 2 at"), "{e}");
+    }
 }

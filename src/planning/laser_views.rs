@@ -10,7 +10,7 @@
 //! passes one stripe width (less 20 % overlap) apart across the area it
 //! adds. Coverage is the area-weighted fraction of the feature seen.
 
-use super::collision::setup_up;
+use super::collision::{check_scan_passes, setup_up, SensorBody};
 use super::probe_points::stylus_direction;
 use super::workpiece_mesh::WorkpieceMesh;
 use super::ScanPass;
@@ -33,7 +33,7 @@ pub struct LaserPlan {
     pub views: usize,
 }
 
-pub fn plan_views(mesh: &WorkpieceMesh, tris: &[u32], sc: &Scanner) -> LaserPlan {
+pub fn plan_views(mesh: &WorkpieceMesh, tris: &[u32], sc: &Scanner, body: Option<(&SensorBody, f64)>) -> LaserPlan {
     let stride = (tris.len() / 400).max(1);
     let sample: Vec<u32> = tris.iter().step_by(stride).copied().collect();
     let total: f64 = sample.iter().map(|&t| mesh.areas[t as usize]).sum();
@@ -79,7 +79,14 @@ pub fn plan_views(mesh: &WorkpieceMesh, tris: &[u32], sc: &Scanner) -> LaserPlan
             }
             let (a, b, to_sensor, seen) = &views[k];
             let new: Vec<V3> = (0..sample.len()).filter(|&i| seen[i] && !covered[i]).map(|i| mesh.centroid(sample[i])).collect();
-            passes.extend(sweep(&new, scale(*to_sensor, -1.0), *a, *b, sc.stripe));
+            let swept = sweep(&new, scale(*to_sensor, -1.0), *a, *b, sc.stripe);
+            if let Some((body, clearance)) = body {
+                if check_scan_passes(mesh, &swept, body, setup, clearance).is_err() {
+                    views[k].3.iter_mut().for_each(|v| *v = false);
+                    continue;
+                }
+            }
+            passes.extend(swept);
             for i in 0..sample.len() {
                 covered[i] |= seen[i];
             }

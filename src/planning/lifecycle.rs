@@ -324,6 +324,40 @@ pub(super) fn stored_probe_steps(store: &Store, plan: &str) -> Result<Vec<Stored
     Ok(out)
 }
 
+/// One stored laser or confocal step, as validation reads it back.
+#[derive(Debug, Clone)]
+pub(super) struct StoredScanStep {
+    pub index: usize,
+    pub feature: String,
+    pub sensor: String,
+    pub setup: u8,
+    pub passes: Vec<super::ScanPass>,
+}
+
+pub(super) fn stored_scan_steps(store: &Store, plan: &str) -> Result<Vec<StoredScanStep>, PlanError> {
+    let q = format!(
+        "PREFIX mg: <{mg}>
+         SELECT ?i ?feature ?sensor ?setup ?k ?x0 ?y0 ?z0 ?x1 ?y1 ?z1 ?vx ?vy ?vz WHERE {{
+           <{plan}> mg:hasStep ?step . ?step mg:stepIndex ?i ; mg:measuresFeature ?feature ; mg:usesSensor ?sensor ;
+             mg:setupIndex ?setup ; mg:hasPass ?pass .
+           ?pass mg:passIndex ?k ; mg:passStart [ mg:x ?x0 ; mg:y ?y0 ; mg:z ?z0 ] ; mg:passEnd [ mg:x ?x1 ; mg:y ?y1 ; mg:z ?z1 ] ;
+             mg:viewDirection [ mg:x ?vx ; mg:y ?vy ; mg:z ?vz ] .
+         }} ORDER BY ?i ?k",
+        mg = vocab::MG
+    );
+    let mut out: Vec<StoredScanStep> = Vec::new();
+    for r in rows(store, &q)? {
+        let v = |a: &str, b: &str, c: &str| -> Option<[f64; 3]> { Some([f(&r, a)?, f(&r, b)?, f(&r, c)?]) };
+        let (Some(i), Some(start), Some(end), Some(view)) = (f(&r, "i"), v("x0", "y0", "z0"), v("x1", "y1", "z1"), v("vx", "vy", "vz")) else { continue };
+        let i = i as usize;
+        if out.last().is_none_or(|s| s.index != i) {
+            out.push(StoredScanStep { index: i, feature: s(&r, "feature").unwrap_or_default(), sensor: s(&r, "sensor").unwrap_or_default(), setup: f(&r, "setup").unwrap_or(1.0) as u8, passes: Vec::new() });
+        }
+        out.last_mut().unwrap().passes.push(super::ScanPass { start, end, view, head_a: 0.0, head_b: 0.0 });
+    }
+    Ok(out)
+}
+
 /// What validation found.
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Validation {
@@ -331,6 +365,8 @@ pub struct Validation {
     pub validated: bool,
     pub touches_checked: usize,
     pub moves_checked: usize,
+    /// Poses of laser and confocal sensor bodies checked along their passes.
+    pub sensor_poses_checked: usize,
     pub collisions: Vec<String>,
     pub clearance_mm: f64,
 }
@@ -373,17 +409,34 @@ pub fn validate(store: &Store, plan: &str, mesh: &WorkpieceMesh, clearance: Opti
             }
         }
     }
+    // Laser and confocal steps: the sensor body along every pass.
+    let mut poses = 0;
+    let body_clearance = clearance.unwrap_or(super::sequence::BODY_CLEARANCE_MM);
+    for step in stored_scan_steps(store, plan)? {
+        let label = features.get(&step.feature).map_or(local(&step.feature).to_owned(), |f| f.label.clone());
+        let Some(sensor) = sensors.get(&step.sensor) else {
+            return Err(PlanError::Input(format!("step {} of <{plan}> scans with <{}>, which the catalogue does not describe", step.index, step.sensor)));
+        };
+        let Some(body) = super::sequence::body_of(sensor) else {
+            collisions.push(format!("step {} ({label}): cannot check the poses of {}: the catalogue gives no mg:standoffDistance, mg:mechanicalDiameter and mg:mechanicalLength for it", step.index, sensor.label));
+            continue;
+        };
+        match super::collision::check_scan_passes(mesh, &step.passes, &body, step.setup, body_clearance) {
+            Ok(n) => poses += n,
+            Err(e) => collisions.push(format!("step {} ({label}), {} {e}", step.index, sensor.label)),
+        }
+    }
     let validated = collisions.is_empty();
-    let clearance_mm = clearance_used.unwrap_or(0.0);
+    let clearance_mm = clearance_used.unwrap_or(body_clearance);
     let result = if validated {
-        format!("no collision: {touches} touches and {moves} moves checked against {} (sha256 {}) with {clearance_mm} mm clearance", mesh.source, mesh.sha256)
+        format!("no collision: {touches} touches, {moves} moves and {poses} scanner poses checked against {} (sha256 {}) with {clearance_mm} mm clearance", mesh.source, mesh.sha256)
     } else {
         format!("{} collisions: {}", collisions.len(), collisions.join("; "))
     };
     if validated {
         change_status(store, plan, Status::Validated, &Activity { class: "PlanValidation", label: "collision check".into(), agent: agent.to_owned(), time: crate::util::now_rfc3339(), result })?;
     }
-    Ok(Validation { plan: plan.to_owned(), validated, touches_checked: touches, moves_checked: moves, collisions, clearance_mm })
+    Ok(Validation { plan: plan.to_owned(), validated, touches_checked: touches, moves_checked: moves, sensor_poses_checked: poses, collisions, clearance_mm })
 }
 
 /// Approves a validated plan in the name of `by`.
@@ -401,4 +454,39 @@ pub fn approve(store: &Store, plan: &str, by: &str) -> Result<String, PlanError>
             Ok(time)
         }
     }
+}
+
+/// An approved plan of `workpiece` made from exactly `inputs` (same keys,
+/// same content hashes), if the store holds one: what `inspect` reuses
+/// instead of planning again when nothing it reads has changed. The newest
+/// such plan by creation time (then IRI) wins.
+pub fn approved_plan_with_inputs(store: &Store, workpiece: &str, inputs: &[PlanInput]) -> Result<Option<String>, PlanError> {
+    let q = format!(
+        "PREFIX mg: <{mg}> PREFIX prov: <{prov}> PREFIX dcterms: <http://purl.org/dc/terms/>
+         SELECT ?plan ?created ?entity ?sha WHERE {{
+           ?plan a mg:MeasurementPlan ; mg:planFor <{workpiece}> ; mg:planStatus mg:Approved ;
+                 dcterms:created ?created ; prov:wasGeneratedBy ?act .
+           ?act prov:used ?entity . ?entity mg:sha256 ?sha .
+         }} ORDER BY DESC(?created) DESC(?plan)",
+        mg = vocab::MG,
+        prov = vocab::PROV
+    );
+    let mut seen: Vec<(String, Vec<(String, String)>)> = Vec::new();
+    for r in rows(store, &q)? {
+        let (Some(plan), Some(entity), Some(sha)) = (s(&r, "plan"), s(&r, "entity"), s(&r, "sha")) else { continue };
+        let key = entity.strip_prefix(&format!("{plan}/input/")).unwrap_or(&entity).to_owned();
+        match seen.iter_mut().find(|(p, _)| *p == plan) {
+            Some((_, v)) => v.push((key, sha)),
+            None => seen.push((plan, vec![(key, sha)])),
+        }
+    }
+    let mut want: Vec<(String, String)> = inputs.iter().map(|i| (i.key.clone(), i.sha256.clone())).collect();
+    want.sort();
+    for (plan, mut have) in seen {
+        have.sort();
+        if have == want {
+            return Ok(Some(plan));
+        }
+    }
+    Ok(None)
 }

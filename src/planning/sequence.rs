@@ -6,7 +6,7 @@
 
 use std::collections::{BTreeMap, HashMap};
 
-use super::collision::Stylus;
+use super::collision::{check_scan_passes, SensorBody, Stylus};
 use super::inputs::{FeatureGeom, SensorInfo};
 use super::laser_views::{plan_nominal, plan_views, Scanner};
 use super::probe_points::{place_nominal, place_on_mesh};
@@ -27,6 +27,16 @@ pub fn stylus_of(s: &SensorInfo, clearance: Option<f64>) -> Stylus {
     let tip = or(s.mm("tipDiameter"), 2.0);
     Stylus { tip_radius: tip / 2.0, stem_radius: 0.75 * tip / 2.0, reach: or(s.mm("stylusReach"), 20.0), clearance: clearance.unwrap_or(or(s.mm("probeClearance"), 0.5)) }
 }
+
+/// A non-contact sensor's body as the catalogue gives it (standoff,
+/// mechanical diameter and length), or `None` when it lacks one of them.
+pub fn body_of(s: &SensorInfo) -> Option<SensorBody> {
+    Some(SensorBody { standoff: s.mm("standoffDistance")?, radius: s.mm("mechanicalDiameter")? / 2.0, length: s.mm("mechanicalLength")? })
+}
+
+/// The clearance planning keeps between a non-contact sensor's body and the
+/// part (validation takes its own, `--clearance`).
+pub const BODY_CLEARANCE_MM: f64 = 0.5;
 
 fn path_length(ps: &[V3]) -> f64 {
     ps.windows(2).map(|w| norm(sub(w[1], w[0]))).sum()
@@ -115,7 +125,8 @@ pub fn build_steps(
                         if tris.is_empty() {
                             Err(format!("the mesh has no triangles labelled with the feature's faces {:?}", f.faces))
                         } else {
-                            let lp = plan_views(m, &tris, &sc);
+                            let body = body_of(s);
+                            let lp = plan_views(m, &tris, &sc, body.as_ref().map(|b| (b, BODY_CLEARANCE_MM)));
                             step.setup = lp.setup;
                             step.coverage = Some(lp.coverage);
                             step.passes = lp.passes;
@@ -142,11 +153,15 @@ pub fn build_steps(
                 r
             }
             SensorKind::Confocal => match (f.point, f.normal, f.area_mm2) {
-                (Some(p), Some(n), Some(a)) => confocal_raster::raster(p, n, a, or(s.mm("lineSpacing"), 0.004)).map(|lines| {
+                (Some(p), Some(n), Some(a)) => confocal_raster::raster(p, n, a, or(s.mm("lineSpacing"), 0.004)).and_then(|lines| {
+                    // With a mesh, the pen's body is kept clear of the part along the raster.
+                    if let (Some(m), Some(body)) = (mesh, body_of(s)) {
+                        check_scan_passes(m, &lines, &body, step.setup, BODY_CLEARANCE_MM).map_err(|e| format!("the pen would collide: {e}"))?;
+                    }
                     let len: f64 = lines.iter().map(|l| norm(sub(l.end, l.start))).sum();
                     step.duration_s = len / or(s.mm("scanSpeed"), 1.0);
                     step.passes = lines;
-                    format!("{} serpentine raster lines {} mm apart", step.passes.len(), or(s.mm("lineSpacing"), 0.004))
+                    Ok(format!("{} serpentine raster lines {} mm apart", step.passes.len(), or(s.mm("lineSpacing"), 0.004)))
                 }),
                 _ => Err("a confocal raster needs the region's nominal point, normal and area".into()),
             },

@@ -630,9 +630,19 @@ impl Ctx<'_> {
                         let mut inner = Vec::new();
                         self.check(*i, v, &mut inner)?;
                         if !inner.is_empty() {
-                            let why: Vec<String> = inner.iter().take(3).map(|r| match &r.path {
-                                Some(p) => format!("{p}: {}", r.detail),
-                                None => r.detail.clone(),
+                            // Each inner result by its own sh:message where the
+                            // shape gives one (else what was compared), with its
+                            // value; a nested sh:node failure by its own chain,
+                            // so the innermost reason reaches the user.
+                            let why: Vec<String> = inner.iter().take(3).map(|r| {
+                                let mut w = if r.component == "sh:NodeConstraintComponent" { r.detail.clone() } else { r.message.clone() };
+                                if let Some(val) = r.value.as_ref().filter(|val| **val != v.to_string() && !val.starts_with("_:")) {
+                                    w.push_str(&format!(" (value {val})"));
+                                }
+                                match &r.path {
+                                    Some(p) => format!("{p}: {w}"),
+                                    None => w,
+                                }
                             }).collect();
                             report!("Node", Some(v), format!("value does not conform to {}: {}", self.shapes.shapes[*i].node, why.join("; ")), None);
                         }

@@ -81,7 +81,11 @@ impl ValidationReport {
             if let Some(v) = &r.value {
                 let _ = write!(s, ", value {v}");
             }
-            let _ = write!(s, ": {} ({}; {})", r.message, r.detail, r.component);
+            if r.message == r.detail {
+                let _ = write!(s, ": {} ({})", r.message, r.component);
+            } else {
+                let _ = write!(s, ": {} ({}; {})", r.message, r.detail, r.component);
+            }
         }
         if self.results.len() > 50 {
             let _ = write!(s, "\n  ... and {} more", self.results.len() - 50);

@@ -248,6 +248,11 @@ impl Store {
         Ok(Some(Store { backend: Backend::Local(scratch), location: format!("{} (in-memory snapshot)", self.location) }))
     }
 
+    /// Whether the backend is embedded (RocksDB or memory), not a remote endpoint.
+    pub fn is_local(&self) -> bool {
+        matches!(self.backend, Backend::Local(_))
+    }
+
     /// The local Oxigraph store, when the backend is local.
     pub(crate) fn local(&self) -> Option<&oxigraph::store::Store> {
         match &self.backend {
