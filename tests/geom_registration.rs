@@ -244,6 +244,7 @@ fn geom_register_command_prints_the_documented_json() {
 /// turn with the data, so the coarse step does not depend on the start.
 /// `METROGRAPH_TRIALS=100 cargo test --release --test geom_registration
 /// random_initial -- --nocapture` gives the benchmark figure; CI runs 6.
+/// `METROGRAPH_COARSE=pca` the principal-pose coarse step alone;
 /// `METROGRAPH_FINE=icp|cfr` measures another fine step on the same
 /// starts: it must reach the true basin (0.5°, 1 mm) in 95 % of them;
 /// the default must also be within metrology tolerance (0.02°, 0.1 mm).
@@ -255,8 +256,13 @@ fn issue_4_random_initial_rotations_converge() {
         Ok("cfr") => Fine::Cfr { lambda: 0.8 },
         _ => Fine::PointToPlane,
     };
+    // `METROGRAPH_COARSE=pca` measures the principal-pose coarse step alone.
+    let coarse = match std::env::var("METROGRAPH_COARSE").as_deref() {
+        Ok("pca") => Coarse::Pca,
+        _ => Options::default().coarse,
+    };
     let strict = fine == Fine::PointToPlane;
-    let options = Options { fine, ..Options::default() };
+    let options = Options { fine, coarse, ..Options::default() };
     let (s, m) = (cloud("scan_view1.ply"), cloud("scan_view2.ply"));
     let truth = to_part("scan_view2.ply").inverse().after(&to_part("scan_view1.ply"));
     let mut rng = metrograph::geom::mesh::generate::SplitMix(2024);

@@ -36,6 +36,15 @@ impl KdTree {
         (n.item as u32, n.distance)
     }
 
+    /// A near point to `q`, not always the nearest: the best of the one
+    /// leaf `q` falls in (no backtracking). For the coarse stages, whose
+    /// poses the exact fine step refines anyway.
+    #[inline]
+    pub fn nearest_approx(&self, q: &V3) -> (u32, f64) {
+        let n = self.tree.approx_nearest_one::<SquaredEuclidean>(q);
+        (n.item as u32, n.distance)
+    }
+
     /// The nearest point within squared distance `r2` of `q`, if any. Much
     /// cheaper than [`nearest`](Self::nearest) for a query far from every
     /// point (a misaligned scene): the search never leaves the ball.
@@ -92,6 +101,9 @@ mod tests {
                 all.iter().take(5).map(|x| x.0 as u32).collect()
             };
             assert_eq!(out.iter().map(|x| x.0).collect::<Vec<_>>(), inside);
+            // The approximate nearest is a real point, never nearer than the nearest.
+            let (ai, ad) = tree.nearest_approx(&q);
+            assert!((d2(&pts[ai as usize]) - ad).abs() < 1e-12 && ad >= d2(&pts[best]) - 1e-15);
             let hit = tree.nearest_within(&q, 0.04);
             let inside = d2(&pts[best]) <= 0.04;
             assert_eq!(hit.map(|h| h.0 as usize), inside.then_some(best));

@@ -232,7 +232,13 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     let (small, large) = (sample_of(SAMPLE), sample_of(8 * SAMPLE));
     let large_step = (scene.points.len() / (8 * SAMPLE)).max(1);
     let reach = 3.0 * model.spacing.max(1e-12);
-    let short = IcpParams { max_iterations: if sparse { 30 } else { 12 }, ..IcpParams::default() };
+    // The starts and the twins pair with the k-d tree's approximate nearest
+    // point: from poses tens of degrees off, an exact search backtracks
+    // through much of the tree (views 1 -> 2: 24 starts 0.90 s exact, 0.08 s
+    // approximate; twins 0.36 s and 0.03 s; same poses out of the second
+    // tier on all three view pairs). The tiers that rank pair exactly:
+    // approximate pairs there let the twin win on views 3 -> 1.
+    let short = IcpParams { max_iterations: if sparse { 30 } else { 12 }, approximate_iterations: usize::MAX, ..IcpParams::default() };
     let first_fine = if sparse { Fine::PointToPlane } else { Fine::PointToPoint };
     let small_step = (scene.points.len() / SAMPLE).max(1);
     let refine = |pts: &[V3], t: Rigid, params: &IcpParams| -> Option<Candidate> {
@@ -288,7 +294,7 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
             // The principal axis is only near the symmetry axis (5.7° off on
             // pump-cover view 2), so the turned pose starts ~10° off and far
             // in translation: point-to-plane, which converges from there.
-            let twin = IcpParams { max_iterations: 30, ..IcpParams::default() };
+            let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
             if let Ok(out) = icp(&small, None, model, t, Fine::PointToPlane, &twin) {
                 picked.push(Candidate { transform: out.transform, rmse: out.rmse, common: 0.0, score: 0.0, share: 0.0 });
             }

@@ -56,11 +56,16 @@ pub struct IcpParams {
     /// holes on the pump cover) have the largest residuals, and cutting them
     /// lets the plate slide (measured: 1 mm off from a 1° start).
     pub residual_cut: bool,
+    /// Point-to-point and point-to-plane: for this many first iterations,
+    /// pair with the k-d tree's approximate nearest point (one leaf, no
+    /// backtracking: from a misaligned pose an exact search walks much of
+    /// the tree). For coarse stages only; the fine step pairs exactly (0).
+    pub approximate_iterations: usize,
 }
 
 impl Default for IcpParams {
     fn default() -> Self {
-        IcpParams { max_iterations: 60, overlap: 1.0, tolerance: 1e-7, candidates: 8, residual_cut: false }
+        IcpParams { max_iterations: 60, overlap: 1.0, tolerance: 1e-7, candidates: 8, residual_cut: false, approximate_iterations: 0 }
     }
 }
 
@@ -159,6 +164,13 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
                 // Once a reach is known (and nothing is trimmed by rank),
                 // pairs beyond it are dropped below anyway: search only the
                 // ball, which is what makes misaligned starts cheap.
+                _ if it < p.approximate_iterations => {
+                    let (j, d2) = model.tree.nearest_approx(&q);
+                    if bound2.is_some_and(|r2| d2 > r2) {
+                        return (i as u32, u32::MAX, f64::INFINITY);
+                    }
+                    (j, d2)
+                }
                 _ => match bound2 {
                     Some(r2) => match model.tree.nearest_within(&q, r2) {
                         Some(hit) => hit,
