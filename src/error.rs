@@ -48,7 +48,7 @@ pub enum Error {
 impl Error {
     fn exit_code_of_store(e: &StoreError) -> u8 {
         match e {
-            StoreError::MissingStore(_) | StoreError::Storage { .. } | StoreError::Wire { .. } | StoreError::Refused { .. } => exit::STORE,
+            StoreError::MissingStore(_) | StoreError::CreateStore { .. } | StoreError::Storage { .. } | StoreError::Wire { .. } | StoreError::Refused { .. } => exit::STORE,
             _ => exit::BAD_INPUT,
         }
     }

@@ -79,6 +79,14 @@ fn issue_6_inspect_plans_validates_approves_and_writes_dmis_beside_the_store() {
     let q = "PREFIX prov: <http://www.w3.org/ns/prov#> PREFIX mg: <https://w3id.org/metrograph#> \
              SELECT ?graph WHERE { <https://w3id.org/metrograph/example/pump-cover/plan/1/planning> prov:used ?e . ?e prov:specializationOf ?graph ; mg:sha256 ?h } ORDER BY ?graph";
     check(&store, &["query", "--sparql", q, "--format", "tsv"], 0, &["<https://w3id.org/metrograph/example/pump-cover/graph>", "<https://w3id.org/metrograph/graph/catalogue>"], &[]);
+    // A person can approve instead: the PROV agent is then that name.
+    let other = dir.path().join("other").join("store");
+    let out = check(&other, &["inspect", "examples/pump-cover", "--approved-by", "A. Metrologist"], 0, &["approved by A. Metrologist"], &[]);
+    assert!(dir.path().join("other").join("pump-cover.dmi").is_file(), "{out}");
+    let q = "PREFIX prov: <http://www.w3.org/ns/prov#> PREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#> PREFIX mg: <https://w3id.org/metrograph#> \
+             SELECT ?name WHERE { ?a a mg:PlanApproval ; prov:wasAssociatedWith/rdfs:label ?name }";
+    check(&other, &["query", "--sparql", q, "--format", "tsv"], 0, &["\"A. Metrologist\""], &[]);
+    check(&other, &["inspect", "examples/pump-cover", "--approved-by", " "], 2, &[], &["--approved-by needs a name"]);
 }
 
 #[test]
@@ -109,6 +117,19 @@ fn bad_input_exit_codes_and_messages() {
     check(&store, &["graphs"], 4, &[], &["no store at", "metrograph init"]);
     assert!(!store.exists());
     check(&store, &["init"], 0, &[], &[]);
+    // A store whose parents are missing is made with them; one under a
+    // regular file cannot be: exit 4, saying why.
+    check(&dir.path().join("a").join("b").join("store"), &["init"], 0, &[], &[]);
+    std::fs::write(dir.path().join("plain-file"), b"x").unwrap();
+    check(&dir.path().join("plain-file").join("store"), &["init"], 4, &[], &["cannot create the directory"]);
+    // Regression (session 6): a corrupt store is an error, exit 4, not a
+    // crash. RocksDB's error string is freed by Rust's allocator inside
+    // Oxigraph; with mimalloc as the allocator of Rust alone that was a
+    // segmentation fault, so mimalloc now replaces malloc for C++ too.
+    let corrupt = dir.path().join("corrupt");
+    std::fs::create_dir(&corrupt).unwrap();
+    std::fs::write(corrupt.join("CURRENT"), b"garbage\n").unwrap();
+    check(&corrupt, &["graphs"], 4, &[], &["Corruption"]);
     // Usage error: exit 2.
     check(&store, &["query"], 2, &[], &["Usage"]);
     // Unknown parameter: exit 3, names the declared ones.

@@ -103,6 +103,10 @@ pub enum Command {
     Inspect {
         /// A directory holding the part's product model (*.ttl, *.trig) and, in cad/, one PLY mesh with face_id.
         dir: PathBuf,
+        /// Who approves a collision-free plan (recorded as the PROV agent);
+        /// by default the approval is recorded as automatic, by metrograph inspect.
+        #[arg(long, value_name = "NAME")]
+        approved_by: Option<String>,
     },
     /// Product models.
     #[command(subcommand)]

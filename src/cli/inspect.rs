@@ -15,7 +15,8 @@ use crate::planning::{dmis_program, inputs::local};
 use crate::query::{self, OutputFormat};
 use crate::store::{self, LoadOptions, Store};
 
-/// The agent an approval by `inspect` is recorded under.
+/// The agent an approval by `inspect` is recorded under, unless
+/// `--approved-by` names one.
 const INSPECT_AGENT: &str = "metrograph inspect (automatic approval of a collision-free plan)";
 
 /// What planning one workpiece did.
@@ -31,6 +32,8 @@ struct PlanOutcome {
     validated: bool,
     collisions: Vec<String>,
     approved: bool,
+    /// Who approved it (this run), when it did.
+    approved_by: Option<String>,
     dmis: Option<serde_json::Value>,
     note: Option<String>,
 }
@@ -85,7 +88,7 @@ fn write_atomically(path: &Path, text: &str) -> Result<(), Error> {
 }
 
 /// A2 for one workpiece: plan (or reuse), validate, approve, export.
-fn plan_workpiece(store: &Store, dir: &Path, workpiece: &str) -> Result<PlanOutcome, Error> {
+fn plan_workpiece(store: &Store, dir: &Path, workpiece: &str, approver: &str) -> Result<PlanOutcome, Error> {
     let mesh_path = find_mesh(dir)?;
     let mesh = mesh_path.as_deref().map(super::plan::read_mesh).transpose()?;
     let inputs = lifecycle::plan_inputs(store, workpiece, mesh.as_ref())?;
@@ -99,6 +102,7 @@ fn plan_workpiece(store: &Store, dir: &Path, workpiece: &str) -> Result<PlanOutc
         validated: false,
         collisions: Vec::new(),
         approved: false,
+        approved_by: None,
         dmis: None,
         note: None,
     };
@@ -127,8 +131,9 @@ fn plan_workpiece(store: &Store, dir: &Path, workpiece: &str) -> Result<PlanOutc
             out.note = Some("the plan collides: it stays a draft and no DMIS program is written".into());
             return Ok(out);
         }
-        lifecycle::approve(store, &plan.iri, INSPECT_AGENT)?;
+        lifecycle::approve(store, &plan.iri, approver)?;
         out.approved = true;
+        out.approved_by = Some(approver.to_owned());
     }
     let program = dmis_program::export(store, &out.plan)?;
     let path = dmis_path(store, workpiece);
@@ -144,43 +149,33 @@ fn plan_workpiece(store: &Store, dir: &Path, workpiece: &str) -> Result<PlanOutc
 }
 
 fn describe(o: &PlanOutcome) -> String {
-    let mut t = format!("
-plan for <{}>: <{}>
-", o.workpiece, o.plan);
+    let mut t = format!("\nplan for <{}>: <{}>\n", o.workpiece, o.plan);
     if o.reused {
-        t.push_str("  approved earlier from the same inputs (same content hashes): kept
-");
+        t.push_str("  approved earlier from the same inputs (same content hashes): kept\n");
     } else {
         if let Some(n) = o.steps {
-            t.push_str(&format!("  {n} steps, {} characteristics unplanned
-", o.unplanned.len()));
+            t.push_str(&format!("  {n} steps, {} characteristics unplanned\n", o.unplanned.len()));
         }
         for g in &o.unplanned {
-            t.push_str(&format!("    unplanned {}: {}
-", g["characteristic"].as_str().unwrap_or_default(), g["reason"].as_str().unwrap_or_default()));
+            t.push_str(&format!("    unplanned {}: {}\n", g["characteristic"].as_str().unwrap_or_default(), g["reason"].as_str().unwrap_or_default()));
         }
         match (&o.mesh, o.validated) {
-            (Some(m), true) => t.push_str(&format!("  validated against {m}: no collision
-")),
+            (Some(m), true) => t.push_str(&format!("  validated against {m}: no collision\n")),
             (Some(m), false) => {
-                t.push_str(&format!("  refused against {m}: {} collisions
-", o.collisions.len()));
+                t.push_str(&format!("  refused against {m}: {} collisions\n", o.collisions.len()));
                 for c in &o.collisions {
-                    t.push_str(&format!("    {c}
-"));
+                    t.push_str(&format!("    {c}\n"));
                 }
             }
             (None, _) => {}
         }
-        if o.approved {
-            t.push_str(&format!("  approved by {INSPECT_AGENT}
-"));
+        if let Some(by) = &o.approved_by {
+            t.push_str(&format!("  approved by {by}\n"));
         }
     }
     if let Some(d) = &o.dmis {
         t.push_str(&format!(
-            "  DMIS program {} ({} statements, {} characteristics, sha256 {}){}
-",
+            "  DMIS program {} ({} statements, {} characteristics, sha256 {}){}\n",
             d["file"].as_str().unwrap_or_default(),
             d["statements"],
             d["characteristics"],
@@ -189,13 +184,12 @@ plan for <{}>: <{}>
         ));
     }
     if let Some(n) = &o.note {
-        t.push_str(&format!("  {n}
-"));
+        t.push_str(&format!("  {n}\n"));
     }
     t
 }
 
-pub fn inspect(store: &Store, dir: &Path, json: bool) -> Result<u8, Error> {
+pub fn inspect(store: &Store, dir: &Path, approved_by: Option<&str>, json: bool) -> Result<u8, Error> {
     eprintln!("metrograph: store {}", store.location());
     let init = store.init()?;
     let files = super::model_files(dir)?;
@@ -213,7 +207,7 @@ pub fn inspect(store: &Store, dir: &Path, json: bool) -> Result<u8, Error> {
     let mut plans: Vec<PlanOutcome> = Vec::new();
     if validation.conforms() {
         for wp in &workpieces {
-            plans.push(plan_workpiece(store, dir, wp)?);
+            plans.push(plan_workpiece(store, dir, wp, approved_by.unwrap_or(INSPECT_AGENT))?);
         }
     }
 

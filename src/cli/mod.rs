@@ -164,10 +164,13 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
             }
             Ok(exit::OK)
         }
-        Command::Inspect { dir } => {
+        Command::Inspect { dir, approved_by } => {
+            if approved_by.as_deref().is_some_and(|n| n.trim().is_empty()) {
+                return Err(Error::Usage("--approved-by needs a name".into()));
+            }
             let store_dir = cli.store.store.clone().unwrap_or_else(Store::default_dir);
             let store = if cli.store.endpoint.is_some() { open_store(&cli.store, false)? } else { Store::open(&store_dir, true)? };
-            inspect::inspect(&store, &dir, json)
+            inspect::inspect(&store, &dir, approved_by.as_deref(), json)
         }
         Command::Product(ProductCommand::Import { features, faces, overlay, cad, out }) => {
             let text = import_product(&features, &faces, &overlay, cad.as_deref())?;

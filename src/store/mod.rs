@@ -64,6 +64,10 @@ impl Store {
         if !create && !dir.is_dir() {
             return Err(StoreError::MissingStore(dir.to_owned()));
         }
+        if create {
+            // RocksDB makes the last directory only; make the parents too.
+            std::fs::create_dir_all(dir).map_err(|e| StoreError::CreateStore { path: dir.to_owned(), source: e })?;
+        }
         let location = dir.display().to_string();
         let store = oxigraph::store::Store::open(dir).map_err(|e| StoreError::storage(&location, e))?;
         Ok(Store { backend: Backend::Local(store), location })
