@@ -12,7 +12,7 @@ use std::collections::BTreeMap;
 use std::fmt::Write;
 
 use super::inputs::{self, local, num as fl, select as rows, text as st, FeatureGeom, Row};
-use super::lifecycle::stored_probe_steps;
+use super::lifecycle::{stored_probe_steps, stored_scan_steps};
 use super::sequence::stylus_of;
 use super::lifecycle::{status, Status};
 use super::PlanError;
@@ -136,7 +136,7 @@ pub fn export(store: &Store, plan: &str) -> Result<Program, PlanError> {
     let mg = vocab::MG;
     let q = format!(
         "PREFIX mg: <{mg}> PREFIX qudt: <{q}> PREFIX prov: <{prov}> PREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#>
-         SELECT ?i ?step ?feature ?sensor ?c ?conf ?a ?b ?sx ?sy ?sz WHERE {{
+         SELECT ?i ?feature ?sensor ?c ?conf ?a ?b ?sx ?sy ?sz WHERE {{
            <{plan}> mg:hasStep ?step . ?step mg:stepIndex ?i ; mg:measuresFeature ?feature ; mg:usesSensor ?sensor ; mg:measuresCharacteristic ?c .
            OPTIONAL {{ ?step mg:sensorConfiguration ?conf }}
            OPTIONAL {{ ?step mg:headA ?a ; mg:headB ?b }}
@@ -147,10 +147,7 @@ pub fn export(store: &Store, plan: &str) -> Result<Program, PlanError> {
     );
     let step_rows = rows(store, &q)?;
     let probe_steps = stored_probe_steps(store, plan)?;
-    let passes = rows(store, &format!(
-        "PREFIX mg: <{mg}> SELECT ?step ?k ?x0 ?y0 ?z0 ?x1 ?y1 ?z1 ?vx ?vy ?vz ?a ?b WHERE {{ <{plan}> mg:hasStep ?step . ?step mg:hasPass ?p .
-           ?p mg:passIndex ?k ; mg:passStart [ mg:x ?x0 ; mg:y ?y0 ; mg:z ?z0 ] ; mg:passEnd [ mg:x ?x1 ; mg:y ?y1 ; mg:z ?z1 ] ;
-              mg:viewDirection [ mg:x ?vx ; mg:y ?vy ; mg:z ?vz ] ; mg:headA ?a ; mg:headB ?b }} ORDER BY ?step ?k"))?;
+    let scan_steps = stored_scan_steps(store, plan)?;
     let approval = rows(store, &format!(
         "PREFIX mg: <{mg}> PREFIX prov: <{prov}> PREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#> SELECT ?who ?t WHERE {{ ?a a mg:PlanApproval ; prov:used <{plan}> ; prov:wasAssociatedWith/rdfs:label ?who ; prov:endedAtTime ?t }}",
         prov = vocab::PROV))?;
@@ -263,7 +260,7 @@ pub fn export(store: &Store, plan: &str) -> Result<Program, PlanError> {
     let mut current_sensor = String::new();
     for (i, rs) in &by_step {
         let r = rs[0];
-        let (step, f, s) = (st(r, "step").unwrap_or_default(), st(r, "feature").unwrap_or_default(), st(r, "sensor").unwrap_or_default());
+        let (f, s) = (st(r, "feature").unwrap_or_default(), st(r, "sensor").unwrap_or_default());
         let kind = sensors.get(&s).and_then(|x| x.kind);
         let conf = st(r, "conf").map(|c| local(&c).to_lowercase()).unwrap_or_default();
         let _ = writeln!(t, "$$ step {i}: {} with {} ({conf})", features.get(&f).map_or(local(&f), |g| g.label.as_str()), sensors.get(&s).map_or(local(&s), |x| x.label.as_str()));
@@ -310,9 +307,11 @@ pub fn export(store: &Store, plan: &str) -> Result<Program, PlanError> {
             }
             _ => {
                 let tag = if kind == Some(super::SensorKind::Confocal) { "MG-RASTER" } else { "MG-SCAN" };
-                for p in passes.iter().filter(|p| st(p, "step").as_deref() == Some(step.as_str())) {
-                    let v = |k: &str| n(fl(p, k).unwrap_or(0.0));
-                    let _ = writeln!(t, "$$ {tag} S({}) F({}) PASS {} START {},{},{} END {},{},{} VIEW {},{},{} HEAD {},{}", label(&s), label(&f), v("k"), v("x0"), v("y0"), v("z0"), v("x1"), v("y1"), v("z1"), v("vx"), v("vy"), v("vz"), v("a"), v("b"));
+                let mine = scan_steps.iter().find(|p| p.index == *i).map_or(&[][..], |p| &p.passes[..]);
+                for sp in mine {
+                    let Some((a, b)) = sp.heads else { continue };
+                    let (p0, p1, vw) = (sp.pass.start, sp.pass.end, sp.pass.view);
+                    let _ = writeln!(t, "$$ {tag} S({}) F({}) PASS {} START {},{},{} END {},{},{} VIEW {},{},{} HEAD {},{}", label(&s), label(&f), n(sp.index as f64), n(p0[0]), n(p0[1]), n(p0[2]), n(p1[0]), n(p1[1]), n(p1[2]), n(vw[0]), n(vw[1]), n(vw[2]), n(a), n(b));
                 }
                 for c in &chars {
                     if !output_done.contains(c) {

@@ -35,11 +35,9 @@ fn run(store: &Store, name: &str, params: &[(String, String)]) -> Result<Vec<Row
     let q = query::library().iter().find(|q| q.name == name).ok_or_else(|| PlanError::Input(format!("library query {name} missing")))?;
     let doc = q.doc()?;
     let bound = query::bind(&q.path(), q.text, &doc, params)?;
-    let started = std::time::Instant::now();
+    let timing = crate::util::Timing::new("query");
     let rows = to_rows(store.query_bound(bound)?, name)?;
-    if std::env::var("METROGRAPH_TIMING").as_deref() == Ok("1") {
-        eprintln!("metrograph: query {name}: {} rows, {:.3} s", rows.len(), started.elapsed().as_secs_f64());
-    }
+    timing.mark(&format!("{name}: {} rows", rows.len()));
     Ok(rows)
 }
 

@@ -324,36 +324,49 @@ pub(super) fn stored_probe_steps(store: &Store, plan: &str) -> Result<Vec<Stored
     Ok(out)
 }
 
-/// One stored laser or confocal step, as validation reads it back.
+/// One stored pass: its index in the step, the pass, and its head angles
+/// when the plan states them (the DMIS export writes only passes that do).
+#[derive(Debug, Clone)]
+pub(super) struct StoredPass {
+    pub index: usize,
+    pub pass: super::ScanPass,
+    pub heads: Option<(f64, f64)>,
+}
+
+/// One stored laser or confocal step, as validation and the DMIS export read it back.
 #[derive(Debug, Clone)]
 pub(super) struct StoredScanStep {
     pub index: usize,
     pub feature: String,
     pub sensor: String,
     pub setup: u8,
-    pub passes: Vec<super::ScanPass>,
+    /// In pass order.
+    pub passes: Vec<StoredPass>,
 }
 
 pub(super) fn stored_scan_steps(store: &Store, plan: &str) -> Result<Vec<StoredScanStep>, PlanError> {
     let q = format!(
         "PREFIX mg: <{mg}>
-         SELECT ?i ?feature ?sensor ?setup ?k ?x0 ?y0 ?z0 ?x1 ?y1 ?z1 ?vx ?vy ?vz WHERE {{
+         SELECT ?i ?feature ?sensor ?setup ?k ?x0 ?y0 ?z0 ?x1 ?y1 ?z1 ?vx ?vy ?vz ?a ?b WHERE {{
            <{plan}> mg:hasStep ?step . ?step mg:stepIndex ?i ; mg:measuresFeature ?feature ; mg:usesSensor ?sensor ;
              mg:setupIndex ?setup ; mg:hasPass ?pass .
            ?pass mg:passIndex ?k ; mg:passStart [ mg:x ?x0 ; mg:y ?y0 ; mg:z ?z0 ] ; mg:passEnd [ mg:x ?x1 ; mg:y ?y1 ; mg:z ?z1 ] ;
              mg:viewDirection [ mg:x ?vx ; mg:y ?vy ; mg:z ?vz ] .
+           OPTIONAL {{ ?pass mg:headA ?a ; mg:headB ?b }}
          }} ORDER BY ?i ?k",
         mg = vocab::MG
     );
     let mut out: Vec<StoredScanStep> = Vec::new();
     for r in rows(store, &q)? {
         let v = |a: &str, b: &str, c: &str| -> Option<[f64; 3]> { Some([f(&r, a)?, f(&r, b)?, f(&r, c)?]) };
-        let (Some(i), Some(start), Some(end), Some(view)) = (f(&r, "i"), v("x0", "y0", "z0"), v("x1", "y1", "z1"), v("vx", "vy", "vz")) else { continue };
+        let (Some(i), Some(k), Some(start), Some(end), Some(view)) = (f(&r, "i"), f(&r, "k"), v("x0", "y0", "z0"), v("x1", "y1", "z1"), v("vx", "vy", "vz")) else { continue };
+        let heads = f(&r, "a").zip(f(&r, "b"));
         let i = i as usize;
         if out.last().is_none_or(|s| s.index != i) {
             out.push(StoredScanStep { index: i, feature: s(&r, "feature").unwrap_or_default(), sensor: s(&r, "sensor").unwrap_or_default(), setup: f(&r, "setup").unwrap_or(1.0) as u8, passes: Vec::new() });
         }
-        out.last_mut().unwrap().passes.push(super::ScanPass { start, end, view, head_a: 0.0, head_b: 0.0 });
+        let (head_a, head_b) = heads.unwrap_or((0.0, 0.0));
+        out.last_mut().unwrap().passes.push(StoredPass { index: k as usize, pass: super::ScanPass { start, end, view, head_a, head_b }, heads });
     }
     Ok(out)
 }
@@ -421,7 +434,8 @@ pub fn validate(store: &Store, plan: &str, mesh: &WorkpieceMesh, clearance: Opti
             collisions.push(format!("step {} ({label}): cannot check the poses of {}: the catalogue gives no mg:standoffDistance, mg:mechanicalDiameter and mg:mechanicalLength for it", step.index, sensor.label));
             continue;
         };
-        match super::collision::check_scan_passes(mesh, &step.passes, &body, step.setup, body_clearance) {
+        let passes: Vec<super::ScanPass> = step.passes.iter().map(|p| p.pass.clone()).collect();
+        match super::collision::check_scan_passes(mesh, &passes, &body, step.setup, body_clearance) {
             Ok(n) => poses += n,
             Err(e) => collisions.push(format!("step {} ({label}), {} {e}", step.index, sensor.label)),
         }
