@@ -458,3 +458,30 @@ fn issue_4_symmetric_fine_step_meets_the_goal_on_views_1_2() {
     eprintln!("symmetric 1 -> 2: {de:.4}° {mm:.4} mm");
     assert!(de <= 0.01 && mm <= 0.005, "{de}° {mm} mm");
 }
+
+/// Regression (issue 4): two 50,000-point views of the pump cover's CAD
+/// mesh sampled without occlusion (`sample_visible_points`: their
+/// non-overlap lies far from the other view, unlike the shadowed simulated
+/// scans). The fine step's first pairing used to be unbounded: rmse 5.6 mm
+/// at the true pose, a reach of several mm, and the result 6.8° / 1.8 mm
+/// off with a "poor fit". It is now bounded by the coarse pose's rmse.
+#[test]
+fn issue_4_views_with_far_non_overlap_register() {
+    use metrograph::geom::sample_visible_points::sample_visible_points;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
+    let (pos, faces) = read_ply(&std::fs::read(path).unwrap()).unwrap();
+    let dir = |az: f64, el: f64| {
+        let (a, e) = (az.to_radians(), el.to_radians());
+        [-e.cos() * a.cos(), -e.cos() * a.sin(), -e.sin()]
+    };
+    let mut to_scene = Rigid::rotation([0.6, -0.48, 0.64], 2.0);
+    to_scene.t = [120.0, -40.0, 75.0];
+    let scene: Vec<[f64; 3]> = sample_visible_points(&pos, &faces, dir(0.0, 58.0), 50_000, 0.01, 1).into_iter().map(|p| to_scene.apply(p)).collect();
+    let model = sample_visible_points(&pos, &faces, dir(120.0, 55.0), 50_000, 0.01, 2);
+    let scene = PointCloud::new(scene).unwrap();
+    let model = PointCloud::new(model).unwrap();
+    let (r, de, mm) = measured(&scene, &model, &to_scene.inverse(), &Options::default());
+    eprintln!("far non-overlap: {de:.4}° {mm:.4} mm, rmse {:.4}, ambiguity {:?}", r.rmse, r.ambiguity);
+    assert!(de < 0.02 && mm < 0.05, "{de}° {mm} mm");
+    assert!(!r.ambiguity.as_deref().unwrap_or("").contains("poor fit"), "{:?}", r.ambiguity);
+}

@@ -61,11 +61,24 @@ pub struct IcpParams {
     /// backtracking: from a misaligned pose an exact search walks much of
     /// the tree). For coarse stages only; the fine step pairs exactly (0).
     pub approximate_iterations: usize,
+    /// The rmse of the stage that produced the start (the coarse step, or
+    /// the fine step's sampled pass before its last pass on every point):
+    /// it bounds the first iteration's search and reach like a previous
+    /// iteration's would. 0: unknown, the first iteration pairs every scene
+    /// point with its nearest model point however far. Measured on two
+    /// 50,000-point pump-cover views sampled without occlusion, whose
+    /// non-overlap lies far from the model: the unbounded first iteration
+    /// had rmse 5.6 mm at the true pose, set a reach of several mm, and the
+    /// fine step settled 6.5° off at rmse 0.27 mm. (A cut at 10 × the median
+    /// pair distance instead let point-to-point from a 5° / 2.7 mm start
+    /// slide 18 mm: the plate's pairs set the median while the few that fix
+    /// the sliding are far.)
+    pub start_rmse: f64,
 }
 
 impl Default for IcpParams {
     fn default() -> Self {
-        IcpParams { max_iterations: 60, overlap: 1.0, tolerance: 1e-7, candidates: 8, residual_cut: false, approximate_iterations: 0 }
+        IcpParams { max_iterations: 60, overlap: 1.0, tolerance: 1e-7, candidates: 8, residual_cut: false, approximate_iterations: 0, start_rmse: 0.0 }
     }
 }
 
@@ -122,7 +135,7 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
     let mut t = init;
     let mut prev_e = f64::INFINITY;
     let mut iterations = 0;
-    let (mut rmse, mut kept_n) = (f64::NAN, 0);
+    let (mut rmse, mut kept_n) = (if p.start_rmse > 0.0 { p.start_rmse } else { f64::NAN }, 0);
     let mut last: (Vec<V3>, Vec<V3>, Vec<V3>) = Default::default();
     let mut pairs: Vec<(u32, u32, f64)> = Vec::with_capacity(scene.len());
     for it in 0..p.max_iterations {

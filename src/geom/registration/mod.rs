@@ -225,7 +225,9 @@ fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(
     // A last pass on every scene point. (A 3σ cut on the point-to-plane
     // residual here made the pump-cover views worse: 0.025 mm against
     // 0.011 mm; `IcpParams::residual_cut` stays off by default.)
-    let last = icp::IcpParams { max_iterations: 10, ..o.icp };
+    // Its first pairing is bounded by the sampled pass's rmse (see
+    // `IcpParams::start_rmse`).
+    let last = icp::IcpParams { max_iterations: 10, start_rmse: first.rmse, ..o.icp };
     let out = icp::icp(&s.points, Some(&s.shape), m, first.transform, o.fine, &last)?;
     let iterations = first.iterations + out.iterations;
     Ok((out, iterations))
@@ -251,8 +253,8 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
     let mut ambiguity = None;
     let t0 = std::time::Instant::now();
     let mut xi = None;
-    let (init, n_cands) = match o.coarse {
-        Coarse::None => (rigid::Rigid::IDENTITY, 0),
+    let (init, n_cands, coarse_rmse) = match o.coarse {
+        Coarse::None => (rigid::Rigid::IDENTITY, 0, o.icp.start_rmse),
         Coarse::Pca | Coarse::Search | Coarse::Overlap => {
             let feats = (o.coarse == Coarse::Overlap).then(|| {
                 let plane = coarse_overlap::plane_level(s, m);
@@ -279,12 +281,15 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
                     ));
                 }
             }
-            (c[0].transform, c.len())
+            (c[0].transform, c.len(), c[0].rmse)
         }
     };
     phase("coarse", t0);
     let t0 = std::time::Instant::now();
-    let (mut out, mut iterations) = fine(s, m, init, o)?;
+    // The coarse pose's rmse bounds the fine step's first pairing (see
+    // `IcpParams::start_rmse`).
+    let o_fine = Options { icp: icp::IcpParams { start_rmse: coarse_rmse, ..o.icp }, ..*o };
+    let (mut out, mut iterations) = fine(s, m, init, &o_fine)?;
     if o.symmetric && o.fine == icp::Fine::PointToPlane && s.points.len() >= SPARSE_SCENE {
         // The fine step's fixed point on partial views is biased, and the
         // bias changes when scene and model swap roles (pump cover 1 → 2:

@@ -1,0 +1,90 @@
+"""Diagnosis of the pump-cover translation bias (issue 4; docs/registration.md).
+
+A numpy re-implementation of the point-to-plane fine step, run from the TRUE
+pose of two simulated views (tests/data/multisensor/pump_cover), to see where
+different representations of the model surface put the fixed point. It reads
+the ground truth, and `clean` also removes the recorded range noise: a
+diagnosis, not a registration method. Needs numpy and scipy.
+
+    python3 benches/registration_bias_modes.py A B MODE [clean]
+
+A, B: view indices 0..2 (scene, model). MODE: plane (k-NN tangent plane, as
+built), cent (plane through the neighbourhood centroid), imls (implicit MLS
+over the KI nearest model points, Gaussian width H), compat (candidate among
+KC nearest with the most compatible normal), robust (normal of the most
+supported neighbourhood), two (both normals), sym (sum of normals).
+Environment: K (normal neighbours, 16), KC, RHO, H, KI, TAU.
+Prints the rotation (deg) and translation (mm, t0) of the fixed point.
+"""
+import numpy as np, json, sys, os
+D=os.path.join(os.path.dirname(os.path.abspath(__file__)),'..','tests/data/multisensor/pump_cover','')
+def ply(fn):
+    b=open(fn,'rb').read()
+    i=b.index(b'end_header\n')+len(b'end_header\n')
+    hdr=b[:i].decode()
+    n=int([l for l in hdr.split('\n') if l.startswith('element vertex')][0].split()[2])
+    dt=np.dtype([('x','<f8'),('y','<f8'),('z','<f8'),('f','<i4'),('r','<f4')])
+    a=np.frombuffer(b[i:i+n*dt.itemsize],dtype=dt)
+    return np.stack([a['x'],a['y'],a['z']],1), a['f'].copy(), a['r'].astype(float)
+G=json.load(open(D+'ground_truth.json'))
+def view(k):
+    v=G['views'][k]; P,f,r=ply(D+v['file'])
+    M=np.array(v['transform']['matrix_4x4']); Q=P@M[:3,:3].T+M[:3,3]
+    d=np.array(v['sensor']['laser_direction_part_frame'])
+    return Q,f,r,d
+from scipy.spatial import cKDTree
+a,b=int(sys.argv[1]),int(sys.argv[2]); mode=sys.argv[3]
+clean='clean' in sys.argv; k=int(os.environ.get('K','16')); KC=int(os.environ.get('KC','6')); RHO=float(os.environ.get('RHO','1.0'))
+S,fs,rs,ds=view(a); M,fm,rm,dm=view(b)
+if clean: S=S-rs[:,None]*ds; M=M-rm[:,None]*dm
+def shape(Pts):
+    T=cKDTree(Pts); _,nn=T.query(Pts,k+1); nb=Pts[nn[:,1:]]; X=nb-nb.mean(1)[:,None,:]
+    w,V=np.linalg.eigh(np.einsum('nki,nkj->nij',X,X)); N=V[:,:,0]; var=w[:,0]/w.sum(1)
+    t1=np.cross(N,[0.3,0.5,0.8]); t1/=np.linalg.norm(t1,axis=1)[:,None]; t2=np.cross(N,t1)
+    L=nb-Pts[:,None,:]; x=np.einsum('nki,ni->nk',L,t1); y=np.einsum('nki,ni->nk',L,t2)
+    ang=np.sort(np.arctan2(y,x),1); gap=np.maximum(np.diff(ang,axis=1).max(1),ang[:,0]+2*np.pi-ang[:,-1]); border=gap>np.pi*0.75
+    if 'robust' in mode:
+        cand=nn  # own + neighbours' normals
+        CN=N[cand]  # n,k+1,3
+        L2=Pts[nn]-Pts[:,None,:]  # neighbours offsets incl self
+        tau=float(os.environ.get('TAU','0.02'))
+        # inliers of each candidate plane through point i
+        inl=(np.abs(np.einsum('nci,nki->nck',CN,L2))<tau).sum(2)  # n,c
+        score=inl - var[cand]  # tie-break by variance
+        best=np.argmax(score,1); N=CN[np.arange(len(Pts)),best]
+    C=nb.mean(1)
+    return T,N,border,C
+T,N,border,CM=shape(M)
+if 'compat' in mode or 'sym' in mode or 'two' in mode: _,Ns,_,_=shape(S)
+R=np.eye(3); t=np.zeros(3); cS=S.mean(0)
+for it in range(60):
+    P=S@R.T+t
+    if 'compat' in mode:
+        dist,jj=T.query(P,KC); ns=Ns@R.T
+        c=np.abs(np.einsum('nki,ni->nk',N[jj],ns)); sc=dist**2+(RHO**2)*(1-c*c)
+        pick=np.argmin(sc,1); j=jj[np.arange(len(P)),pick]; dist=dist[np.arange(len(P)),pick]
+    else:
+        dist,j=T.query(P)
+    keep=~border[j]
+    reach=max(3*np.sqrt(np.mean(dist[keep]**2)),0.6); keep&=dist<reach
+    n=N[j]
+    if 'sym' in mode:
+        ns=Ns@R.T; ns=ns*np.sign(np.einsum('ni,ni->n',ns,n))[:,None]; n=n+ns; n/=np.linalg.norm(n,axis=1)[:,None]
+    r=np.einsum('ni,ni->n',P-(CM[j] if 'cent' in mode else M[j]),n)
+    if 'imls' in mode:
+        H=float(os.environ.get('H','0.3')); d2,jk=T.query(P,int(os.environ.get('KI','8')))
+        nk=N[jk]; sg=np.sign(np.einsum('nki,ni->nk',nk,N[jk[:,0]])); nk=nk*sg[:,:,None]
+        wk=np.exp(-(d2/H)**2); rk=np.einsum('nki,nki->nk',P[:,None,:]-M[jk],nk)
+        r=(wk*rk).sum(1)/np.maximum(wk.sum(1),1e-300); n=nk[:,0]
+    J=np.hstack([np.cross(P-cS,n),n])[keep]; rr=r[keep]
+    if 'two' in mode:
+        n2=(Ns@R.T); r2=np.einsum('ni,ni->n',P-M[j],n2)
+        J=np.vstack([J,np.hstack([np.cross(P-cS,n2),n2])[keep]]); rr=np.concatenate([rr,r2[keep]])
+    x6=np.linalg.solve(J.T@J,-J.T@rr)
+    w_=x6[:3]; th=np.linalg.norm(w_); Kx=np.array([[0,-w_[2],w_[1]],[w_[2],0,-w_[0]],[-w_[1],w_[0],0]])
+    dR=np.eye(3)+np.sin(th)/th*Kx+(1-np.cos(th))/th**2*Kx@Kx if th>0 else np.eye(3)
+    R=dR@R; t=dR@(t-cS)+cS+x6[3:]
+    if np.linalg.norm(x6)<1e-10: break
+ev=np.linalg.eigvalsh(J.T@J)
+ang_=np.degrees(np.arccos(np.clip((np.trace(R)-1)/2,-1,1)))
+print(f'{a}->{b} {mode} k={k} KC={KC} clean={clean} it={it} rot={ang_:.4f} t0={np.linalg.norm(t):.4f} pairs={keep.sum()}')
