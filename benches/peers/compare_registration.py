@@ -103,9 +103,9 @@ def residual(T, scene, tree, unit):
     return float(np.median(close)) if len(close) else float("nan"), len(close) / len(d)
 
 
-def ours(binary, scene_path, model_path):
+def ours(binary, scene_path, model_path, extra=()):
     t0 = time.perf_counter()
-    out = subprocess.run([binary, "geom", "register", "--scene", scene_path, "--model", model_path, "--json"],
+    out = subprocess.run([binary, "geom", "register", "--scene", scene_path, "--model", model_path, "--json", *extra],
                          check=True, capture_output=True, text=True)
     wall = time.perf_counter() - t0
     j = json.loads(out.stdout)
@@ -144,6 +144,7 @@ def main():
     ap.add_argument("--data", required=True)
     ap.add_argument("--pairs", default="bun045:bun000,bun090:bun045,bun315:bun000")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--ours-args", default="", help="extra options for `geom register`, e.g. --symmetric")
     ap.add_argument("--pump", action="store_true",
                     help="--data is the simulated pump cover (scan_view*.ply, ground_truth.json); "
                          "default pairs scan_view1:scan_view2,scan_view2:scan_view3,scan_view3:scan_view1; "
@@ -167,7 +168,7 @@ def main():
         truth = np.linalg.inv(poses[m]) @ poses[s]
         tree = cKDTree(model)
         rows = []
-        runs = [ours(a.bin, sp, mp) for _ in range(a.repeat)]
+        runs = [ours(a.bin, sp, mp, a.ours_args.split()) for _ in range(a.repeat)]
         T = runs[0][0]
         rows.append(("metrograph", T, float(np.median([r[1] for r in runs]))))
         o3 = [open3d_pipeline(scene, model, diag) for _ in range(a.repeat)]
