@@ -70,9 +70,9 @@ pub struct IcpParams {
     /// non-overlap lies far from the model: the unbounded first iteration
     /// had rmse 5.6 mm at the true pose, set a reach of several mm, and the
     /// fine step settled 6.5° off at rmse 0.27 mm. (A cut at 10 × the median
-    /// pair distance instead let point-to-point from a 5° / 2.7 mm start
-    /// slide 18 mm: the plate's pairs set the median while the few that fix
-    /// the sliding are far.)
+    /// pair distance fixed that case too; not kept, because while
+    /// misaligned the plate's pairs set the median and the few pairs that
+    /// stop a sliding motion are the far ones, as with `residual_cut`.)
     pub start_rmse: f64,
 }
 
