@@ -27,29 +27,14 @@ use metrograph::geom::mesh::generate::SplitMix;
 use metrograph::geom::point_cloud::PointCloud;
 use metrograph::geom::registration::rigid::Rigid;
 use metrograph::geom::registration::{register, Options};
-use metrograph::geom::sample_visible_points::sample_visible_points;
+use metrograph::geom::sample_visible_points::{sample_visible_points, view_direction};
+use metrograph::geom::vec3::{norm, normalize, sub, V3};
 use rayon::prelude::*;
-
-type V3 = [f64; 3];
-
-fn sub(a: V3, b: V3) -> V3 {
-    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-}
-fn dot(a: V3, b: V3) -> f64 {
-    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-}
-
-/// Laser direction (towards the part) at azimuth `az`, elevation `el` (degrees).
-fn view_direction(az: f64, el: f64) -> V3 {
-    let (a, e) = (az.to_radians(), el.to_radians());
-    [-e.cos() * a.cos(), -e.cos() * a.sin(), -e.sin()]
-}
 
 fn random_motion(seed: u64) -> Rigid {
     let mut rng = SplitMix(seed);
-    let axis = [rng.symmetric(), rng.symmetric(), rng.symmetric()];
-    let n = dot(axis, axis).sqrt();
-    let mut t = Rigid::rotation([axis[0] / n, axis[1] / n, axis[2] / n], std::f64::consts::PI * (0.5 * rng.symmetric() + 0.5));
+    let axis = normalize([rng.symmetric(), rng.symmetric(), rng.symmetric()]);
+    let mut t = Rigid::rotation(axis, std::f64::consts::PI * (0.5 * rng.symmetric() + 0.5));
     t.t = [300.0 * rng.symmetric(), 300.0 * rng.symmetric(), 300.0 * rng.symmetric()];
     t
 }
@@ -105,7 +90,7 @@ fn main() -> Result<(), String> {
         let s = t0.elapsed().as_secs_f64();
         let err = r.transform.after(&truth.inverse());
         let off = sub(r.transform.apply(centroid), truth.apply(centroid));
-        println!("| {} | {b:.3} | {s:.3} | {:.1} | {:.4} | {:.4} | {} |", run + 1, s / b, err.angle_deg(), dot(off, off).sqrt(), r.ambiguity.as_deref().unwrap_or("—"));
+        println!("| {} | {b:.3} | {s:.3} | {:.1} | {:.4} | {:.4} | {} |", run + 1, s / b, err.angle_deg(), norm(off), r.ambiguity.as_deref().unwrap_or("—"));
         base.push(b);
         reg.push(s);
     }

@@ -467,13 +467,9 @@ fn issue_4_symmetric_fine_step_meets_the_goal_on_views_1_2() {
 /// off with a "poor fit". It is now bounded by the coarse pose's rmse.
 #[test]
 fn issue_4_views_with_far_non_overlap_register() {
-    use metrograph::geom::sample_visible_points::sample_visible_points;
+    use metrograph::geom::sample_visible_points::{sample_visible_points, view_direction as dir};
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
     let (pos, faces) = read_ply(&std::fs::read(path).unwrap()).unwrap();
-    let dir = |az: f64, el: f64| {
-        let (a, e) = (az.to_radians(), el.to_radians());
-        [-e.cos() * a.cos(), -e.cos() * a.sin(), -e.sin()]
-    };
     let mut to_scene = Rigid::rotation([0.6, -0.48, 0.64], 2.0);
     to_scene.t = [120.0, -40.0, 75.0];
     let scene: Vec<[f64; 3]> = sample_visible_points(&pos, &faces, dir(0.0, 58.0), 50_000, 0.01, 1).into_iter().map(|p| to_scene.apply(p)).collect();

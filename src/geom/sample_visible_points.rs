@@ -7,6 +7,14 @@
 use crate::geom::mesh::generate::SplitMix;
 use crate::geom::vec3::*;
 
+/// Unit laser direction (towards the part) of a view at azimuth `az_deg`
+/// about +z from +x and elevation `el_deg` above the xy plane, as in
+/// `tests/data/multisensor/pump_cover/ground_truth.json`.
+pub fn view_direction(az_deg: f64, el_deg: f64) -> V3 {
+    let (a, e) = (az_deg.to_radians(), el_deg.to_radians());
+    [-e.cos() * a.cos(), -e.cos() * a.sin(), -e.sin()]
+}
+
 /// `n` points on the triangles of `positions` (#V × 3) / `faces` (#F × 3,
 /// outward-oriented: counter-clockwise seen from outside) whose outward
 /// normal makes an angle under 60° with −`direction` (the unit laser
@@ -75,5 +83,17 @@ mod tests {
         assert!(sample_visible_points(&p, &f, [0.0, 0.0, 1.0], 10, 0.0, 7).is_empty());
         let grazing = [70f64.to_radians().sin(), 0.0, -70f64.to_radians().cos()];
         assert!(sample_visible_points(&p, &f, grazing, 10, 0.0, 7).is_empty());
+    }
+
+    /// The simulated pump-cover view 1 (azimuth 0°, elevation 58°) has the
+    /// laser direction recorded in its ground truth.
+    #[test]
+    fn view_direction_matches_the_simulated_scans() {
+        let d = view_direction(0.0, 58.0);
+        let recorded = [-0.529919264233, 0.0, -0.848048096156];
+        assert!(norm(sub(d, recorded)) < 1e-12, "{d:?}");
+        let d = view_direction(120.0, 55.0);
+        let recorded = [0.286788218176, -0.496731764892, -0.819152044289];
+        assert!(norm(sub(d, recorded)) < 1e-12, "{d:?}");
     }
 }
