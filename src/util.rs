@@ -36,7 +36,7 @@ pub struct Timing {
 
 impl Timing {
     pub fn new(what: &'static str) -> Self {
-        Timing { what, on: std::env::var("METROGRAPH_TIMING").as_deref() == Ok("1"), last: std::cell::Cell::new(std::time::Instant::now()) }
+        Timing { what, on: std::env::var("METROGRAPH_TIMING").ok().and_then(|v| v.parse::<u8>().ok()).is_some_and(|v| v >= 1), last: std::cell::Cell::new(std::time::Instant::now()) }
     }
     pub fn mark(&self, phase: &str) {
         if self.on {

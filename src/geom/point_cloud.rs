@@ -105,67 +105,151 @@ impl LocalShape {
 /// Widest angular gap between neighbours (tangent plane) of an inner point.
 const BORDER_GAP: f64 = std::f64::consts::FRAC_PI_2 * 1.5;
 
+/// The local shape of one point (one entry of a [`LocalShape`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PointShape {
+    pub normal: V3,
+    pub kappa_max: f64,
+    pub kappa_min: f64,
+    pub boundary: bool,
+    pub abs_shape_index: f64,
+}
+
+impl PointShape {
+    /// Curvedness c = √((κ1² + κ2²)/2) (eq. 3-36), sign-free.
+    pub fn curvedness(&self) -> f64 {
+        crate::geom::curvature::shape_index::curvedness(self.kappa_max, self.kappa_min)
+    }
+}
+
+impl LocalShape {
+    pub fn push(&mut self, s: PointShape) {
+        self.normals.push(s.normal);
+        self.kappa_max.push(s.kappa_max);
+        self.kappa_min.push(s.kappa_min);
+        self.boundary.push(s.boundary);
+        self.abs_shape_index.push(s.abs_shape_index);
+    }
+
+    pub fn get(&self, i: usize) -> PointShape {
+        PointShape { normal: self.normals[i], kappa_max: self.kappa_max[i], kappa_min: self.kappa_min[i], boundary: self.boundary[i], abs_shape_index: self.abs_shape_index[i] }
+    }
+
+    pub fn len(&self) -> usize {
+        self.normals.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.normals.is_empty()
+    }
+}
+
+/// Scratch space of [`point_shape`], reused across points.
+#[derive(Debug, Default)]
+pub struct ShapeScratch {
+    knn: Vec<(u32, f64)>,
+    nb: Vec<u32>,
+    xyz: Vec<[f64; 3]>,
+    angles: Vec<f64>,
+}
+
+/// Local shape of point `i` of `points` (indexed by `tree`) from its `k`
+/// nearest neighbours (k ≥ 6): a pure function of the set and `i`, so
+/// computing it point by point, in any order, gives [`local_shape`].
+pub fn point_shape(points: &[V3], tree: &KdTree, k: usize, i: usize, scratch: &mut ShapeScratch) -> PointShape {
+    let k = k.max(6);
+    let p = &points[i];
+    let ShapeScratch { knn, nb, xyz, angles } = scratch;
+    tree.nearest_k(p, k + 1, knn);
+    nb.clear();
+    nb.extend(knn.iter().map(|&(i, _)| i).filter(|&i| points[i as usize] != *p));
+    if nb.len() < 5 {
+        return PointShape { normal: [0.0, 0.0, 1.0], kappa_max: f64::NAN, kappa_min: f64::NAN, boundary: true, abs_shape_index: f64::NAN };
+    }
+    let c = scale(nb.iter().fold([0.0; 3], |a, &i| add(a, points[i as usize])), 1.0 / nb.len() as f64);
+    let mut cov = Matrix3::zeros();
+    for &i in nb.iter() {
+        let d = sub(points[i as usize], c);
+        for a in 0..3 {
+            for b in 0..3 {
+                cov[(a, b)] += d[a] * d[b];
+            }
+        }
+    }
+    let eig: SymmetricEigen<f64, nalgebra::U3> = SymmetricEigen::new(cov);
+    let imin = (0..3usize).min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b])).unwrap_or(2);
+    let n = normalize([eig.eigenvectors[(0, imin)], eig.eigenvectors[(1, imin)], eig.eigenvectors[(2, imin)]]);
+    let (t1, t2) = tangent_frame(n);
+    angles.clear();
+    angles.extend(nb.iter().map(|&i| {
+        let d = sub(points[i as usize], *p);
+        dot(d, t2).atan2(dot(d, t1))
+    }));
+    angles.sort_by(f64::total_cmp);
+    let wrap = angles[0] + 2.0 * std::f64::consts::PI - angles[angles.len() - 1];
+    let gap = angles.windows(2).map(|w| w[1] - w[0]).fold(wrap, f64::max);
+    let boundary = gap > BORDER_GAP;
+    let s = local_coordinates(points, *p, nb, t1, t2, n, xyz);
+    let mut ne = NormalEquations::<5>::new();
+    for &[x, y, z] in xyz.iter() {
+        ne.add(&monomials(x, y), z);
+    }
+    let (kappa_max, kappa_min, abs_shape_index) = match ne.solve(1e-14) {
+        Some(h) => {
+            let (k1, k2, _, _) = curvature_at_origin(&[h[0], h[1], h[2], h[3], h[4], 0.0, 0.0, 0.0]);
+            let (a, b) = ((k1 / s).abs(), (k2 / s).abs());
+            let si = crate::geom::curvature::shape_index::shape_index(k1.max(k2), k1.min(k2)).abs();
+            (a.max(b), a.min(b), si)
+        }
+        None => (f64::NAN, f64::NAN, f64::NAN),
+    };
+    PointShape { normal: n, kappa_max, kappa_min, boundary, abs_shape_index }
+}
+
 /// Local shape of every point from its `k` nearest neighbours (k ≥ 6).
 pub fn local_shape(points: &[V3], tree: &KdTree, k: usize) -> LocalShape {
-    let k = k.max(6);
-    let per: Vec<(V3, f64, f64, bool, f64)> = points
-        .par_iter()
-        .map_init(
-            || (Vec::new(), Vec::new(), Vec::new()),
-            |(knn, nb, xyz): &mut (Vec<(u32, f64)>, Vec<u32>, Vec<[f64; 3]>), p| {
-                tree.nearest_k(p, k + 1, knn);
-                nb.clear();
-                nb.extend(knn.iter().map(|&(i, _)| i).filter(|&i| points[i as usize] != *p));
-                if nb.len() < 5 {
-                    return ([0.0, 0.0, 1.0], f64::NAN, f64::NAN, true, f64::NAN);
-                }
-                let c = scale(nb.iter().fold([0.0; 3], |a, &i| add(a, points[i as usize])), 1.0 / nb.len() as f64);
-                let mut cov = Matrix3::zeros();
-                for &i in nb.iter() {
-                    let d = sub(points[i as usize], c);
-                    for a in 0..3 {
-                        for b in 0..3 {
-                            cov[(a, b)] += d[a] * d[b];
-                        }
-                    }
-                }
-                let eig: SymmetricEigen<f64, nalgebra::U3> = SymmetricEigen::new(cov);
-                let imin = (0..3usize).min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b])).unwrap_or(2);
-                let n = normalize([eig.eigenvectors[(0, imin)], eig.eigenvectors[(1, imin)], eig.eigenvectors[(2, imin)]]);
-                let (t1, t2) = tangent_frame(n);
-                let mut angles: Vec<f64> = nb.iter().map(|&i| {
-                    let d = sub(points[i as usize], *p);
-                    dot(d, t2).atan2(dot(d, t1))
-                }).collect();
-                angles.sort_by(f64::total_cmp);
-                let wrap = angles[0] + 2.0 * std::f64::consts::PI - angles[angles.len() - 1];
-                let gap = angles.windows(2).map(|w| w[1] - w[0]).fold(wrap, f64::max);
-                let boundary = gap > BORDER_GAP;
-                let s = local_coordinates(points, *p, nb, t1, t2, n, xyz);
-                let mut ne = NormalEquations::<5>::new();
-                for &[x, y, z] in xyz.iter() {
-                    ne.add(&monomials(x, y), z);
-                }
-                let (kmax, kmin, si) = match ne.solve(1e-14) {
-                    Some(h) => {
-                        let (k1, k2, _, _) = curvature_at_origin(&[h[0], h[1], h[2], h[3], h[4], 0.0, 0.0, 0.0]);
-                        let (a, b) = ((k1 / s).abs(), (k2 / s).abs());
-                        let si = crate::geom::curvature::shape_index::shape_index(k1.max(k2), k1.min(k2)).abs();
-                        (a.max(b), a.min(b), si)
-                    }
-                    None => (f64::NAN, f64::NAN, f64::NAN),
-                };
-                (n, kmax, kmin, boundary, si)
-            },
-        )
-        .collect();
+    let per: Vec<PointShape> = (0..points.len()).into_par_iter().map_init(ShapeScratch::default, |scratch, i| point_shape(points, tree, k, i, scratch)).collect();
     let mut out = LocalShape::default();
-    for (n, a, b, bd, si) in per {
-        out.abs_shape_index.push(si);
-        out.normals.push(n);
-        out.kappa_max.push(a);
-        out.kappa_min.push(b);
-        out.boundary.push(bd);
+    for s in per {
+        out.push(s);
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::mesh::generate::sphere;
+
+    /// Points of a sphere of radius 10 (an icosphere's vertices, jittered).
+    fn sphere_points() -> Vec<V3> {
+        sphere(10.0, 4, 0.2, 7).0.positions().to_vec()
+    }
+
+    #[test]
+    fn point_shape_matches_local_shape_in_any_order() {
+        let points = sphere_points();
+        let tree = KdTree::build(&points);
+        let all = local_shape(&points, &tree, 16);
+        let mut scratch = ShapeScratch::default();
+        for i in (0..points.len()).rev() {
+            assert_eq!(point_shape(&points, &tree, 16, i, &mut scratch), all.get(i), "point {i}");
+        }
+    }
+
+    #[test]
+    fn point_shape_on_a_sphere() {
+        let points = sphere_points();
+        let tree = KdTree::build(&points);
+        let mut scratch = ShapeScratch::default();
+        for i in (0..points.len()).step_by(97) {
+            let s = point_shape(&points, &tree, 16, i, &mut scratch);
+            let radial = normalize(points[i]);
+            assert!(dot(s.normal, radial).abs() > 0.99, "point {i}: normal {:?}", s.normal);
+            for k in [s.kappa_max, s.kappa_min] {
+                assert!((k - 0.1).abs() < 0.02, "point {i}: κ {k}, expected 0.1");
+            }
+            assert!(!s.boundary, "point {i} of a closed sphere is not on a border");
+        }
+    }
 }

@@ -24,7 +24,8 @@
 
 use super::rigid::{fit_rigid_quaternion, Rigid};
 use super::Prepared;
-use crate::geom::curvature::shape_index::curvedness;
+use rayon::prelude::*;
+
 use crate::geom::vec3::*;
 
 /// Euclidean candidates searched for a feature match per scene point.
@@ -45,33 +46,38 @@ impl Default for OverlapParams {
     }
 }
 
-/// The sign-free surface class of a point: 5 plane, else |table 3-1 type|.
-#[derive(Debug, Clone)]
+/// The sign-free surface class of a point (5 plane, else |table 3-1 type|)
+/// and its curvedness, read from the set's local shape when asked for, so
+/// only the points a match looks at have theirs computed.
+#[derive(Debug, Clone, Copy)]
 pub struct Features {
-    pub class: Vec<u8>,
-    pub curvedness: Vec<f32>,
+    /// Curvedness below which a point is plane.
+    pub plane: f64,
 }
 
-/// Classes and curvedness of every point; `plane` is the curvedness below
-/// which a point is plane.
-pub fn features(p: &Prepared, plane: f64) -> Features {
-    let n = p.points.len();
-    let (mut class, mut curv) = (Vec::with_capacity(n), Vec::with_capacity(n));
-    for i in 0..n {
-        let c = curvedness(p.shape.kappa_max[i], p.shape.kappa_min[i]);
-        let s = p.shape.abs_shape_index[i];
+impl Features {
+    /// (class, curvedness) of point `i` of `p`; class `u8::MAX` (never
+    /// matches) where the local fit failed.
+    #[inline]
+    pub fn at(&self, p: &Prepared, i: usize) -> (u8, f32) {
+        let shape = p.shape_at(i);
+        let c = shape.curvedness();
+        let s = shape.abs_shape_index;
         let k = if !(c.is_finite() && s.is_finite()) {
-            u8::MAX // no feature: never matches
-        } else if c < plane {
+            u8::MAX
+        } else if c < self.plane {
             5
         } else {
             // |s| in bins of width 1/4 centred on 0, 1/4, …, 1 (eq. 5-4 folded).
             ((s * 4.0 + 0.5).floor() as i64).clamp(0, 4) as u8
         };
-        class.push(k);
-        curv.push(c as f32);
+        (k, c as f32)
     }
-    Features { class, curvedness: curv }
+}
+
+/// Features of a set at plane level `plane` (see [`plane_level`]).
+pub fn features(_p: &Prepared, plane: f64) -> Features {
+    Features { plane }
 }
 
 /// The plane level of two clouds: 1.5 × the smaller median curvedness (the
@@ -79,7 +85,8 @@ pub fn features(p: &Prepared, plane: f64) -> Features {
 pub fn plane_level(a: &Prepared, b: &Prepared) -> f64 {
     let median = |p: &Prepared| {
         let step = (p.points.len() / 2000).max(1);
-        let mut v: Vec<f64> = (0..p.points.len()).step_by(step).map(|i| p.shape.curvedness(i)).filter(|c| c.is_finite()).collect();
+        let idx: Vec<usize> = (0..p.points.len()).step_by(step).collect();
+        let mut v: Vec<f64> = idx.par_iter().map(|&i| p.shape_at(i).curvedness()).filter(|c| c.is_finite()).collect();
         if v.is_empty() {
             return 0.0;
         }
@@ -107,15 +114,32 @@ fn feature_match(q: &V3, fs: (u8, f32), model: &Prepared, fm: &Features, th: f64
     if fs.0 == u8::MAX {
         return None;
     }
-    match bound2 {
-        Some(r2) => model.tree.nearest_k_within(q, CANDIDATES, r2, buf),
-        None => model.tree.nearest_k(q, CANDIDATES, buf),
+    let matches = |&(j, _): &(u32, f64)| {
+        let (class, c) = fm.at(model, j as usize);
+        class == fs.0 && (fs.0 == 5 || ((fs.1 - c).abs() as f64) <= th * fs.1.max(c) as f64)
+    };
+    // The first few nearest are the head of the `CANDIDATES` nearest, so a
+    // match among them is the match among all: most points (the plane
+    // majority) match at once, and a search for 4 costs a fraction of one
+    // for 32 (views 3 → 1, 24 starts: 2.9 s before).
+    for k in [FIRST_CANDIDATES, CANDIDATES] {
+        match bound2 {
+            Some(r2) => model.tree.nearest_k_within(q, k, r2, buf),
+            None => model.tree.nearest_k(q, k, buf),
+        }
+        if let Some(hit) = buf.iter().copied().find(matches) {
+            return Some(hit);
+        }
+        if buf.len() < k {
+            // The ball holds no more points.
+            return None;
+        }
     }
-    buf.iter().copied().find(|&(j, _)| {
-        let j = j as usize;
-        fm.class[j] == fs.0 && (fs.0 == 5 || ((fs.1 - fm.curvedness[j]).abs() as f64) <= th * fs.1.max(fm.curvedness[j]) as f64)
-    })
+    None
 }
+
+/// Nearest candidates tried before all `CANDIDATES`.
+const FIRST_CANDIDATES: usize = 4;
 
 /// Refines `init` on the feature-matched pairs of every `step`-th scene
 /// point. Pairs farther than 3 × their median distance are left out of the
@@ -134,7 +158,7 @@ pub fn overlap_alignment(scene: &Prepared, fs: &Features, model: &Prepared, fm: 
         let mut pairs: Vec<(V3, V3, f64)> = Vec::new();
         for i in (0..scene.points.len()).step_by(step.max(1)) {
             let q = t.apply(scene.points[i]);
-            if let Some((j, d2)) = feature_match(&q, (fs.class[i], fs.curvedness[i]), model, fm, p.threshold, bound2, &mut buf) {
+            if let Some((j, d2)) = feature_match(&q, fs.at(scene, i), model, fm, p.threshold, bound2, &mut buf) {
                 pairs.push((q, model.points[j as usize], d2));
             }
         }
@@ -160,7 +184,7 @@ pub fn overlap_alignment(scene: &Prepared, fs: &Features, model: &Prepared, fm: 
     for i in (0..scene.points.len()).step_by(step.max(1)) {
         ns += 1;
         let q = t.apply(scene.points[i]);
-        if feature_match(&q, (fs.class[i], fs.curvedness[i]), model, fm, p.threshold, Some(reach2), &mut buf).is_some() {
+        if feature_match(&q, fs.at(scene, i), model, fm, p.threshold, Some(reach2), &mut buf).is_some() {
             nc += 1;
         }
     }

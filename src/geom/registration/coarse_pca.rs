@@ -82,7 +82,7 @@ pub fn plane_score(sample: &[V3], model: &Prepared, t: &Rigid, cap: f64) -> (f64
         .map(|p| {
             let q = t.apply(*p);
             let Some((j, _)) = model.tree.nearest_within(&q, c2) else { return (0.0, 0usize) };
-            let r = dot(sub(q, model.points[j as usize]), model.shape.normals[j as usize]);
+            let r = dot(sub(q, model.points[j as usize]), model.shape_at(j as usize).normal);
             (r * r, 1)
         })
         .reduce(|| (0.0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
@@ -115,7 +115,7 @@ fn uniform_rotations(n: usize, seed: u64) -> Vec<Rigid> {
 /// κ_max above `CURVED` × the median) whose nearest model point after `t`
 /// lies within `reach` and has κ_max within 30 %.
 fn curvature_agreement(scene: &Prepared, model: &Prepared, t: &Rigid, step: usize, reach: f64) -> f64 {
-    let mut ks: Vec<f64> = scene.shape.kappa_max.iter().step_by(step).copied().filter(|k| k.is_finite()).collect();
+    let mut ks: Vec<f64> = (0..scene.points.len()).step_by(step).map(|i| scene.shape_at(i).kappa_max).filter(|k| k.is_finite()).collect();
     if ks.is_empty() {
         return 0.0;
     }
@@ -124,13 +124,13 @@ fn curvature_agreement(scene: &Prepared, model: &Prepared, t: &Rigid, step: usiz
     let curved = (CURVED * median).max(1.0 / scene.size.max(1e-300));
     let (mut n, mut agree) = (0usize, 0usize);
     for i in (0..scene.points.len()).step_by(step) {
-        let k = scene.shape.kappa_max[i];
+        let k = scene.shape_at(i).kappa_max;
         if !(k > curved) {
             continue;
         }
         n += 1;
         if let Some((j, _)) = model.tree.nearest_within(&t.apply(scene.points[i]), reach * reach) {
-            if (model.shape.kappa_max[j as usize] - k).abs() <= 0.3 * k {
+            if (model.shape_at(j as usize).kappa_max - k).abs() <= 0.3 * k {
                 agree += 1;
             }
         }
@@ -143,7 +143,7 @@ fn curvature_agreement(scene: &Prepared, model: &Prepared, t: &Rigid, step: usiz
 /// flange plate's normal on a plate-like part, the axis of its near-symmetry.
 fn dominant_normal(model: &Prepared) -> V3 {
     let step = (model.points.len() / 500).max(1);
-    let ns: Vec<V3> = model.shape.normals.iter().step_by(step).copied().collect();
+    let ns: Vec<V3> = (0..model.points.len()).step_by(step).map(|i| model.shape_at(i).normal).collect();
     let cos5 = 5f64.to_radians().cos();
     let mut best = (0usize, [0.0, 0.0, 1.0]);
     for a in &ns {
@@ -363,7 +363,7 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     let full = finals.iter().map(|f| f.share).fold(0.0, f64::max);
     let inside = |f: &Candidate| full >= FULL_OVERLAP && f.share >= full - 0.02;
     finals.sort_by(|a, b| inside(b).cmp(&inside(a)).then(if full >= FULL_OVERLAP { a.score.total_cmp(&b.score) } else { a.rmse.total_cmp(&b.rmse) }));
-    if std::env::var("METROGRAPH_TIMING").as_deref() == Ok("1") {
+    if super::timing_level() >= 1 {
         for f in &finals {
             let d = f.transform.after(&finals[0].transform.inverse());
             eprintln!("[coarse] final {:.2}° from best: plane rms {:.4e} over {:.3}, rmse {:.4}, agreement {:.2}", d.angle_deg(), f.score, f.share, f.rmse, f.common);

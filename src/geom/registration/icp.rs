@@ -27,7 +27,7 @@ use rayon::prelude::*;
 
 use super::rigid::{fit_point_to_plane, fit_rigid_quaternion, Rigid};
 use super::{Prepared, RegistrationError};
-use crate::geom::point_cloud::LocalShape;
+use crate::geom::point_cloud::{LocalShape, PointShape};
 use crate::geom::vec3::*;
 
 /// The pairing and estimator of the fine step.
@@ -106,9 +106,9 @@ pub struct Outcome {
 pub const FLAT_SHARE: f64 = 5e-5;
 
 /// Principal-curvature radii (ρ_max-curvature, ρ_min-curvature) capped at `cap`.
-fn radii(shape: &LocalShape, i: usize, cap: f64) -> (f64, f64) {
+fn radii(shape: &PointShape, cap: f64) -> (f64, f64) {
     let r = |k: f64| if k.is_finite() && k > 1.0 / cap { 1.0 / k } else { cap };
-    (r(shape.kappa_max[i]), r(shape.kappa_min[i]))
+    (r(shape.kappa_max), r(shape.kappa_min))
 }
 
 /// Runs the fine step from `init`. `scene_shape` is needed for CFR (the
@@ -118,16 +118,17 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
         return Err(RegistrationError::TooFewPoints { what: "scene", n: scene.len(), min: 3 });
     }
     let overlap = p.overlap.clamp(0.05, 1.0);
+    let clock0 = std::time::Instant::now();
     let cap = model.size.max(1e-300);
     let (lambda, kc) = match fine {
         Fine::Cfr { lambda } => {
             let shape = scene_shape.ok_or(RegistrationError::Degenerate)?;
             // eq. 4-16 with capped radii: k = max(l) / max(Σ max ρ).
-            let sum_max = |s: &LocalShape, n: usize| {
-                let (a, b) = (0..n).map(|i| radii(s, i, cap)).fold((0.0f64, 0.0f64), |m, r| (m.0.max(r.0), m.1.max(r.1)));
+            let sum_max = |n: usize, at: &(dyn Fn(usize) -> PointShape + Sync)| {
+                let (a, b) = (0..n).into_par_iter().map(|i| radii(&at(i), cap)).reduce(|| (0.0f64, 0.0f64), |m, r| (m.0.max(r.0), m.1.max(r.1)));
                 a + b
             };
-            let denom = sum_max(shape, scene.len()).max(sum_max(&model.shape, model.points.len())).max(1e-300);
+            let denom = sum_max(scene.len(), &|i| shape.get(i)).max(sum_max(model.points.len(), &|j| *model.shape_at(j))).max(1e-300);
             (lambda.clamp(0.05, 1.0), cap / denom)
         }
         _ => (1.0, 0.0),
@@ -147,9 +148,9 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
             let (j, d2) = match fine {
                 Fine::Cfr { .. } => {
                     let shape = scene_shape.expect("checked above");
-                    let (ra, rb) = radii(shape, i, cap);
+                    let (ra, rb) = radii(&shape.get(i), cap);
                     let dg = |j: u32, d2: f64| {
-                        let (ma, mb) = radii(&model.shape, j as usize, cap);
+                        let (ma, mb) = radii(model.shape_at(j as usize), cap);
                         lambda * d2.sqrt() + (1.0 - lambda) * kc * ((ra - ma).powi(2) + (rb - mb).powi(2)).sqrt()
                     };
                     model.tree.nearest_k(&q, p.candidates, buf);
@@ -192,15 +193,19 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
                     None => model.tree.nearest(&q),
                 },
             };
+            // Border pairs out (here, so the paired model points' local
+            // shape is computed in parallel), then, below, the worst (1 − ξ0).
+            // Only the model's border: a scene point whose nearest model
+            // point lies on the model's border has its counterpart missing.
+            // Rejecting the scene's own border points too biased the step at
+            // the true pose (0.088 mm against 0.011 mm for the pump cover
+            // views 1 → 2).
+            if model.shape_at(j as usize).boundary {
+                return (i as u32, u32::MAX, f64::INFINITY);
+            }
             (i as u32, j, d2)
         }));
         pairs.retain(|pr| pr.1 != u32::MAX);
-        // Border pairs out, then the worst (1 − ξ0).
-        // Only the model's border: a scene point whose nearest model point
-        // lies on the model's border has its counterpart missing. Rejecting
-        // the scene's own border points too biased the step at the true pose
-        // (0.088 mm against 0.011 mm for the pump cover views 1 → 2).
-        pairs.retain(|&(_, j, _)| !model.shape.boundary[j as usize]);
         if pairs.len() < 6 {
             return Err(RegistrationError::NoOverlap);
         }
@@ -225,7 +230,7 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
         if p.residual_cut && fine == Fine::PointToPlane {
             let res: Vec<f64> = pairs
                 .iter()
-                .map(|&(i, j, _)| dot(sub(t.apply(scene[i as usize]), model.points[j as usize]), model.shape.normals[j as usize]).abs())
+                .map(|&(i, j, _)| dot(sub(t.apply(scene[i as usize]), model.points[j as usize]), model.shape_at(j as usize).normal).abs())
                 .collect();
             let mut sorted = res.clone();
             let mid = sorted.len() / 2;
@@ -243,7 +248,7 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
         let dst: Vec<V3> = pairs.iter().map(|&(_, j, _)| model.points[j as usize]).collect();
         let step = match fine {
             Fine::PointToPlane => {
-                let normals: Vec<V3> = pairs.iter().map(|&(_, j, _)| model.shape.normals[j as usize]).collect();
+                let normals: Vec<V3> = pairs.iter().map(|&(_, j, _)| model.shape_at(j as usize).normal).collect();
                 fit_point_to_plane(&src, &dst, &normals, model.size.max(1e-300)).ok_or(RegistrationError::Degenerate)?.0
             }
             _ => fit_rigid_quaternion(&src, &dst).ok_or(RegistrationError::Degenerate)?,
@@ -256,7 +261,7 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
         }).sum::<f64>() / src.len() as f64;
         rmse = e.sqrt();
         kept_n = src.len();
-        let normals: Vec<V3> = pairs.iter().map(|&(_, j, _)| model.shape.normals[j as usize]).collect();
+        let normals: Vec<V3> = pairs.iter().map(|&(_, j, _)| model.shape_at(j as usize).normal).collect();
         last = (src.iter().map(|s| step.apply(*s)).collect(), dst, normals);
         // Also stop once the step is below what can matter: pair sets keep
         // changing near the optimum, so e_al alone rarely settles (the pump
@@ -283,6 +288,9 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
     // Measured overlap: scene points with a model point within 3 rmse.
     let reach2 = (3.0 * rmse).powi(2).max(1e-300);
     let close = scene.par_iter().filter(|s| model.tree.nearest_within(&t.apply(**s), reach2).is_some()).count();
+    if super::timing_level() >= 2 {
+        eprintln!("[icp] {} points, {} iterations, {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
+    }
     Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap: close as f64 / scene.len() as f64, flattest, flat_count })
 }
 

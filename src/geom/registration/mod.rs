@@ -20,8 +20,12 @@ pub mod icp;
 pub mod multi_view;
 pub mod rigid;
 
+use std::sync::OnceLock;
+
+use rayon::prelude::*;
+
 use crate::geom::kdtree::KdTree;
-use crate::geom::point_cloud::{local_shape, LocalShape, PointCloud};
+use crate::geom::point_cloud::{point_shape, LocalShape, PointCloud, PointShape, ShapeScratch};
 use crate::geom::vec3::*;
 
 /// Why a registration could not be made.
@@ -38,10 +42,17 @@ pub enum RegistrationError {
 }
 
 /// A point set prepared for registration: k-d tree, local shape, size.
+///
+/// The local shape of a point is computed when it is first read
+/// ([`shape_at`](Self::shape_at)): a registration reads it only on the
+/// scene's samples and on the model points that get paired or matched, so
+/// computing it for every point of both sets up front was most of the
+/// preparation and much of it unused. The shape is a pure function of the
+/// point set, so when it is computed changes nothing.
 pub struct Prepared {
     pub points: Vec<V3>,
     pub tree: KdTree,
-    pub shape: LocalShape,
+    shape: Vec<OnceLock<PointShape>>,
     /// Largest side of the axis-aligned bounding box (l_S, l_M of eq. 4-16).
     pub size: f64,
     /// Principal frame: centroid, axes (columns, descending variance) and variances.
@@ -55,14 +66,18 @@ pub struct Prepared {
 /// Neighbours per point for normals and curvature.
 pub const SHAPE_NEIGHBOURS: usize = 16;
 
+thread_local! {
+    static SCRATCH: std::cell::RefCell<ShapeScratch> = std::cell::RefCell::new(ShapeScratch::default());
+}
+
 impl Prepared {
-    /// Builds the tree and local shape; refuses clouds that cannot anchor a
-    /// rotation (fewer than 3 points, collinear).
+    /// Builds the tree; refuses clouds that cannot anchor a rotation (fewer
+    /// than 3 points, collinear).
     pub fn new(cloud: &PointCloud, what: &'static str) -> Result<Self, RegistrationError> {
         let points = cloud.positions().to_vec();
         Self::check(&points, what)?;
         let tree = KdTree::build(&points);
-        let shape = local_shape(&points, &tree, SHAPE_NEIGHBOURS);
+        let shape = (0..points.len()).map(|_| OnceLock::new()).collect();
         Ok(Self::assemble(points, tree, shape))
     }
 
@@ -70,9 +85,27 @@ impl Prepared {
     /// of views each shaped on its own. `shape` has one entry per point.
     pub fn with_shape(points: Vec<V3>, shape: LocalShape, what: &'static str) -> Result<Self, RegistrationError> {
         Self::check(&points, what)?;
-        debug_assert_eq!(shape.normals.len(), points.len());
+        debug_assert_eq!(shape.len(), points.len());
         let tree = KdTree::build(&points);
+        let shape = (0..points.len()).map(|i| OnceLock::from(shape.get(i))).collect();
         Ok(Self::assemble(points, tree, shape))
+    }
+
+    /// The local shape of point `i` (computed on first use).
+    #[inline]
+    pub fn shape_at(&self, i: usize) -> &PointShape {
+        self.shape[i].get_or_init(|| SCRATCH.with(|s| point_shape(&self.points, &self.tree, SHAPE_NEIGHBOURS, i, &mut s.borrow_mut())))
+    }
+
+    /// The local shape of every `step`-th point (all of them for 1).
+    pub fn local_shape_strided(&self, step: usize) -> LocalShape {
+        let idx: Vec<usize> = (0..self.points.len()).step_by(step.max(1)).collect();
+        let per: Vec<PointShape> = idx.par_iter().map(|&i| *self.shape_at(i)).collect();
+        let mut out = LocalShape::default();
+        for s in per {
+            out.push(s);
+        }
+        out
     }
 
     fn check(points: &[V3], what: &'static str) -> Result<(), RegistrationError> {
@@ -86,7 +119,7 @@ impl Prepared {
         Ok(())
     }
 
-    fn assemble(points: Vec<V3>, tree: KdTree, shape: LocalShape) -> Self {
+    fn assemble(points: Vec<V3>, tree: KdTree, shape: Vec<OnceLock<PointShape>>) -> Self {
         let (centroid, axes, variances) = coarse_pca::principal_frame(&points);
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
         for p in &points {
@@ -114,8 +147,14 @@ impl Prepared {
     /// This set moved by `t` (points and normals), re-indexed.
     pub fn moved(&self, t: &rigid::Rigid) -> Prepared {
         let points: Vec<V3> = self.points.iter().map(|p| t.apply(*p)).collect();
-        let mut shape = LocalShape::default();
-        shape.append_rotated(&self.shape, |n| t.rotate(n));
+        let shape = (0..points.len())
+            .into_par_iter()
+            .map(|i| {
+                let mut s = *self.shape_at(i);
+                s.normal = t.rotate(s.normal);
+                OnceLock::from(s)
+            })
+            .collect();
         let tree = KdTree::build(&points);
         Self::assemble(points, tree, shape)
     }
@@ -214,21 +253,23 @@ pub const SPARSE_SCENE: usize = 1000;
 /// The fine step on a strided sample of `s` (`Options::sample` points), then
 /// a last pass on every point.
 fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(icp::Outcome, usize), RegistrationError> {
+    // Only CFR reads the scene's curvature.
+    let shape = |step: usize| matches!(o.fine, icp::Fine::Cfr { .. }).then(|| s.local_shape_strided(step));
     let step = (s.points.len() / o.sample.max(1)).max(1);
     if step == 1 {
-        let out = icp::icp(&s.points, Some(&s.shape), m, init, o.fine, &o.icp)?;
+        let out = icp::icp(&s.points, shape(1).as_ref(), m, init, o.fine, &o.icp)?;
         let iterations = out.iterations;
         return Ok((out, iterations));
     }
     let sample: Vec<V3> = s.points.iter().step_by(step).copied().collect();
-    let first = icp::icp(&sample, Some(&s.shape.strided(step)), m, init, o.fine, &o.icp)?;
+    let first = icp::icp(&sample, shape(step).as_ref(), m, init, o.fine, &o.icp)?;
     // A last pass on every scene point. (A 3σ cut on the point-to-plane
     // residual here made the pump-cover views worse: 0.025 mm against
     // 0.011 mm; `IcpParams::residual_cut` stays off by default.)
     // Its first pairing is bounded by the sampled pass's rmse (see
     // `IcpParams::start_rmse`).
     let last = icp::IcpParams { max_iterations: 10, start_rmse: first.rmse, ..o.icp };
-    let out = icp::icp(&s.points, Some(&s.shape), m, first.transform, o.fine, &last)?;
+    let out = icp::icp(&s.points, shape(1).as_ref(), m, first.transform, o.fine, &last)?;
     let iterations = first.iterations + out.iterations;
     Ok((out, iterations))
 }
@@ -241,9 +282,15 @@ pub(crate) fn add_note(ambiguity: &mut Option<String>, what: String) {
     });
 }
 
-/// Phase timing on stderr when METROGRAPH_TIMING=1 (profiling only).
+/// Profiling output on stderr: METROGRAPH_TIMING=1 prints the phase times,
+/// 2 also every ICP run and how many points had their local shape computed.
+pub(crate) fn timing_level() -> u8 {
+    std::env::var("METROGRAPH_TIMING").ok().and_then(|v| v.parse().ok()).unwrap_or(0)
+}
+
+/// Phase timing on stderr (see [`timing_level`]).
 pub(crate) fn phase(name: &str, since: std::time::Instant) {
-    if std::env::var("METROGRAPH_TIMING").as_deref() == Ok("1") {
+    if timing_level() >= 1 {
         eprintln!("[timing] {name}: {:.3} s", since.elapsed().as_secs_f64());
     }
 }
@@ -305,6 +352,9 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
         }
     }
     phase("fine", t0);
+    if timing_level() >= 2 {
+        eprintln!("[shape] computed for scene {} of {} points, model {} of {}", s.shape.iter().filter(|c| c.get().is_some()).count(), s.points.len(), m.shape.iter().filter(|c| c.get().is_some()).count(), m.points.len());
+    }
     if out.flat_count >= 2 {
         let what = format!("{} motions are not determined by the data (the shape maps onto itself under more than one motion: a plane, a sphere, or too little of it)", out.flat_count);
         add_note(&mut ambiguity, what);

@@ -61,7 +61,7 @@ fn union(parts: &[Prepared], poses: &[Rigid], skip: Option<usize>) -> Result<Pre
             continue;
         }
         points.extend(p.points.iter().map(|q| t.apply(*q)));
-        shape.append_rotated(&p.shape, |n| t.rotate(n));
+        shape.append_rotated(&p.local_shape_strided(1), |n| t.rotate(n));
     }
     Prepared::with_shape(points, shape, "union of the other views")
 }
