@@ -111,8 +111,9 @@ fn radii(shape: &PointShape, cap: f64) -> (f64, f64) {
     (r(shape.kappa_max), r(shape.kappa_min))
 }
 
-/// Runs the fine step from `init`. `scene_shape` is needed for CFR (the
-/// scene points' curvature) and used for border rejection when given.
+/// Runs the fine step from `init`. `scene_shape` (one entry per scene
+/// point) is read by CFR only, for the scene points' curvature; borders are
+/// the model's (see the pairing below).
 pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, init: Rigid, fine: Fine, p: &IcpParams) -> Result<Outcome, RegistrationError> {
     if scene.len() < 3 {
         return Err(RegistrationError::TooFewPoints { what: "scene", n: scene.len(), min: 3 });
