@@ -75,11 +75,6 @@ impl Features {
     }
 }
 
-/// Features of a set at plane level `plane` (see [`plane_level`]).
-pub fn features(_p: &Prepared, plane: f64) -> Features {
-    Features { plane }
-}
-
 /// The plane level of two clouds: 1.5 × the smaller median curvedness (the
 /// k-NN curvature noise of the flat majority on a machined part).
 pub fn plane_level(a: &Prepared, b: &Prepared) -> f64 {

@@ -305,7 +305,7 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
         Coarse::Pca | Coarse::Search | Coarse::Overlap => {
             let feats = (o.coarse == Coarse::Overlap).then(|| {
                 let plane = coarse_overlap::plane_level(s, m);
-                (coarse_overlap::features(s, plane), coarse_overlap::features(m, plane))
+                (coarse_overlap::Features { plane }, coarse_overlap::Features { plane })
             });
             let c = coarse_pca::coarse_pca(s, m, o.coarse == Coarse::Search, feats.as_ref().map(|(a, b)| (a, b, &o.overlap)))?;
             if let Some((fs, fm)) = &feats {
