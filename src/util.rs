@@ -26,8 +26,15 @@ pub fn rfc3339_from_unix(secs: i64) -> String {
     format!("{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z", rem / 3600, rem % 3600 / 60, rem % 60)
 }
 
-/// Phase timing on stderr when `METROGRAPH_TIMING=1`: how the 1,000-feature
-/// planning benchmark was taken apart. Silent otherwise.
+/// The profiling level asked for on stderr: `METROGRAPH_TIMING=1` phase
+/// times, `2` also finer traces (each registration ICP run); 0 when unset
+/// or not a number.
+pub fn timing_level() -> u8 {
+    std::env::var("METROGRAPH_TIMING").ok().and_then(|v| v.parse().ok()).unwrap_or(0)
+}
+
+/// Phase timing on stderr when `METROGRAPH_TIMING` is 1 or more: how the
+/// 1,000-feature planning benchmark was taken apart. Silent otherwise.
 pub struct Timing {
     what: &'static str,
     on: bool,
@@ -36,7 +43,7 @@ pub struct Timing {
 
 impl Timing {
     pub fn new(what: &'static str) -> Self {
-        Timing { what, on: std::env::var("METROGRAPH_TIMING").ok().and_then(|v| v.parse::<u8>().ok()).is_some_and(|v| v >= 1), last: std::cell::Cell::new(std::time::Instant::now()) }
+        Timing { what, on: timing_level() >= 1, last: std::cell::Cell::new(std::time::Instant::now()) }
     }
     pub fn mark(&self, phase: &str) {
         if self.on {

@@ -131,11 +131,19 @@ def open3d_pipeline(scene, model, diag):
         reg.TransformationEstimationPointToPoint(False), 3,
         [reg.CorrespondenceCheckerBasedOnEdgeLength(0.9), reg.CorrespondenceCheckerBasedOnDistance(1.5 * voxel)],
         reg.RANSACConvergenceCriteria(100000, 0.999))
+    return open3d_icp(src, dst, voxel, glob.transformation), time.perf_counter() - t0
+
+
+def open3d_icp(src, dst, voxel, start):
+    """The pipeline's fine step: normals on the full clouds, then
+    point-to-plane ICP from `start` with a `voxel` correspondence distance."""
+    import open3d as o3d
+    reg = o3d.pipelines.registration
     for pc in (src, dst):
         pc.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2 * voxel, max_nn=30))
-    fine = reg.registration_icp(src, dst, voxel, glob.transformation, reg.TransformationEstimationPointToPlane(),
+    fine = reg.registration_icp(src, dst, voxel, start, reg.TransformationEstimationPointToPlane(),
                                 reg.ICPConvergenceCriteria(max_iteration=100))
-    return np.array(fine.transformation), time.perf_counter() - t0
+    return np.array(fine.transformation)
 
 
 def main():

@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from compare_registration import ours, open3d_pipeline
+from compare_registration import errors, ours, open3d_icp, open3d_pipeline
 
 
 def read_points(path):
@@ -37,9 +37,9 @@ def read_points(path):
     data = open(path, "rb").read()
     end = data.index(b"end_header\n") + len(b"end_header\n")
     header = data[:end].decode("ascii")
-    n = int(next(ln.split()[-1] for ln in header.splitlines() if ln.startswith("element vertex")))
     lines = header.splitlines()
     first = next(i for i, ln in enumerate(lines) if ln.startswith("element vertex"))
+    n = int(lines[first].split()[-1])
     props = []
     for ln in lines[first + 1:]:
         if not ln.startswith("property"):
@@ -50,26 +50,13 @@ def read_points(path):
     return np.frombuffer(data, dtype="<f8", count=3 * n, offset=end).reshape(n, 3).copy()
 
 
-def errors(T, truth, scene):
-    d = T[:3, :3] @ truth[:3, :3].T
-    angle = np.degrees(np.arccos(np.clip((np.trace(d) - 1) / 2, -1, 1)))
-    c = scene.mean(0)
-    shift = np.linalg.norm((T[:3, :3] @ c + T[:3, 3]) - (truth[:3, :3] @ c + truth[:3, 3]))
-    return angle, shift
-
-
 def open3d_icp_only(scene, model, diag, start):
     import open3d as o3d
-    voxel = 0.005 * diag
-    reg = o3d.pipelines.registration
     src, dst = o3d.geometry.PointCloud(), o3d.geometry.PointCloud()
     src.points, dst.points = o3d.utility.Vector3dVector(scene), o3d.utility.Vector3dVector(model)
     t0 = time.perf_counter()
-    for pc in (src, dst):
-        pc.estimate_normals(o3d.geometry.KDTreeSearchParamHybrid(radius=2 * voxel, max_nn=30))
-    fine = reg.registration_icp(src, dst, voxel, start, reg.TransformationEstimationPointToPlane(),
-                                reg.ICPConvergenceCriteria(max_iteration=100))
-    return np.array(fine.transformation), time.perf_counter() - t0
+    T = open3d_icp(src, dst, 0.005 * diag, start)
+    return T, time.perf_counter() - t0
 
 
 def main():
@@ -89,7 +76,8 @@ def main():
     ]:
         results = [run() for _ in range(a.repeat)]
         times = [t for _, t in results]
-        errs = [errors(T, truth, scene) for T, _ in results]
+        # errors() gives the translation in % of `diag`: back to mm.
+        errs = [(ang, pct * diag / 100.0) for ang, pct in (errors(T, truth, scene, diag) for T, _ in results)]
         mid = sorted(range(len(errs)), key=lambda i: errs[i][0])[len(errs) // 2]
         rows.append((name, statistics.median(times), times, errs[mid]))
     print(f"{len(scene)} + {len(model)} points, {a.repeat} runs each, same run\n")

@@ -73,35 +73,6 @@ pub struct LocalShape {
     pub abs_shape_index: Vec<f64>,
 }
 
-impl LocalShape {
-    /// Curvedness c = √((κ1² + κ2²)/2) of point `i` (eq. 3-36), sign-free.
-    pub fn curvedness(&self, i: usize) -> f64 {
-        crate::geom::curvature::shape_index::curvedness(self.kappa_max[i], self.kappa_min[i])
-    }
-
-    /// The points `step`, 2·`step`, … only (a sample with its shape).
-    /// Appends `other`, its normals turned by `rotate` (curvatures and
-    /// shape index are invariant; border flags stay those of each part).
-    pub fn append_rotated(&mut self, other: &LocalShape, rotate: impl Fn(V3) -> V3) {
-        self.normals.extend(other.normals.iter().map(|n| rotate(*n)));
-        self.kappa_max.extend_from_slice(&other.kappa_max);
-        self.kappa_min.extend_from_slice(&other.kappa_min);
-        self.boundary.extend_from_slice(&other.boundary);
-        self.abs_shape_index.extend_from_slice(&other.abs_shape_index);
-    }
-
-    pub fn strided(&self, step: usize) -> LocalShape {
-        let step = step.max(1);
-        LocalShape {
-            normals: self.normals.iter().step_by(step).copied().collect(),
-            kappa_max: self.kappa_max.iter().step_by(step).copied().collect(),
-            kappa_min: self.kappa_min.iter().step_by(step).copied().collect(),
-            boundary: self.boundary.iter().step_by(step).copied().collect(),
-            abs_shape_index: self.abs_shape_index.iter().step_by(step).copied().collect(),
-        }
-    }
-}
-
 /// Widest angular gap between neighbours (tangent plane) of an inner point.
 const BORDER_GAP: f64 = std::f64::consts::FRAC_PI_2 * 1.5;
 
@@ -122,7 +93,27 @@ impl PointShape {
     }
 }
 
+impl FromIterator<PointShape> for LocalShape {
+    fn from_iter<I: IntoIterator<Item = PointShape>>(iter: I) -> Self {
+        let mut out = LocalShape::default();
+        for s in iter {
+            out.push(s);
+        }
+        out
+    }
+}
+
 impl LocalShape {
+    /// Appends `other`, its normals turned by `rotate` (curvatures and
+    /// shape index are invariant; border flags stay those of each part).
+    pub fn append_rotated(&mut self, other: &LocalShape, rotate: impl Fn(V3) -> V3) {
+        self.normals.extend(other.normals.iter().map(|n| rotate(*n)));
+        self.kappa_max.extend_from_slice(&other.kappa_max);
+        self.kappa_min.extend_from_slice(&other.kappa_min);
+        self.boundary.extend_from_slice(&other.boundary);
+        self.abs_shape_index.extend_from_slice(&other.abs_shape_index);
+    }
+
     pub fn push(&mut self, s: PointShape) {
         self.normals.push(s.normal);
         self.kappa_max.push(s.kappa_max);
@@ -209,11 +200,7 @@ pub fn point_shape(points: &[V3], tree: &KdTree, k: usize, i: usize, scratch: &m
 /// Local shape of every point from its `k` nearest neighbours (k ≥ 6).
 pub fn local_shape(points: &[V3], tree: &KdTree, k: usize) -> LocalShape {
     let per: Vec<PointShape> = (0..points.len()).into_par_iter().map_init(ShapeScratch::default, |scratch, i| point_shape(points, tree, k, i, scratch)).collect();
-    let mut out = LocalShape::default();
-    for s in per {
-        out.push(s);
-    }
-    out
+    per.into_iter().collect()
 }
 
 #[cfg(test)]

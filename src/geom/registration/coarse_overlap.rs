@@ -115,8 +115,9 @@ fn feature_match(q: &V3, fs: (u8, f32), model: &Prepared, fm: &Features, th: f64
     };
     // The first few nearest are the head of the `CANDIDATES` nearest, so a
     // match among them is the match among all: most points (the plane
-    // majority) match at once, and a search for 4 costs a fraction of one
-    // for 32 (views 3 → 1, 24 starts: 2.9 s before).
+    // majority) match at once, and a search for 4 costs less than one for
+    // 32. (Whole command on views 3 → 1: 5.55–5.81 s against 5.88–6.07 s
+    // without; within this machine's noise.)
     for k in [FIRST_CANDIDATES, CANDIDATES] {
         match bound2 {
             Some(r2) => model.tree.nearest_k_within(q, k, r2, buf),

@@ -101,11 +101,7 @@ impl Prepared {
     pub fn local_shape_strided(&self, step: usize) -> LocalShape {
         let idx: Vec<usize> = (0..self.points.len()).step_by(step.max(1)).collect();
         let per: Vec<PointShape> = idx.par_iter().map(|&i| *self.shape_at(i)).collect();
-        let mut out = LocalShape::default();
-        for s in per {
-            out.push(s);
-        }
-        out
+        per.into_iter().collect()
     }
 
     fn check(points: &[V3], what: &'static str) -> Result<(), RegistrationError> {
@@ -282,13 +278,11 @@ pub(crate) fn add_note(ambiguity: &mut Option<String>, what: String) {
     });
 }
 
-/// Profiling output on stderr: METROGRAPH_TIMING=1 prints the phase times,
-/// 2 also every ICP run and how many points had their local shape computed.
-pub(crate) fn timing_level() -> u8 {
-    std::env::var("METROGRAPH_TIMING").ok().and_then(|v| v.parse().ok()).unwrap_or(0)
-}
+/// Profiling output on stderr (`util::timing_level`): at 1 the phase times,
+/// at 2 also every ICP run and how many points had their local shape computed.
+pub(crate) use crate::util::timing_level;
 
-/// Phase timing on stderr (see [`timing_level`]).
+/// Phase timing on stderr at timing level 1 or more.
 pub(crate) fn phase(name: &str, since: std::time::Instant) {
     if timing_level() >= 1 {
         eprintln!("[timing] {name}: {:.3} s", since.elapsed().as_secs_f64());
