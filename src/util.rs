@@ -27,8 +27,8 @@ pub fn rfc3339_from_unix(secs: i64) -> String {
 }
 
 /// The profiling level asked for on stderr: `METROGRAPH_TIMING=1` phase
-/// times, `2` also finer traces (each registration ICP run); 0 when unset
-/// or not a number.
+/// times, `2` also finer traces (each registration ICP run), `3` every ICP
+/// iteration; 0 when unset or not a number.
 pub fn timing_level() -> u8 {
     std::env::var("METROGRAPH_TIMING").ok().and_then(|v| v.parse().ok()).unwrap_or(0)
 }

@@ -52,12 +52,8 @@ fn measured(s: &PointCloud, m: &PointCloud, truth: &Rigid, o: &Options) -> (metr
 
 /// Registers `scene` onto `model` from the true pose spoiled by a rotation
 /// of `deg` about an oblique axis through the scene's centroid and a shift
-/// of `shift` mm: the fine step's basin, without the coarse step.
-fn check_fine(scene: &str, model: &str, fine: Fine, deg: f64, shift: f64, max_deg: f64, max_mm: f64) {
-    let (de, mm) = fine_errors(scene, model, fine, deg, shift);
-    assert!(de <= max_deg && mm <= max_mm, "{scene} -> {model} {fine:?}: {de}° {mm} mm");
-}
-
+/// of `shift` mm (the fine step's basin, without the coarse step), and
+/// returns (rotation error in degrees, translation error in mm).
 fn fine_errors(scene: &str, model: &str, fine: Fine, deg: f64, shift: f64) -> (f64, f64) {
     let (s, m) = (cloud(scene), cloud(model));
     let truth = to_part(model).inverse().after(&to_part(scene));
@@ -81,6 +77,9 @@ fn fine_errors(scene: &str, model: &str, fine: Fine, deg: f64, shift: f64) -> (f
 /// 0.049 mm (3 → 1): the rotation goal is met on two pairs, the
 /// translation goal (0.005 mm) on none; the fixed point of the fine step is
 /// biased on partial views (a single step at the true pose moves 0.011 mm).
+/// On 2 → 3 and 3 → 1 the goal is below one standard deviation of the
+/// scanner noise alone (`benches/registration_noise_bound.py`: 0.0054 and
+/// 0.0068 mm in-plane), so this test can only pass on a lucky noise draw.
 #[test]
 #[ignore = "open (issue 4): fails today, see docs/registration.md"]
 fn issue_4_pump_cover_views_register_within_metrology_tolerance_from_a_rough_start() {
@@ -91,14 +90,19 @@ fn issue_4_pump_cover_views_register_within_metrology_tolerance_from_a_rough_sta
     }
 }
 
-/// Open: from 5°/1 mm CFR ends 0.6° / 3.1 mm off and point-to-point
-/// converges too slowly (5° start onto its own view: still 5° off after 60
-/// iterations).
+/// Open: from 5°/1 mm CFR ends 0.31° / 1.15 mm off (noisy curvature radii
+/// on the plate outweigh d_e) and point-to-point 3.24° / 1.28 mm off: the
+/// plate matches and the 3 × rmse reach drops the pairs that would turn
+/// it, as onto its own view below. (After the coarse step point-to-point
+/// converges to 0.18° off, its sampling bias.)
 #[test]
 #[ignore = "open (issue 4): fails today, see docs/registration.md"]
 fn cfr_and_point_to_point_converge_from_a_rough_start() {
-    check_fine("scan_view1.ply", "scan_view2.ply", Fine::Cfr { lambda: 0.8 }, 5.0, 1.0, 0.05, 0.05);
-    check_fine("scan_view1.ply", "scan_view2.ply", Fine::PointToPoint, 5.0, 1.0, 0.05, 0.05);
+    // Both measured (and printed) before either is judged.
+    let errs = [Fine::Cfr { lambda: 0.8 }, Fine::PointToPoint].map(|f| (f, fine_errors("scan_view1.ply", "scan_view2.ply", f, 5.0, 1.0)));
+    for (f, (de, mm)) in errs {
+        assert!(de <= 0.05 && mm <= 0.05, "{f:?}: {de}° {mm} mm");
+    }
 }
 
 /// From the views' own random frames: coarse search + point-to-plane lands
@@ -167,7 +171,9 @@ fn a_plane_leaves_rotation_about_its_normal_undetermined() {
     assert!(a.contains("not determined"), "{a}");
 }
 
-/// Open: point-to-point stays 1.3–5° off from a 5° start onto its own view.
+/// Open: point-to-point stays 4.8° off from a 5° start onto its own view:
+/// the plate matches and the 3 × rmse reach drops the holes' pairs that
+/// would turn it (0.34° off with the reach off in a scratch build).
 #[test]
 #[ignore = "open (issue 4): fails today, see docs/registration.md"]
 fn a_view_registers_onto_itself_from_a_rough_start() {

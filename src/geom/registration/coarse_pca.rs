@@ -237,8 +237,10 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     // through much of the tree (views 1 -> 2: 24 starts 0.90 s exact, 0.08 s
     // approximate; twins 0.36 s and 0.03 s; same poses out of the second
     // tier on all three view pairs). The tiers that rank pair exactly:
-    // approximate pairs there let the twin win on views 3 -> 1.
-    let short = IcpParams { max_iterations: if sparse { 30 } else { 12 }, approximate_iterations: usize::MAX, ..IcpParams::default() };
+    // approximate pairs there let the twin win on views 3 -> 1. Besl–McKay
+    // acceleration is off: in 12 iterations it seldom fires (views 3 -> 1:
+    // the same candidates, poses and times, 4.8–5.6 s either way).
+    let short = IcpParams { max_iterations: if sparse { 30 } else { 12 }, approximate_iterations: usize::MAX, accelerate: false, ..IcpParams::default() };
     let first_fine = if sparse { Fine::PointToPlane } else { Fine::PointToPoint };
     let small_step = (scene.points.len() / SAMPLE).max(1);
     let refine = |pts: &[V3], t: Rigid, params: &IcpParams| -> Option<Candidate> {

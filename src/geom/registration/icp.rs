@@ -20,11 +20,15 @@
 //! smallest distance and drops pairs with a border point (a scan's edge,
 //! where nearest points are not corresponding points); it stops when the
 //! alignment error e_al (eq. 4-30) changes by less than `tolerance`
-//! (relative) or after `max_iterations`.
+//! (relative) or after `max_iterations`. Point-to-point and CFR steps are
+//! accelerated (Besl–McKay): measured on the pump-cover views 1 → 2 after
+//! the coarse step, the sampled point-to-point pass reached its fixed point
+//! in 55 iterations instead of 148.
 
 use nalgebra::{Matrix6, SymmetricEigen};
 use rayon::prelude::*;
 
+use super::accelerate_besl_mckay::Accelerator;
 use super::rigid::{fit_point_to_plane, fit_rigid_quaternion, Rigid};
 use super::{Prepared, RegistrationError};
 use crate::geom::point_cloud::{LocalShape, PointShape};
@@ -74,11 +78,15 @@ pub struct IcpParams {
     /// misaligned the plate's pairs set the median and the few pairs that
     /// stop a sliding motion are the far ones, as with `residual_cut`.)
     pub start_rmse: f64,
+    /// Point-to-point and CFR: Besl–McKay's acceleration (see
+    /// [`accelerate_besl_mckay`](super::accelerate_besl_mckay)). Not used
+    /// with point-to-plane, whose steps do not creep.
+    pub accelerate: bool,
 }
 
 impl Default for IcpParams {
     fn default() -> Self {
-        IcpParams { max_iterations: 60, overlap: 1.0, tolerance: 1e-7, candidates: 8, residual_cut: false, approximate_iterations: 0, start_rmse: 0.0 }
+        IcpParams { max_iterations: 60, overlap: 1.0, tolerance: 1e-7, candidates: 8, residual_cut: false, approximate_iterations: 0, start_rmse: 0.0, accelerate: true }
     }
 }
 
@@ -140,6 +148,11 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
     let (mut rmse, mut kept_n) = (if p.start_rmse > 0.0 { p.start_rmse } else { f64::NAN }, 0);
     let mut last: (Vec<V3>, Vec<V3>, Vec<V3>) = Default::default();
     let mut pairs: Vec<(u32, u32, f64)> = Vec::with_capacity(scene.len());
+    let mut accelerator = (p.accelerate && fine != Fine::PointToPlane).then(|| {
+        let c = scale(scene.iter().fold([0.0; 3], |a, q| add(a, *q)), 1.0 / scene.len() as f64);
+        Accelerator::new(c, model.size)
+    });
+    let mut jumps = 0;
     for it in 0..p.max_iterations {
         iterations = it + 1;
         pairs.clear();
@@ -272,6 +285,19 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
             norm(sub(step.apply(c), c))
         };
         let negligible = step.angle_deg() < 1e-4 && moved < 1e-3 * model.spacing;
+        if super::timing_level() >= 3 {
+            eprintln!("[icp-it] {it} e {e:.6e} pairs {} step {:.5}° moved {:.5}", src.len(), step.angle_deg(), moved);
+        }
+        // A jump moves the pose past what this iteration's pairs measured:
+        // the next iteration pairs again from there before any stop (so
+        // none on the last iteration: the result is always a paired pose).
+        let jump = accelerator.as_mut().and_then(|a| a.push(&t, e)).filter(|_| it + 1 < p.max_iterations);
+        if let Some(jump) = jump {
+            t = jump;
+            jumps += 1;
+            prev_e = e;
+            continue;
+        }
         if (prev_e.is_finite() && (prev_e - e).abs() <= p.tolerance * prev_e) || e == 0.0 || negligible {
             break;
         }
@@ -290,7 +316,7 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
     let reach2 = (3.0 * rmse).powi(2).max(1e-300);
     let close = scene.par_iter().filter(|s| model.tree.nearest_within(&t.apply(**s), reach2).is_some()).count();
     if super::timing_level() >= 2 {
-        eprintln!("[icp] {} points, {} iterations, {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
+        eprintln!("[icp] {} points, {} iterations ({jumps} accelerated), {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
     }
     Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap: close as f64 / scene.len() as f64, flattest, flat_count })
 }

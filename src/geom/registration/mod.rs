@@ -7,6 +7,8 @@
 //! - [`icp`]: the fine step, trimmed, with three pairings on one code path:
 //!   point-to-point (Besl–McKay), point-to-plane, and the thesis' CFR
 //!   geometric distance d_g = λ d_e + (1 − λ) k d_c (eq. 4-12 to 4-16);
+//! - [`accelerate_besl_mckay`]: Besl–McKay's line/parabola extrapolation
+//!   of steady point-to-point and CFR steps;
 //! - [`rigid`]: the transform and its estimators (SVD with the reflection
 //!   fix, Horn's quaternion, the linearised point-to-plane step).
 //!
@@ -14,6 +16,7 @@
 //! out. Degenerate input (too few points, collinear or coplanar sets, no
 //! overlap) is an error or a reported ambiguity, never a confident answer.
 
+pub mod accelerate_besl_mckay;
 pub mod coarse_overlap;
 pub mod coarse_pca;
 pub mod icp;
@@ -279,7 +282,8 @@ pub(crate) fn add_note(ambiguity: &mut Option<String>, what: String) {
 }
 
 /// Profiling output on stderr (`util::timing_level`): at 1 the phase times,
-/// at 2 also every ICP run and how many points had their local shape computed.
+/// at 2 also every ICP run and how many points had their local shape computed,
+/// at 3 also every ICP iteration.
 pub(crate) use crate::util::timing_level;
 
 /// Phase timing on stderr at timing level 1 or more.

@@ -1,0 +1,142 @@
+"""Diagnosis (issue 4): the pump-cover fine step with the model view's surface
+taken from metrograph's own segmentation, instead of k-NN tangent planes.
+
+Segment the model view first (in its file frame):
+
+    metrograph geom segment tests/data/multisensor/pump_cover/scan_view2.ply --json > /tmp/seg2.json
+
+then iterate the point-to-plane step from the TRUE pose (ground truth, so a
+diagnosis, not a method):
+
+    python3 benches/registration_bias_segmented.py A B /tmp/segB.json [knn]
+
+A, B: view indices 0..2 (scene, model). Each model point is assigned the
+fitted region primitive (plane, cylinder, torus with at least MINP fit
+points and fit rms at most MAXRMS mm) nearest to it, if within ASSIGN mm.
+A scene point's residual is its signed distance to the nearest of the
+primitives assigned to its KN nearest model points, else (and with `knn`
+for all points) the k-NN tangent plane of its nearest model point, as
+built. Rejections as built: model border (angular gap > 135 deg), 3 x rmse
+reach (at least 0.6 mm). Prints the rotation (deg) and the translation at
+the scene centroid (mm) of the fixed point. Needs numpy and scipy.
+"""
+import json, os, sys
+import numpy as np
+from scipy.spatial import cKDTree
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+DATA = os.path.join(HERE, '..', 'tests', 'data', 'multisensor', 'pump_cover')
+MINP = int(os.environ.get('MINP', '30'))
+MAXRMS = float(os.environ.get('MAXRMS', '0.02'))
+ASSIGN = float(os.environ.get('ASSIGN', '0.05'))
+KN = int(os.environ.get('KN', '8'))
+K = 16
+
+
+def view(gt, k):
+    v = gt['views'][k]
+    b = open(os.path.join(DATA, v['file']), 'rb').read()
+    i = b.index(b'end_header\n') + len(b'end_header\n')
+    n = int([l for l in b[:i].decode().split('\n') if l.startswith('element vertex')][0].split()[2])
+    dt = np.dtype([('x', '<f8'), ('y', '<f8'), ('z', '<f8'), ('f', '<i4'), ('r', '<f4')])
+    a = np.frombuffer(b[i:i + n * dt.itemsize], dtype=dt)
+    m = np.array(v['transform']['matrix_4x4'])
+    return np.stack([a['x'], a['y'], a['z']], 1) @ m[:3, :3].T + m[:3, 3], m
+
+
+def primitives(path, m):
+    """Fitted region primitives of a `geom segment --json` output, moved by m into the part frame."""
+    r, t = m[:3, :3], m[:3, 3]
+    out = []
+    for g in json.load(open(path))['regions']:
+        if g['fit_points'] is None or g['fit_points'] < MINP or g['rms'] is None or g['rms'] > MAXRMS:
+            continue
+        p = g['parameters']
+        if g['primitive'] == 'plane':
+            out.append(('plane', r @ p['point'] + t, r @ p['normal']))
+        elif g['primitive'] == 'cylinder':
+            out.append(('cylinder', r @ p['axis_point'] + t, r @ p['axis_direction'], p['radius']))
+        elif g['primitive'] == 'torus':
+            out.append(('torus', r @ p['center'] + t, r @ p['axis_direction'], p['major_radius'], p['minor_radius']))
+    return out
+
+
+def distance(pr, p):
+    """Signed distance (n,) and unit gradient (n, 3) of points p to primitive pr."""
+    if pr[0] == 'plane':
+        return (p - pr[1]) @ pr[2], np.broadcast_to(pr[2], p.shape)
+    q = p - pr[1]
+    h = q @ pr[2]
+    radial = q - np.outer(h, pr[2])
+    rl = np.linalg.norm(radial, axis=1)
+    u = radial / rl[:, None]
+    if pr[0] == 'cylinder':
+        return rl - pr[3], u
+    g = np.stack([rl - pr[3], h], 1)
+    gl = np.linalg.norm(g, axis=1)
+    return gl - pr[4], u * (g[:, :1] / gl[:, None]) + np.outer(g[:, 1] / gl, pr[2])
+
+
+def tangent_planes(m):
+    """k-NN normals and the border flag (angular gap > 135 deg), as built."""
+    tree = cKDTree(m)
+    _, nn = tree.query(m, K + 1)
+    nb = m[nn[:, 1:]]
+    x = nb - nb.mean(1)[:, None, :]
+    _, v = np.linalg.eigh(np.einsum('nki,nkj->nij', x, x))
+    n = v[:, :, 0]
+    t1 = np.cross(n, [0.3, 0.5, 0.8])
+    t1 /= np.linalg.norm(t1, axis=1)[:, None]
+    t2 = np.cross(n, t1)
+    off = nb - m[:, None, :]
+    ang = np.sort(np.arctan2(np.einsum('nki,ni->nk', off, t2), np.einsum('nki,ni->nk', off, t1)), 1)
+    gap = np.maximum(np.diff(ang, axis=1).max(1), ang[:, 0] + 2 * np.pi - ang[:, -1])
+    return tree, n, gap > 0.75 * np.pi
+
+
+def main():
+    a, b, seg = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
+    knn_only = 'knn' in sys.argv[4:]
+    gt = json.load(open(os.path.join(DATA, 'ground_truth.json')))
+    s, _ = view(gt, a)
+    m, mm = view(gt, b)
+    prims = primitives(seg, mm)
+    d = np.stack([np.abs(distance(pr, m)[0]) for pr in prims], 1)
+    label = np.where(d.min(1) < ASSIGN, d.argmin(1), -1)
+    tree, normals, border = tangent_planes(m)
+    rot, t, c = np.eye(3), np.zeros(3), s.mean(0)
+    for it in range(60):
+        p = s @ rot.T + t
+        dist, j = tree.query(p)
+        keep = ~border[j]
+        n = normals[j].copy()
+        r = np.einsum('ni,ni->n', p - m[j], n)
+        if not knn_only:
+            _, jk = tree.query(p, KN)
+            cand = label[jk]
+            best = np.full(len(p), np.inf)
+            for ip, pr in enumerate(prims):
+                sel = np.where((cand == ip).any(1))[0]
+                if len(sel) == 0:
+                    continue
+                dd, g = distance(pr, p[sel])
+                better = np.abs(dd) < best[sel]
+                idx = sel[better]
+                best[idx], r[idx], n[idx] = np.abs(dd[better]), dd[better], g[better]
+        keep &= dist < max(3 * np.sqrt(np.mean(dist[keep] ** 2)), 0.6)
+        jac = np.hstack([np.cross(p - c, n), n])[keep]
+        x = np.linalg.solve(jac.T @ jac, -jac.T @ r[keep])
+        w = x[:3]
+        th = np.linalg.norm(w)
+        kx = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+        dr = np.eye(3) + np.sin(th) / th * kx + (1 - np.cos(th)) / th ** 2 * kx @ kx if th > 0 else np.eye(3)
+        rot, t = dr @ rot, dr @ (t - c) + c + x[3:]
+        if np.linalg.norm(x) < 1e-10:
+            break
+    angle = np.degrees(np.arccos(np.clip((np.trace(rot) - 1) / 2, -1, 1)))
+    mode = 'k-NN planes' if knn_only else f'{len(prims)} primitives, {np.mean(label >= 0):.3f} of model points assigned'
+    print(f'views {a + 1} -> {b + 1} ({mode}): {angle:.4f} deg, {np.linalg.norm(c @ rot.T + t - c):.4f} mm at the scene centroid, {it + 1} iterations, {keep.sum()} pairs')
+
+
+if __name__ == '__main__':
+    main()
