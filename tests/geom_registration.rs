@@ -452,6 +452,25 @@ fn geom_register_views_command_prints_one_pose_per_view() {
     assert!(String::from_utf8_lossy(&run.stderr).contains("--lambda"), "{}", String::from_utf8_lossy(&run.stderr));
 }
 
+/// `--max-distance` is a positive length and only follows `--coarse none`
+/// (a coarse step bounds the first pairing itself): usage errors, exit 2.
+#[test]
+fn geom_register_refuses_a_bad_max_distance() {
+    for (args, says) in [
+        (vec!["--max-distance", "1"], "--coarse none"),
+        (vec!["--coarse", "none", "--max-distance=-1"], "positive length"),
+        (vec!["--coarse", "none", "--max-distance", "NaN"], "positive length"),
+    ] {
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+            .args(["geom", "register", "--scene"]).arg(data("scan_view1.ply")).arg("--model").arg(data("scan_view2.ply"))
+            .args(&args)
+            .output().unwrap();
+        let err = String::from_utf8_lossy(&run.stderr);
+        assert_eq!(run.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says), "{args:?}: {err}");
+    }
+}
+
 /// `Options::symmetric`: the model registered onto the scene too, the two
 /// averaged. On views 1 → 2 this meets the metrology goal (measured 0.0050°
 /// / 0.0010 mm, against 0.0048° / 0.0112 mm one way); on 3 → 1 it does not
@@ -486,4 +505,32 @@ fn issue_4_views_with_far_non_overlap_register() {
     eprintln!("far non-overlap: {de:.4}° {mm:.4} mm, rmse {:.4}, ambiguity {:?}", r.rmse, r.ambiguity);
     assert!(de < 0.02 && mm < 0.05, "{de}° {mm} mm");
     assert!(!r.ambiguity.as_deref().unwrap_or("").contains("poor fit"), "{:?}", r.ambiguity);
+}
+
+/// Issue 4 (`--max-distance`): after `--coarse none` the first pairing is
+/// unbounded unless told, and a non-overlap that lies far from the other
+/// view then drags even the true pose away (measured on these two
+/// 100,000-point views: the first step moves 6.9 mm, and the sampled pass
+/// needs 25 iterations to come back). Bounded as a coarse step's rmse would
+/// bound it (`IcpParams::start_rmse`, the CLI's `--max-distance` / 3), the
+/// fine step keeps the good start: the same pose in 8 iterations instead of 29.
+#[test]
+fn issue_4_a_bounded_first_pairing_keeps_a_good_start() {
+    use metrograph::geom::registration::icp::IcpParams;
+    use metrograph::geom::sample_visible_points::{sample_visible_points, view_direction as dir};
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
+    let (pos, faces) = read_ply(&std::fs::read(path).unwrap()).unwrap();
+    // Both views in the part frame: the start is the truth.
+    let scene = PointCloud::new(sample_visible_points(&pos, &faces, dir(0.0, 58.0), 100_000, 0.01, 1)).unwrap();
+    let model = PointCloud::new(sample_visible_points(&pos, &faces, dir(120.0, 55.0), 100_000, 0.01, 2)).unwrap();
+    let run = |start_rmse: f64| {
+        let o = Options { coarse: Coarse::None, icp: IcpParams { start_rmse, ..Default::default() }, ..Options::default() };
+        let r = register(&scene, &model, &o).unwrap();
+        let (de, mm) = errors(&r.transform, &Rigid::IDENTITY, &scene);
+        eprintln!("from the true pose, start rmse {start_rmse:.3}: {de:.4}° {mm:.4} mm, {} iterations, rmse {:.4}", r.iterations, r.rmse);
+        (de, mm, r.iterations)
+    };
+    let (free, bounded) = (run(0.0), run(0.6 / 3.0));
+    assert!(bounded.0 <= 0.02 && bounded.1 <= 0.05, "bounded: {bounded:?}");
+    assert!(bounded.2 < free.2, "bounded {} iterations, unbounded {}", bounded.2, free.2);
 }

@@ -17,7 +17,13 @@ makes them. In the same run, medians of --repeat wall-clock runs of:
     and ICP, not reading the files;
   * Open3D's point-to-plane ICP alone (normals + ICP on the full clouds),
     started from the true pose: the least any Open3D pipeline spends on
-    these clouds, since every one ends in this ICP.
+    these clouds, since every one ends in this ICP;
+  * metrograph's point-to-plane fine step alone on the same start: the
+    scene moved by T_true into `scene_at_truth.ply` in the pair directory,
+    `geom register --coarse none --max-distance D --json` with D = Open3D's
+    correspondence distance (0.5 % of the diagonal), time = the JSON
+    `seconds` (preparation and fine step, not reading the files): the like
+    of the row above.
 Errors against T_true: rotation in degrees, translation at the scene's
 centroid in the data's unit (mm).
 """
@@ -59,6 +65,21 @@ def open3d_icp_only(scene, model, diag, start):
     return T, time.perf_counter() - t0
 
 
+def write_points(path, pts):
+    """A binary little-endian PLY of double x, y, z."""
+    head = f"ply\nformat binary_little_endian 1.0\nelement vertex {len(pts)}\nproperty double x\nproperty double y\nproperty double z\nend_header\n"
+    with open(path, "wb") as f:
+        f.write(head.encode("ascii"))
+        f.write(np.ascontiguousarray(pts, dtype="<f8").tobytes())
+
+
+def ours_fine_only(binary, moved_path, model_path, truth, reach):
+    """Our fine step from the true pose: the estimate maps the moved scene
+    onto the model, so the whole motion is estimate ∘ truth."""
+    m, _, j = ours(binary, moved_path, model_path, ("--coarse", "none", "--max-distance", repr(reach)))
+    return m @ truth, float(j["seconds"])
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--bin", required=True)
@@ -68,11 +89,15 @@ def main():
     scene, model = read_points(f"{a.pair}/scene.ply"), read_points(f"{a.pair}/model.ply")
     truth = np.loadtxt(f"{a.pair}/T_true.txt")
     diag = float(np.linalg.norm(model.max(0) - model.min(0)))
+    moved = f"{a.pair}/scene_at_truth.ply"
+    write_points(moved, scene @ truth[:3, :3].T + truth[:3, 3])
     rows = []
     for name, run in [
         ("metrograph (defaults, whole command)", lambda: ours(a.bin, f"{a.pair}/scene.ply", f"{a.pair}/model.ply")[:2]),
         ("Open3D FPFH + RANSAC + point-to-plane ICP", lambda: open3d_pipeline(scene, model, diag)),
         ("Open3D point-to-plane ICP alone, from the true pose", lambda: open3d_icp_only(scene, model, diag, truth)),
+        ("metrograph point-to-plane fine step alone, from the true pose (`--coarse none --max-distance`, JSON seconds)",
+         lambda: ours_fine_only(a.bin, moved, f"{a.pair}/model.ply", truth, 0.005 * diag)),
     ]:
         results = [run() for _ in range(a.repeat)]
         times = [t for _, t in results]

@@ -274,6 +274,12 @@ pub struct RegisterMethod {
     /// (cancels part of the fine step's bias on partial views; see docs/registration.md).
     #[arg(long)]
     pub symmetric: bool,
+    /// With `--coarse none` (data already roughly aligned): the first fine
+    /// iteration pairs only points within this distance, in input units
+    /// (later ones within 3 × the rmse, as always). Default: unbounded, every
+    /// scene point pairs with its nearest model point however far.
+    #[arg(long, value_name = "D")]
+    pub max_distance: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

@@ -171,6 +171,15 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
     if !(m.feature_threshold > 0.0 && m.feature_threshold.is_finite()) {
         return Err(Error::Usage(format!("--feature-threshold must be a positive number, not {}", m.feature_threshold)));
     }
+    let start_rmse = match m.max_distance {
+        None => 0.0,
+        Some(d) if !(d > 0.0 && d.is_finite()) => return Err(Error::Usage(format!("--max-distance must be a positive length, not {d}"))),
+        Some(_) if !matches!(m.coarse, CoarseMethod::None) => {
+            return Err(Error::Usage("--max-distance bounds the first fine iteration after `--coarse none`; a coarse step sets that bound itself".into()))
+        }
+        // The first reach is 3 × the start rmse, like any later iteration's.
+        Some(d) => d / 3.0,
+    };
     Ok(Options {
         coarse: match m.coarse {
             CoarseMethod::Search => Coarse::Search,
@@ -185,6 +194,7 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
         },
         overlap: OverlapParams { threshold: m.feature_threshold, ..OverlapParams::default() },
         symmetric: m.symmetric,
+        icp: crate::geom::registration::icp::IcpParams { start_rmse, ..Default::default() },
         ..Options::default()
     })
 }
