@@ -153,6 +153,10 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
         Accelerator::new(c, model.size)
     });
     let mut jumps = 0;
+    // The pose before the last jump: should the jump leave too few pairs,
+    // the run goes back there and on without acceleration.
+    let mut before_jump: Option<Rigid> = None;
+    let trace = super::timing_level() >= 3;
     for it in 0..p.max_iterations {
         iterations = it + 1;
         pairs.clear();
@@ -221,6 +225,10 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
         }));
         pairs.retain(|pr| pr.1 != u32::MAX);
         if pairs.len() < 6 {
+            if let Some(back) = before_jump.take() {
+                (t, accelerator) = (back, None);
+                continue;
+            }
             return Err(RegistrationError::NoOverlap);
         }
         let keep = ((pairs.len() as f64 * overlap).ceil() as usize).clamp(6, pairs.len());
@@ -239,8 +247,13 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
             pairs.retain(|pr| pr.2 <= reach2);
         }
         if pairs.len() < 6 {
+            if let Some(back) = before_jump.take() {
+                (t, accelerator) = (back, None);
+                continue;
+            }
             return Err(RegistrationError::NoOverlap);
         }
+        before_jump = None;
         if p.residual_cut && fine == Fine::PointToPlane {
             let res: Vec<f64> = pairs
                 .iter()
@@ -285,7 +298,7 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
             norm(sub(step.apply(c), c))
         };
         let negligible = step.angle_deg() < 1e-4 && moved < 1e-3 * model.spacing;
-        if super::timing_level() >= 3 {
+        if trace {
             eprintln!("[icp-it] {it} e {e:.6e} pairs {} step {:.5}° moved {:.5}", src.len(), step.angle_deg(), moved);
         }
         // A jump moves the pose past what this iteration's pairs measured:
@@ -293,6 +306,7 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
         // none on the last iteration: the result is always a paired pose).
         let jump = accelerator.as_mut().and_then(|a| a.push(&t, e)).filter(|_| it + 1 < p.max_iterations);
         if let Some(jump) = jump {
+            before_jump = Some(t);
             t = jump;
             jumps += 1;
             prev_e = e;
