@@ -24,7 +24,10 @@ true pose. Needs numpy and scipy.
 
 A, B: view indices 0..2 (scene, model); default all three pairs 0 1, 1 2, 2 0.
 Prints, per pair, the standard deviations (mm) of the translation at the
-scene centroid along its three principal directions (largest last) and
+scene centroid along its three principal directions (largest last), the
+largest of them again with only the scene's noise (the model's surface
+known exactly: a floor below any scan-to-scan method, which knows the
+model surface only through its noisy points), and
 the largest rotation standard deviation (degrees); then this data set's
 own draw: how far the fit of the scene's recorded points onto the exact CAD
 surfaces lands from the truth (only the scene's noise: the real problem has
@@ -99,12 +102,15 @@ def bound(gt, faces, a, b):
     inv = np.linalg.inv(j.T @ j)
     cov = inv @ (j.T * var) @ j @ inv
     t_std = np.sqrt(np.linalg.eigvalsh(cov[3:, 3:]))
+    # With the model's surface known exactly, only the scene's noise is left.
+    var_s = sigma_s ** 2 * (n @ ds) ** 2
+    t_std_scene = np.sqrt(np.linalg.eigvalsh((inv @ (j.T * var_s) @ j @ inv)[3:, 3:]))[-1]
     r_std = np.degrees(np.sqrt(np.linalg.eigvalsh(cov[:3, :3])[-1]))
     # This data set's draw: the fit of the scene's recorded points onto the
     # exact surfaces (the model's noise left out), one Gauss-Newton step
     # from the true pose (the offset is far inside the linear range).
     step = np.linalg.solve(j.T @ j, -j.T @ r)
-    return len(s), t_std, r_std, np.linalg.norm(step[3:]), np.degrees(np.linalg.norm(step[:3]))
+    return len(s), t_std, r_std, t_std_scene, np.linalg.norm(step[3:]), np.degrees(np.linalg.norm(step[:3]))
 
 
 def main():
@@ -112,9 +118,10 @@ def main():
     faces = {f['id']: f for f in json.load(open(os.path.join(DATA, 'cad', 'pump_cover.faces.json')))['faces']}
     args = [int(x) for x in sys.argv[1:]] or [0, 1, 1, 2, 2, 0]
     for a, b in zip(args[::2], args[1::2]):
-        n, t_std, r_std, t_draw, r_draw = bound(gt, faces, a, b)
-        print(f'views {a + 1} -> {b + 1}: {n} overlap points; translation std {t_std[0]:.4f} / {t_std[1]:.4f} / {t_std[2]:.4f} mm, '
-              f'rotation std up to {r_std:.4f} deg; scene onto the exact CAD surfaces: {t_draw:.4f} mm, {r_draw:.4f} deg off')
+        n, t_std, r_std, t_scene, t_draw, r_draw = bound(gt, faces, a, b)
+        print(f'views {a + 1} -> {b + 1}: {n} overlap points; translation std {t_std[0]:.4f} / {t_std[1]:.4f} / {t_std[2]:.4f} mm '
+              f'({t_scene:.4f} with the model surface exact), rotation std up to {r_std:.4f} deg; '
+              f'scene onto the exact CAD surfaces: {t_draw:.4f} mm, {r_draw:.4f} deg off')
 
 
 if __name__ == '__main__':

@@ -79,7 +79,8 @@ fn fine_errors(scene: &str, model: &str, fine: Fine, deg: f64, shift: f64) -> (f
 /// biased on partial views (a single step at the true pose moves 0.011 mm).
 /// On 2 → 3 and 3 → 1 the goal is below one standard deviation of the
 /// scanner noise alone (`benches/registration_noise_bound.py`: 0.0054 and
-/// 0.0068 mm in-plane), so this test can only pass on a lucky noise draw.
+/// 0.0068 mm in-plane; 0.0041 and 0.0050 mm even with the model's surface
+/// known exactly), so this test can only pass on a lucky noise draw.
 #[test]
 #[ignore = "open (issue 4): fails today, see docs/registration.md"]
 fn issue_4_pump_cover_views_register_within_metrology_tolerance_from_a_rough_start() {
