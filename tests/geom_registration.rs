@@ -402,6 +402,34 @@ fn issue_4_probe_points_register_onto_the_cad_model() {
     assert!(de <= 0.05 && mm <= 0.05, "{de}° {mm} mm");
 }
 
+/// Issue 4, `geom register --model-samples` (default 200,000): a mesh model
+/// is registered onto area-uniform samples of its surface, not onto its
+/// vertices, which are sparse on the CAD mesh's planes. The probe onto the
+/// 20,438-vertex CAD mesh, through the CLI: measured 0.0047° / 0.0014 mm
+/// with the samples against 0.0127° / 0.0179 mm with the vertices.
+#[test]
+fn issue_4_a_mesh_model_is_sampled_on_its_surface() {
+    let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
+    let truth = to_part("probe.ply");
+    let probe = cloud("probe.ply");
+    let run = |samples: &str| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+            .args(["--json", "geom", "register", "--model-samples", samples, "--scene"]).arg(data("probe.ply")).arg("--model").arg(&cad)
+            .output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
+        let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &truth, &probe);
+        eprintln!("probe -> CAD, --model-samples {samples}: {de:.4}° {mm:.4} mm, model points {}", v["model_points"]);
+        (de, mm, v["model_points"]["points"].as_str().unwrap_or("").to_string())
+    };
+    let (sampled, vertices) = (run("200000"), run("0"));
+    assert_eq!(sampled.2, "area-uniform surface samples");
+    assert_eq!(vertices.2, "mesh vertices");
+    assert!(sampled.0 <= 0.01 && sampled.1 <= 0.005, "sampled: {sampled:?}");
+    assert!(sampled.1 < vertices.1, "sampled {sampled:?} against vertices {vertices:?}");
+}
+
 /// Sensor to sensor: the probe points onto laser view 1. The scan never saw
 /// the flange bottom (80 of the 208 probe points) and holds only 8–31 points
 /// of each small hole, so the bore is nearly all they share.

@@ -170,9 +170,15 @@ pub enum GeomCommand {
         /// Scene: a point cloud (.ply, .xyz) or mesh (.ply, .stl, .off, .obj; its vertices).
         #[arg(long)]
         scene: PathBuf,
-        /// Model, as the scene.
+        /// Model, as the scene (for a mesh, see `--model-samples`).
         #[arg(long)]
         model: PathBuf,
+        /// When the model is a mesh: register onto this many area-uniform
+        /// samples of its surface instead of its vertices (a CAD mesh's vertices
+        /// are sparse on its planes); a mesh with at least as many vertices is
+        /// used as it is. 0: always its vertices.
+        #[arg(long, default_value_t = 200_000, value_name = "N")]
+        model_samples: usize,
         #[command(flatten)]
         method: RegisterMethod,
         /// Write the scene moved into the model frame (PLY, points only).

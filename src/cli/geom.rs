@@ -162,6 +162,37 @@ fn read_points(path: &Path) -> Result<crate::geom::point_cloud::PointCloud, Erro
     crate::geom::point_cloud::PointCloud::new(points).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
 }
 
+/// Fixed, so that a run is reproducible from its record.
+const MODEL_SAMPLE_SEED: u64 = 0x5eed_4d0d_e1;
+
+/// A registration model: a cloud's points, or a mesh's vertices, or, when
+/// the mesh has fewer than `samples` vertices, that many area-uniform points
+/// of its surface. Also says which, for the run record.
+fn read_model_points(path: &Path, samples: usize) -> Result<(crate::geom::point_cloud::PointCloud, serde_json::Value), Error> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
+    let mesh_file = match ext.as_str() {
+        "xyz" | "txt" => false,
+        // A PLY is a mesh when it has faces.
+        "ply" => {
+            let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
+            !read_ply(&bytes).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?.1.is_empty()
+        }
+        _ => true,
+    };
+    if !mesh_file {
+        return Ok((read_points(path)?, serde_json::json!({ "points": "as read" })));
+    }
+    let (mesh, _) = read_mesh(path)?;
+    if samples == 0 || mesh.n_vertices() >= samples {
+        let cloud = crate::geom::point_cloud::PointCloud::new(mesh.positions().to_vec()).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+        return Ok((cloud, serde_json::json!({ "points": "mesh vertices", "count": mesh.n_vertices() })));
+    }
+    let faces: Vec<[u64; 3]> = mesh.faces().iter().map(|f| f.map(u64::from)).collect();
+    let points = crate::geom::sample_surface_points::sample_surface_points(mesh.positions(), &faces, samples, MODEL_SAMPLE_SEED);
+    let cloud = crate::geom::point_cloud::PointCloud::new(points).map_err(|e| Error::Input(format!("{}: surface samples: {e}", path.display())))?;
+    Ok((cloud, serde_json::json!({ "points": "area-uniform surface samples", "count": samples, "seed": MODEL_SAMPLE_SEED, "mesh_vertices": mesh.n_vertices() })))
+}
+
 /// Validated registration options from the command line.
 fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Options, Error> {
     use crate::geom::registration::{coarse_overlap::OverlapParams, icp::Fine, Coarse, Options};
@@ -199,11 +230,12 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
     })
 }
 
-pub fn register(scene: &Path, model: &Path, method: &RegisterMethod, out: Option<&Path>, json: bool) -> Result<u8, Error> {
+pub fn register(scene: &Path, model: &Path, model_samples: usize, method: &RegisterMethod, out: Option<&Path>, json: bool) -> Result<u8, Error> {
     use crate::geom::registration::register as run;
     let options = register_options(method)?;
     let progress = super::progress::Progress::start(format!("reading {} and {}", scene.display(), model.display()));
-    let (s, m) = (read_points(scene)?, read_points(model)?);
+    let s = read_points(scene)?;
+    let (m, model_points) = read_model_points(model, model_samples)?;
     progress.phase(format!("registering {} onto {} points", s.len(), m.len()));
     let t0 = Instant::now();
     let r = run(&s, &m, &options).map_err(|e| Error::Input(format!("{} onto {}: {e}", scene.display(), model.display())))?;
@@ -219,7 +251,7 @@ pub fn register(scene: &Path, model: &Path, method: &RegisterMethod, out: Option
     let outputs: Vec<&Path> = out.into_iter().collect();
     let summary = serde_json::json!({
         "run": run_record("geom register", &[scene, model], &outputs),
-        "scene": scene.display().to_string(), "model": model.display().to_string(),
+        "scene": scene.display().to_string(), "model": model.display().to_string(), "model_points": model_points,
         "matrix": r.transform.matrix(), "iterations": r.iterations, "rmse": r.rmse, "overlap": r.overlap,
         "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "options": options,
         "coarse_overlap": r.coarse_overlap.map(|(xi0, xi1)| serde_json::json!({"xi0": xi0, "xi1": xi1})),

@@ -11,6 +11,7 @@ pub mod mesh;
 pub mod normals;
 pub mod point_cloud;
 pub mod recognition;
+pub mod sample_surface_points;
 pub mod sample_visible_points;
 pub mod registration;
 pub mod segmentation;

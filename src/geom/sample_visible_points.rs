@@ -5,6 +5,7 @@
 //! scanner's shadows are in the simulated scans of `tests/data/multisensor`.
 
 use crate::geom::mesh::generate::SplitMix;
+use crate::geom::sample_surface_points::AreaTable;
 use crate::geom::vec3::*;
 
 /// Unit laser direction (towards the part) of a view at azimuth `az_deg`
@@ -22,39 +23,19 @@ pub fn view_direction(az_deg: f64, el_deg: f64) -> V3 {
 /// `direction`. Same frame and units as `positions`. Deterministic in
 /// `seed`. Empty when no triangle faces the view (or `n` is 0).
 pub fn sample_visible_points(positions: &[V3], faces: &[[u64; 3]], direction: V3, n: usize, sigma: f64, seed: u64) -> Vec<V3> {
-    let mut cum = Vec::new();
-    let mut tris = Vec::new();
-    let mut total = 0.0;
-    for f in faces {
-        let Some((a, b, c)) = (|| Some((*positions.get(f[0] as usize)?, *positions.get(f[1] as usize)?, *positions.get(f[2] as usize)?)))() else {
-            continue;
-        };
-        let nrm = cross(sub(b, a), sub(c, a));
-        let area2 = norm(nrm);
-        // Incidence under 60°: cos > 0.5.
-        if !(area2 > 0.0) || -dot(nrm, direction) < 0.5 * area2 {
-            continue;
-        }
-        total += area2;
-        cum.push(total);
-        tris.push((a, b, c));
-    }
-    if tris.is_empty() {
+    // Incidence under 60°: cos > 0.5.
+    let table = AreaTable::new(positions, faces, |nrm, area2| -dot(nrm, direction) >= 0.5 * area2);
+    if table.is_empty() {
         return Vec::new();
     }
     let mut rng = SplitMix(seed);
     let mut u = move || 0.5 * (rng.symmetric() + 1.0);
     (0..n)
         .map(|_| {
-            let x = u() * total;
-            let (a, b, c) = tris[cum.partition_point(|&c| c < x).min(tris.len() - 1)];
-            let (mut r1, mut r2) = (u(), u());
-            if r1 + r2 > 1.0 {
-                (r1, r2) = (1.0 - r1, 1.0 - r2);
-            }
+            let p = table.pick(&mut u);
             // Box–Muller.
             let g = (-2.0 * u().max(1e-300).ln()).sqrt() * (std::f64::consts::TAU * u()).cos();
-            add(add(a, add(scale(sub(b, a), r1), scale(sub(c, a), r2))), scale(direction, sigma * g))
+            add(p, scale(direction, sigma * g))
         })
         .collect()
 }

@@ -1,0 +1,102 @@
+//! Area-uniform random points on a triangle mesh's surface: what a model
+//! mesh becomes for registration. A CAD tessellation's vertices are dense
+//! on curved faces and sparse on planes (the pump cover's 20,438-vertex
+//! mesh has triangles several mm across on its plate), so tangent planes
+//! at its vertices, and pairs with them, are coarse exactly where a scan is
+//! dense. Samples at a uniform density are not. Also the triangle table
+//! that [`super::sample_visible_points`] draws from.
+
+use crate::geom::mesh::generate::SplitMix;
+use crate::geom::vec3::*;
+
+/// The triangles of a mesh kept by a test, with their cumulative doubled
+/// areas, to draw area-uniform points from.
+pub(crate) struct AreaTable {
+    tris: Vec<(V3, V3, V3)>,
+    cum: Vec<f64>,
+    total: f64,
+}
+
+impl AreaTable {
+    /// Triangles of `faces` (indices into `positions`; out-of-range ones are
+    /// skipped) with a positive area for which `keep(doubled normal,
+    /// doubled area)` holds.
+    pub(crate) fn new(positions: &[V3], faces: &[[u64; 3]], keep: impl Fn(V3, f64) -> bool) -> Self {
+        let (mut tris, mut cum, mut total) = (Vec::new(), Vec::new(), 0.0);
+        for f in faces {
+            let corner = |k: usize| usize::try_from(f[k]).ok().and_then(|i| positions.get(i)).copied();
+            let (Some(a), Some(b), Some(c)) = (corner(0), corner(1), corner(2)) else { continue };
+            let nrm = cross(sub(b, a), sub(c, a));
+            let area2 = norm(nrm);
+            if !(area2 > 0.0 && area2.is_finite()) || !keep(nrm, area2) {
+                continue;
+            }
+            total += area2;
+            cum.push(total);
+            tris.push((a, b, c));
+        }
+        AreaTable { tris, cum, total }
+    }
+
+    pub(crate) fn is_empty(&self) -> bool {
+        self.tris.is_empty()
+    }
+
+    /// One area-uniform point; draws three numbers from `u` (uniform on
+    /// [0, 1]): the triangle, then the two barycentric coordinates.
+    pub(crate) fn pick(&self, u: &mut impl FnMut() -> f64) -> V3 {
+        let x = u() * self.total;
+        let (a, b, c) = self.tris[self.cum.partition_point(|&c| c < x).min(self.tris.len() - 1)];
+        let (mut r1, mut r2) = (u(), u());
+        if r1 + r2 > 1.0 {
+            (r1, r2) = (1.0 - r1, 1.0 - r2);
+        }
+        add(a, add(scale(sub(b, a), r1), scale(sub(c, a), r2)))
+    }
+}
+
+/// `n` area-uniform points on the triangles of `positions` (#V × 3) /
+/// `faces` (#F × 3), in their frame and units. Deterministic in `seed`.
+/// Empty when no triangle has an area (or `n` is 0).
+pub fn sample_surface_points(positions: &[V3], faces: &[[u64; 3]], n: usize, seed: u64) -> Vec<V3> {
+    let table = AreaTable::new(positions, faces, |_, _| true);
+    if table.is_empty() {
+        return Vec::new();
+    }
+    let mut rng = SplitMix(seed);
+    let mut u = move || 0.5 * (rng.symmetric() + 1.0);
+    (0..n).map(|_| table.pick(&mut u)).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The unit cube's 12 triangles: every point on a face, about a sixth
+    /// of them on each face (area-uniform), the same points for the same seed.
+    #[test]
+    fn sample_surface_points_on_a_cube() {
+        let p: Vec<V3> = (0..8).map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64]).collect();
+        let quads = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]];
+        let f: Vec<[u64; 3]> = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+        let pts = sample_surface_points(&p, &f, 6000, 3);
+        assert_eq!(pts.len(), 6000);
+        let on_face = |q: &V3| q.iter().any(|&c| c == 0.0 || c == 1.0) && q.iter().all(|&c| (0.0..=1.0).contains(&c));
+        assert!(pts.iter().all(on_face));
+        for axis in 0..3 {
+            for side in [0.0, 1.0] {
+                let k = pts.iter().filter(|q| q[axis] == side).count();
+                assert!((850..1150).contains(&k), "axis {axis} side {side}: {k}");
+            }
+        }
+        assert_eq!(pts, sample_surface_points(&p, &f, 6000, 3));
+    }
+
+    /// Degenerate and out-of-range triangles are skipped, never indexed.
+    #[test]
+    fn sample_surface_points_skips_what_has_no_area() {
+        let p = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [2.0, 0.0, 0.0]];
+        assert!(sample_surface_points(&p, &[[0, 1, 2], [0, 1, 9], [u64::MAX, 0, 1]], 10, 1).is_empty());
+        assert!(sample_surface_points(&p, &[], 10, 1).is_empty());
+    }
+}
