@@ -430,6 +430,26 @@ fn issue_4_a_mesh_model_is_sampled_on_its_surface() {
     assert!(sampled.1 < vertices.1, "sampled {sampled:?} against vertices {vertices:?}");
 }
 
+/// Issue 4: never confident and wrong onto a CAD mesh. A scan of the part
+/// lies on its whole surface at the right pose; view 1 onto the 20,438-vertex
+/// mesh's samples lands on the flipped twin (measured 179.99° off, 71 % of
+/// the scan within 3 × rmse), and the output must say so. If a better coarse
+/// step gets it right, the result must be within 0.02° / 0.1 mm instead.
+#[test]
+fn issue_4_a_scan_off_a_cad_mesh_is_reported() {
+    let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+        .args(["--json", "geom", "register", "--scene"]).arg(data("scan_view1.ply")).arg("--model").arg(&cad)
+        .output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
+    let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &to_part("scan_view1.ply"), &cloud("scan_view1.ply"));
+    let note = v["ambiguity"].as_str().unwrap_or("");
+    eprintln!("view 1 -> CAD mesh: {de:.4}° {mm:.4} mm, overlap {}, ambiguity {note:?}", v["overlap"]);
+    assert!((de <= 0.02 && mm <= 0.1) || note.contains("lies on the model mesh"), "confident and wrong: {de}° {mm} mm");
+}
+
 /// Sensor to sensor: the probe points onto laser view 1. The scan never saw
 /// the flange bottom (80 of the 208 probe points) and holds only 8–31 points
 /// of each small hole, so the bore is nearly all they share.

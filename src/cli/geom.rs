@@ -162,6 +162,10 @@ fn read_points(path: &Path) -> Result<crate::geom::point_cloud::PointCloud, Erro
     crate::geom::point_cloud::PointCloud::new(points).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
 }
 
+/// Share of the scene that must lie on a mesh model for its pose to go
+/// without a warning (see `register`).
+const MESH_MODEL_OVERLAP: f64 = 0.95;
+
 /// Fixed, so that a run is reproducible from its record.
 const MODEL_SAMPLE_SEED: u64 = 0x5eed_4d0d_e1;
 
@@ -238,8 +242,19 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, method: &Regis
     let (m, model_points) = read_model_points(model, model_samples)?;
     progress.phase(format!("registering {} onto {} points", s.len(), m.len()));
     let t0 = Instant::now();
-    let r = run(&s, &m, &options).map_err(|e| Error::Input(format!("{} onto {}: {e}", scene.display(), model.display())))?;
+    let mut r = run(&s, &m, &options).map_err(|e| Error::Input(format!("{} onto {}: {e}", scene.display(), model.display())))?;
     let seconds = t0.elapsed().as_secs_f64();
+    // A mesh model is the whole surface, so a scan of it lies on it entirely
+    // at the right pose (measured 100 % within 3 × rmse for the pump-cover
+    // views and probe onto its CAD mesh when right, 71 % and 85 % for two
+    // views that landed wrong). Say so rather than return a confident pose.
+    if model_points["points"] != "as read" && r.overlap < MESH_MODEL_OVERLAP {
+        let note = format!(
+            "only {:.0} % of the scene lies on the model mesh (within 3 × rmse); a measurement of this part should lie on it entirely, so the pose is probably wrong",
+            100.0 * r.overlap
+        );
+        crate::geom::registration::add_note(&mut r.ambiguity, note);
+    }
     if let Some(path) = out {
         progress.phase(format!("writing {}", path.display()));
         let moved: Vec<[f64; 3]> = s.positions().iter().map(|p| r.transform.apply(*p)).collect();
