@@ -171,30 +171,26 @@ const MODEL_SAMPLE_SEED: u64 = 0x5eed_4d0d_e1;
 
 /// A registration model: a cloud's points, or a mesh's vertices, or, when
 /// the mesh has fewer than `samples` vertices, that many area-uniform points
-/// of its surface. Also says which, for the run record.
-fn read_model_points(path: &Path, samples: usize) -> Result<(crate::geom::point_cloud::PointCloud, serde_json::Value), Error> {
+/// of its surface. Also what it became, for the run record, and whether it
+/// is a mesh (the whole surface of a part).
+fn read_model_points(path: &Path, samples: usize) -> Result<(crate::geom::point_cloud::PointCloud, serde_json::Value, bool), Error> {
+    use crate::geom::point_cloud::PointCloud;
+    let named = |e: crate::geom::point_cloud::CloudError| Error::Input(format!("{}: {e}", path.display()));
+    let (positions, faces, options) = read_mesh_arrays(path)?;
+    // A PLY without faces, or an XYZ, is a cloud; the mesh formats must be meshes.
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    let mesh_file = match ext.as_str() {
-        "xyz" | "txt" => false,
-        // A PLY is a mesh when it has faces.
-        "ply" => {
-            let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
-            !read_ply(&bytes).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?.1.is_empty()
-        }
-        _ => true,
-    };
-    if !mesh_file {
-        return Ok((read_points(path)?, serde_json::json!({ "points": "as read" })));
+    if faces.is_empty() && matches!(ext.as_str(), "ply" | "xyz" | "txt") {
+        return Ok((PointCloud::new(positions).map_err(named)?, serde_json::json!({ "points": "as read" }), false));
     }
-    let (mesh, _) = read_mesh(path)?;
+    let (mesh, _) = build_mesh(positions, faces, options).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
     if samples == 0 || mesh.n_vertices() >= samples {
-        let cloud = crate::geom::point_cloud::PointCloud::new(mesh.positions().to_vec()).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
-        return Ok((cloud, serde_json::json!({ "points": "mesh vertices", "count": mesh.n_vertices() })));
+        let cloud = PointCloud::new(mesh.positions().to_vec()).map_err(named)?;
+        return Ok((cloud, serde_json::json!({ "points": "mesh vertices", "count": mesh.n_vertices() }), true));
     }
     let faces: Vec<[u64; 3]> = mesh.faces().iter().map(|f| f.map(u64::from)).collect();
     let points = crate::geom::sample_surface_points::sample_surface_points(mesh.positions(), &faces, samples, MODEL_SAMPLE_SEED);
-    let cloud = crate::geom::point_cloud::PointCloud::new(points).map_err(|e| Error::Input(format!("{}: surface samples: {e}", path.display())))?;
-    Ok((cloud, serde_json::json!({ "points": "area-uniform surface samples", "count": samples, "seed": MODEL_SAMPLE_SEED, "mesh_vertices": mesh.n_vertices() })))
+    let cloud = PointCloud::new(points).map_err(|e| Error::Input(format!("{}: surface samples: {e}", path.display())))?;
+    Ok((cloud, serde_json::json!({ "points": "area-uniform surface samples", "count": samples, "seed": MODEL_SAMPLE_SEED, "mesh_vertices": mesh.n_vertices() }), true))
 }
 
 /// Validated registration options from the command line.
@@ -239,7 +235,7 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, method: &Regis
     let options = register_options(method)?;
     let progress = super::progress::Progress::start(format!("reading {} and {}", scene.display(), model.display()));
     let s = read_points(scene)?;
-    let (m, model_points) = read_model_points(model, model_samples)?;
+    let (m, model_points, mesh_model) = read_model_points(model, model_samples)?;
     progress.phase(format!("registering {} onto {} points", s.len(), m.len()));
     let t0 = Instant::now();
     let mut r = run(&s, &m, &options).map_err(|e| Error::Input(format!("{} onto {}: {e}", scene.display(), model.display())))?;
@@ -248,7 +244,7 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, method: &Regis
     // at the right pose (measured 100 % within 3 × rmse for the pump-cover
     // views and probe onto its CAD mesh when right, 71 % and 85 % for two
     // views that landed wrong). Say so rather than return a confident pose.
-    if model_points["points"] != "as read" && r.overlap < MESH_MODEL_OVERLAP {
+    if mesh_model && r.overlap < MESH_MODEL_OVERLAP {
         let note = format!(
             "only {:.0} % of the scene lies on the model mesh (within 3 × rmse); a measurement of this part should lie on it entirely, so the pose is probably wrong",
             100.0 * r.overlap

@@ -15,7 +15,7 @@
 //! the frame's origin is, and rotations and translations compare.
 //! Knows nothing of pairing: poses and errors in, maybe a pose out.
 
-use super::rigid::Rigid;
+use super::rigid::{rotation_from_quaternion, Rigid};
 use crate::geom::vec3::*;
 
 /// Directions closer than this count as the same (Besl–McKay's δθ).
@@ -98,13 +98,7 @@ impl Accelerator {
 
     fn pose(&self, q: &State) -> Rigid {
         let n = (q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]).sqrt().max(1e-300);
-        let (w, x, y, z) = (q[0] / n, q[1] / n, q[2] / n, q[3] / n);
-        let r = [
-            [w * w + x * x - y * y - z * z, 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-            [2.0 * (x * y + w * z), w * w - x * x + y * y - z * z, 2.0 * (y * z - w * x)],
-            [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), w * w - x * x - y * y + z * z],
-        ];
-        let mut out = Rigid { r, t: [0.0; 3] };
+        let mut out = Rigid { r: rotation_from_quaternion([q[0] / n, q[1] / n, q[2] / n, q[3] / n]), t: [0.0; 3] };
         let c = scale([q[4], q[5], q[6]], self.length);
         out.t = sub(c, out.rotate(self.reference));
         out

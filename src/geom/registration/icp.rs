@@ -224,14 +224,8 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
             (i as u32, j, d2)
         }));
         pairs.retain(|pr| pr.1 != u32::MAX);
-        if pairs.len() < 6 {
-            if let Some(back) = before_jump.take() {
-                (t, accelerator) = (back, None);
-                continue;
-            }
-            return Err(RegistrationError::NoOverlap);
-        }
-        let keep = ((pairs.len() as f64 * overlap).ceil() as usize).clamp(6, pairs.len());
+        // (Fewer than 6 pairs: nothing to trim; the check below fails.)
+        let keep = ((pairs.len() as f64 * overlap).ceil() as usize).max(6);
         if keep < pairs.len() {
             pairs.select_nth_unstable_by(keep - 1, |a, b| a.2.total_cmp(&b.2));
             pairs.truncate(keep);

@@ -217,15 +217,18 @@ pub fn fit_rigid_quaternion(src: &[V3], dst: &[V3]) -> Option<Rigid> {
     }
     let q = eig.eigenvectors.column(idx[0]);
     let sign = if q[0] < 0.0 { -1.0 } else { 1.0 };
-    let (w0, w1, w2, w3) = (sign * q[0], sign * q[1], sign * q[2], sign * q[3]);
-    let r = [
-        [w0 * w0 + w1 * w1 - w2 * w2 - w3 * w3, 2.0 * (w1 * w2 - w0 * w3), 2.0 * (w1 * w3 + w0 * w2)],
-        [2.0 * (w1 * w2 + w0 * w3), w0 * w0 - w1 * w1 + w2 * w2 - w3 * w3, 2.0 * (w2 * w3 - w0 * w1)],
-        [2.0 * (w1 * w3 - w0 * w2), 2.0 * (w2 * w3 + w0 * w1), w0 * w0 - w1 * w1 - w2 * w2 + w3 * w3],
-    ];
-    let mut out = Rigid { r, t: [0.0; 3] };
+    let mut out = Rigid { r: rotation_from_quaternion([sign * q[0], sign * q[1], sign * q[2], sign * q[3]]), t: [0.0; 3] };
     out.t = sub(md, out.rotate(ms)); // eq. 4-29
     Some(out)
+}
+
+/// The rotation matrix (row-major) of the unit quaternion (w, x, y, z).
+pub fn rotation_from_quaternion([w, x, y, z]: [f64; 4]) -> [[f64; 3]; 3] {
+    [
+        [w * w + x * x - y * y - z * z, 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), w * w - x * x + y * y - z * z, 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), w * w - x * x - y * y + z * z],
+    ]
 }
 
 /// One linearised point-to-plane step: the small motion (ω, t) minimising
