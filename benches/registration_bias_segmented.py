@@ -24,8 +24,8 @@ import json, os, sys
 import numpy as np
 from scipy.spatial import cKDTree
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-DATA = os.path.join(HERE, '..', 'tests', 'data', 'multisensor', 'pump_cover')
+from pump_cover_views import ground_truth, surface_distance, view_in_part_frame
+
 MINP = int(os.environ.get('MINP', '30'))
 MAXRMS = float(os.environ.get('MAXRMS', '0.02'))
 ASSIGN = float(os.environ.get('ASSIGN', '0.05'))
@@ -33,19 +33,9 @@ KN = int(os.environ.get('KN', '8'))
 K = 16
 
 
-def view(gt, k):
-    v = gt['views'][k]
-    b = open(os.path.join(DATA, v['file']), 'rb').read()
-    i = b.index(b'end_header\n') + len(b'end_header\n')
-    n = int([l for l in b[:i].decode().split('\n') if l.startswith('element vertex')][0].split()[2])
-    dt = np.dtype([('x', '<f8'), ('y', '<f8'), ('z', '<f8'), ('f', '<i4'), ('r', '<f4')])
-    a = np.frombuffer(b[i:i + n * dt.itemsize], dtype=dt)
-    m = np.array(v['transform']['matrix_4x4'])
-    return np.stack([a['x'], a['y'], a['z']], 1) @ m[:3, :3].T + m[:3, 3], m
-
-
 def primitives(path, m):
-    """Fitted region primitives of a `geom segment --json` output, moved by m into the part frame."""
+    """Fitted region primitives of a `geom segment --json` output, moved by
+    m into the part frame, as (kind, origin, axis, radii) for surface_distance."""
     r, t = m[:3, :3], m[:3, 3]
     out = []
     for g in json.load(open(path))['regions']:
@@ -53,28 +43,17 @@ def primitives(path, m):
             continue
         p = g['parameters']
         if g['primitive'] == 'plane':
-            out.append(('plane', r @ p['point'] + t, r @ p['normal']))
+            out.append(('plane', r @ p['point'] + t, r @ p['normal'], ()))
         elif g['primitive'] == 'cylinder':
-            out.append(('cylinder', r @ p['axis_point'] + t, r @ p['axis_direction'], p['radius']))
+            out.append(('cylinder', r @ p['axis_point'] + t, r @ p['axis_direction'], (p['radius'],)))
         elif g['primitive'] == 'torus':
-            out.append(('torus', r @ p['center'] + t, r @ p['axis_direction'], p['major_radius'], p['minor_radius']))
+            out.append(('torus', r @ p['center'] + t, r @ p['axis_direction'], (p['major_radius'], p['minor_radius'])))
     return out
 
 
 def distance(pr, p):
     """Signed distance (n,) and unit gradient (n, 3) of points p to primitive pr."""
-    if pr[0] == 'plane':
-        return (p - pr[1]) @ pr[2], np.broadcast_to(pr[2], p.shape)
-    q = p - pr[1]
-    h = q @ pr[2]
-    radial = q - np.outer(h, pr[2])
-    rl = np.linalg.norm(radial, axis=1)
-    u = radial / rl[:, None]
-    if pr[0] == 'cylinder':
-        return rl - pr[3], u
-    g = np.stack([rl - pr[3], h], 1)
-    gl = np.linalg.norm(g, axis=1)
-    return gl - pr[4], u * (g[:, :1] / gl[:, None]) + np.outer(g[:, 1] / gl, pr[2])
+    return surface_distance(*pr, p)
 
 
 def tangent_planes(m):
@@ -97,9 +76,9 @@ def tangent_planes(m):
 def main():
     a, b, seg = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3]
     knn_only = 'knn' in sys.argv[4:]
-    gt = json.load(open(os.path.join(DATA, 'ground_truth.json')))
-    s, _ = view(gt, a)
-    m, mm = view(gt, b)
+    gt = ground_truth()
+    s, _, _, _ = view_in_part_frame(gt, a)
+    m, _, mm, _ = view_in_part_frame(gt, b)
     prims = primitives(seg, mm)
     d = np.stack([np.abs(distance(pr, m)[0]) for pr in prims], 1)
     label = np.where(d.min(1) < ASSIGN, d.argmin(1), -1)

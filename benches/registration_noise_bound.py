@@ -37,51 +37,31 @@ import json, os, sys
 import numpy as np
 from scipy.spatial import cKDTree
 
-HERE = os.path.dirname(os.path.abspath(__file__))
-DATA = os.path.join(HERE, '..', 'tests', 'data')
+from pump_cover_views import DATA, ground_truth, surface_distance, view_in_part_frame
+
 REACH = float(os.environ.get('REACH', '0.6'))
-
-
-def read_ply(path):
-    b = open(path, 'rb').read()
-    i = b.index(b'end_header\n') + len(b'end_header\n')
-    n = int([l for l in b[:i].decode().split('\n') if l.startswith('element vertex')][0].split()[2])
-    dt = np.dtype([('x', '<f8'), ('y', '<f8'), ('z', '<f8'), ('f', '<i4'), ('r', '<f4')])
-    a = np.frombuffer(b[i:i + n * dt.itemsize], dtype=dt)
-    return np.stack([a['x'], a['y'], a['z']], 1), a['f'].copy()
 
 
 def view(gt, k):
     """Points in the part frame, their true faces, the laser direction, sigma."""
-    v = gt['views'][k]
-    p, f = read_ply(os.path.join(DATA, 'multisensor', 'pump_cover', v['file']))
-    m = np.array(v['transform']['matrix_4x4'])
-    return p @ m[:3, :3].T + m[:3, 3], f, np.array(v['sensor']['laser_direction_part_frame']), v['sensor']['noise']['sigma_mm']
+    p, f, _, sensor = view_in_part_frame(gt, k)
+    return p, f, np.array(sensor['laser_direction_part_frame']), sensor['noise']['sigma_mm']
 
 
 def surface(face, p):
-    """Signed distance (n,) of points p (n, 3) to the exact surface of
-    `face`, and its gradient, the unit normal (n, 3); NaN for an unknown type."""
+    """Signed distance (n,) of points p (n, 3) to the exact surface of the
+    CAD `face` and its unit normal (n, 3); NaN for a type not handled."""
     t = face['type']
     if t == 'plane':
-        nrm = np.array(face['normal'], float)
-        return (p - np.array(face['point'])) @ nrm, np.broadcast_to(nrm, p.shape).copy()
-    if t not in ('cylinder', 'cone', 'torus'):
-        return np.full(len(p), np.nan), np.full(p.shape, np.nan)
-    a = np.array(face['axis_direction'], float)
-    q = p - np.array(face['center' if t == 'torus' else 'axis_point'])
-    h = q @ a
-    radial = q - np.outer(h, a)
-    rl = np.linalg.norm(radial, axis=1)
-    u = radial / rl[:, None]
+        return surface_distance('plane', np.array(face['point']), face['normal'], (), p)
     if t == 'cylinder':
-        return rl - face['radius'], u
+        return surface_distance('cylinder', np.array(face['axis_point']), face['axis_direction'], (face['radius'],), p)
     if t == 'cone':
         al = face['semi_angle_rad'] * (1 if face['radius_grows_along_axis'] else -1)
-        return (rl - (face['ref_radius'] + h * np.tan(al))) * np.cos(al), u * np.cos(al) - np.sin(al) * a
-    g = np.stack([rl - face['major_radius'], h], 1)
-    gl = np.linalg.norm(g, axis=1)
-    return gl - face['minor_radius'], u * (g[:, :1] / gl[:, None]) + np.outer(g[:, 1] / gl, a)
+        return surface_distance('cone', np.array(face['axis_point']), face['axis_direction'], (face['ref_radius'], al), p)
+    if t == 'torus':
+        return surface_distance('torus', np.array(face['center']), face['axis_direction'], (face['major_radius'], face['minor_radius']), p)
+    return np.full(len(p), np.nan), np.full(p.shape, np.nan)
 
 
 def bound(gt, faces, a, b):
@@ -114,7 +94,7 @@ def bound(gt, faces, a, b):
 
 
 def main():
-    gt = json.load(open(os.path.join(DATA, 'multisensor', 'pump_cover', 'ground_truth.json')))
+    gt = ground_truth()
     faces = {f['id']: f for f in json.load(open(os.path.join(DATA, 'cad', 'pump_cover.faces.json')))['faces']}
     args = [int(x) for x in sys.argv[1:]] or [0, 1, 1, 2, 2, 0]
     for a, b in zip(args[::2], args[1::2]):
