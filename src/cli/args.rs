@@ -176,7 +176,7 @@ pub enum GeomCommand {
         /// When the model is a mesh: register onto this many area-uniform
         /// samples of its surface instead of its vertices (a CAD mesh's vertices
         /// are sparse on its planes); a mesh with at least as many vertices is
-        /// used as it is. 0: always its vertices.
+        /// used as it is. 0: always its vertices; at most 20,000,000.
         #[arg(long, default_value_t = 200_000, value_name = "N")]
         model_samples: usize,
         #[command(flatten)]

@@ -166,6 +166,10 @@ fn read_points(path: &Path) -> Result<crate::geom::point_cloud::PointCloud, Erro
 /// without a warning (see `register`).
 const MESH_MODEL_OVERLAP: f64 = 0.95;
 
+/// Largest `--model-samples`: the samples are allocated up front (24 bytes
+/// each, and about as much again for the tree and shape cells).
+const MAX_MODEL_SAMPLES: usize = 20_000_000;
+
 /// Fixed, so that a run is reproducible from its record.
 const MODEL_SAMPLE_SEED: u64 = 0x5eed_4d0d_e1;
 
@@ -233,6 +237,9 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
 pub fn register(scene: &Path, model: &Path, model_samples: usize, method: &RegisterMethod, out: Option<&Path>, json: bool) -> Result<u8, Error> {
     use crate::geom::registration::register as run;
     let options = register_options(method)?;
+    if model_samples > MAX_MODEL_SAMPLES {
+        return Err(Error::Usage(format!("--model-samples must be at most {MAX_MODEL_SAMPLES}, not {model_samples}")));
+    }
     let progress = super::progress::Progress::start(format!("reading {} and {}", scene.display(), model.display()));
     let s = read_points(scene)?;
     let (m, model_points, mesh_model) = read_model_points(model, model_samples)?;
