@@ -176,3 +176,19 @@ fn xyz_point_clouds_read_and_bad_lines_are_named() {
         assert!(e.0.contains(expected), "`{expected}` not in {}", e.0);
     }
 }
+
+/// A closed sphere mesh encloses ~4/3 π r³ with outward winding (and the
+/// negative of it wound the other way); a plane patch is not closed.
+#[test]
+fn signed_volume_of_a_sphere_mesh() {
+    let (mesh, _) = sphere(2.0, 4, 0.0, 1);
+    assert!(mesh.is_closed());
+    let v = mesh.signed_volume();
+    let exact = 4.0 / 3.0 * std::f64::consts::PI * 8.0;
+    assert!(v > 0.97 * exact && v < exact, "{v} against {exact}");
+    let flipped: Vec<[u64; 3]> = mesh.faces().iter().map(|f| [f[0] as u64, f[2] as u64, f[1] as u64]).collect();
+    let (inward, _) = build_mesh(mesh.positions().to_vec(), flipped, BuildOptions::default()).unwrap();
+    assert!((inward.signed_volume() + v).abs() < 1e-9 * v);
+    let (plane, _) = metrograph::geom::mesh::generate::plane(1.0, 8, 0.0, 1);
+    assert!(!plane.is_closed());
+}

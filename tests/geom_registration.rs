@@ -450,6 +450,66 @@ fn issue_4_a_scan_off_a_cad_mesh_is_reported() {
     assert!((de <= 0.02 && mm <= 0.1) || note.contains("lies on the model mesh"), "confident and wrong: {de}° {mm} mm");
 }
 
+/// The direction from the part towards the sensor of a scan, in the scan
+/// file's frame: what the acquisition record of a real scan gives (the
+/// head's orientation), here from ground_truth.json's laser direction.
+fn toward_sensor(file: &str) -> [f64; 3] {
+    let gt: serde_json::Value = serde_json::from_slice(&std::fs::read(data("ground_truth.json")).unwrap()).unwrap();
+    let entry = gt["views"].as_array().unwrap().iter().find(|v| v["file"] == file).unwrap();
+    let laser: Vec<f64> = (0..3).map(|k| entry["sensor"]["laser_direction_part_frame"][k].as_f64().unwrap()).collect();
+    // Part frame to file frame: the inverse rotation, reversed (the laser points at the part).
+    to_part(file).inverse().rotate([-laser[0], -laser[1], -laser[2]])
+}
+
+/// With the sensor's side given (`--toward-sensor`), a scan onto its closed
+/// CAD mesh pairs only points whose surfaces face the same way, so the
+/// flipped twin (the scan's top on the CAD's bottom face, seen from inside)
+/// cannot win: views 1 and 2, which without it land 179.99° and 0.07° /
+/// 10 mm off (see the test above), measured 0.0012° / 0.0077 mm and
+/// 0.0029° / 0.0009 mm.
+#[test]
+fn issue_4_a_scan_with_its_sensor_side_lands_on_its_cad_mesh() {
+    let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
+    for file in ["scan_view1.ply", "scan_view2.ply"] {
+        let d = toward_sensor(file);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+            .args(["--json", "geom", "register", "--scene"]).arg(data(file)).arg("--model").arg(&cad)
+            .arg("--toward-sensor").arg(format!("{},{},{}", d[0], d[1], d[2]))
+            .output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
+        let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &to_part(file), &cloud(file));
+        eprintln!("{file} -> CAD mesh, sensor side given: {de:.4}° {mm:.4} mm, overlap {}, ambiguity {}", v["overlap"], v["ambiguity"]);
+        assert!(de <= 0.01 && mm <= 0.02, "{file}: {de}° {mm} mm");
+        assert!(v["overlap"].as_f64().unwrap() > 0.99, "{file}: overlap {}", v["overlap"]);
+    }
+}
+
+/// `--toward-sensor` is a usage error (exit 2) without a closed mesh model
+/// to face, or when it is not a direction.
+#[test]
+fn toward_sensor_needs_a_direction_and_a_closed_mesh() {
+    let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
+    let run = |model: &std::path::Path, dir: &str| {
+        std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+            .args(["geom", "register", "--scene"]).arg(data("probe.ply")).arg("--model").arg(model)
+            .arg(format!("--toward-sensor={dir}"))
+            .output().unwrap()
+    };
+    for (model, dir, says) in [
+        (data("scan_view1.ply"), "0,0,1", "closed mesh"),
+        (cad.clone(), "0,0,0", "zero vector"),
+        (cad.clone(), "1,nan,0", "not a finite number"),
+        (cad.clone(), "1,2", "X,Y,Z"),
+    ] {
+        let out = run(&model, dir);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{dir}: {err}");
+        assert!(err.contains(says), "{dir}: {err}");
+    }
+}
+
 /// Sensor to sensor: the probe points onto laser view 1. The scan never saw
 /// the flange bottom (80 of the 208 probe points) and holds only 8–31 points
 /// of each small hole, so the bore is nearly all they share.

@@ -173,28 +173,48 @@ const MAX_MODEL_SAMPLES: usize = 20_000_000;
 /// Fixed, so that a run is reproducible from its record.
 const MODEL_SAMPLE_SEED: u64 = 0x5eed_4d0d_e1;
 
+/// What [`read_model_points`] makes of a model file.
+struct ModelPoints {
+    cloud: crate::geom::point_cloud::PointCloud,
+    /// What the points are, for the run record.
+    record: serde_json::Value,
+    /// A mesh: the whole surface of a part.
+    is_mesh: bool,
+    /// The samples' outward normals, for a closed mesh sampled on its surface.
+    facing: crate::geom::registration::Facing,
+}
+
 /// A registration model: a cloud's points, or a mesh's vertices, or, when
 /// the mesh has fewer than `samples` vertices, that many area-uniform points
-/// of its surface. Also what it became, for the run record, and whether it
-/// is a mesh (the whole surface of a part).
-fn read_model_points(path: &Path, samples: usize) -> Result<(crate::geom::point_cloud::PointCloud, serde_json::Value, bool), Error> {
+/// of its surface (with their triangles' outward normals when the mesh is
+/// closed, so that its inside is known).
+fn read_model_points(path: &Path, samples: usize) -> Result<ModelPoints, Error> {
+    use crate::geom::registration::Facing;
     use crate::geom::point_cloud::PointCloud;
     let named = |e: crate::geom::point_cloud::CloudError| Error::Input(format!("{}: {e}", path.display()));
     let (positions, faces, options) = read_mesh_arrays(path)?;
     // A PLY without faces, or an XYZ, is a cloud; the mesh formats must be meshes.
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if faces.is_empty() && matches!(ext.as_str(), "ply" | "xyz" | "txt") {
-        return Ok((PointCloud::new(positions).map_err(named)?, serde_json::json!({ "points": "as read" }), false));
+        let cloud = PointCloud::new(positions).map_err(named)?;
+        return Ok(ModelPoints { cloud, record: serde_json::json!({ "points": "as read" }), is_mesh: false, facing: Facing::Unknown });
     }
     let (mesh, _) = build_mesh(positions, faces, options).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
     if samples == 0 || mesh.n_vertices() >= samples {
         let cloud = PointCloud::new(mesh.positions().to_vec()).map_err(named)?;
-        return Ok((cloud, serde_json::json!({ "points": "mesh vertices", "count": mesh.n_vertices() }), true));
+        let record = serde_json::json!({ "points": "mesh vertices", "count": mesh.n_vertices() });
+        return Ok(ModelPoints { cloud, record, is_mesh: true, facing: Facing::Unknown });
     }
     let faces: Vec<[u64; 3]> = mesh.faces().iter().map(|f| f.map(u64::from)).collect();
-    let points = crate::geom::sample_surface_points::sample_surface_points(mesh.positions(), &faces, samples, MODEL_SAMPLE_SEED);
+    let (points, normals) = crate::geom::sample_surface_points::sample_surface_points_with_normals(mesh.positions(), &faces, samples, MODEL_SAMPLE_SEED);
+    // The builder winds the faces consistently; a closed mesh's signed
+    // volume says whether that winding is outward.
+    let volume = mesh.signed_volume();
+    let closed = mesh.is_closed() && volume != 0.0 && volume.is_finite();
+    let facing = if closed { Facing::Outward(if volume > 0.0 { normals } else { normals.into_iter().map(|n| n.map(|c| -c)).collect() }) } else { Facing::Unknown };
     let cloud = PointCloud::new(points).map_err(|e| Error::Input(format!("{}: surface samples: {e}", path.display())))?;
-    Ok((cloud, serde_json::json!({ "points": "area-uniform surface samples", "count": samples, "seed": MODEL_SAMPLE_SEED, "mesh_vertices": mesh.n_vertices() }), true))
+    let record = serde_json::json!({ "points": "area-uniform surface samples", "count": samples, "seed": MODEL_SAMPLE_SEED, "mesh_vertices": mesh.n_vertices(), "closed": closed });
+    Ok(ModelPoints { cloud, record, is_mesh: true, facing })
 }
 
 /// Validated registration options from the command line.
@@ -234,18 +254,25 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
     })
 }
 
-pub fn register(scene: &Path, model: &Path, model_samples: usize, method: &RegisterMethod, out: Option<&Path>, json: bool) -> Result<u8, Error> {
-    use crate::geom::registration::register as run;
+pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor: Option<[f64; 3]>, method: &RegisterMethod, out: Option<&Path>, json: bool) -> Result<u8, Error> {
+    use crate::geom::registration::{register_prepared, Facing, Prepared};
     let options = register_options(method)?;
     if model_samples > MAX_MODEL_SAMPLES {
         return Err(Error::Usage(format!("--model-samples must be at most {MAX_MODEL_SAMPLES}, not {model_samples}")));
     }
     let progress = super::progress::Progress::start(format!("reading {} and {}", scene.display(), model.display()));
     let s = read_points(scene)?;
-    let (m, model_points, mesh_model) = read_model_points(model, model_samples)?;
+    let ModelPoints { cloud: m, record: model_points, is_mesh: mesh_model, facing: model_facing } = read_model_points(model, model_samples)?;
+    if toward_sensor.is_some() && model_facing == Facing::Unknown {
+        return Err(Error::Usage(format!("--toward-sensor needs a closed mesh model sampled on its surface (--model-samples above its vertex count); {} is not one", model.display())));
+    }
     progress.phase(format!("registering {} onto {} points", s.len(), m.len()));
     let t0 = Instant::now();
-    let mut r = run(&s, &m, &options).map_err(|e| Error::Input(format!("{} onto {}: {e}", scene.display(), model.display())))?;
+    let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}", scene.display(), model.display()));
+    let scene_facing = toward_sensor.map_or(Facing::Unknown, |d| Facing::Toward(crate::geom::vec3::normalize(d)));
+    let sp = Prepared::new(&s, "scene").and_then(|p| p.with_facing(scene_facing)).map_err(failed)?;
+    let mp = Prepared::new(&m, "model").and_then(|p| p.with_facing(model_facing)).map_err(failed)?;
+    let mut r = register_prepared(&sp, &mp, &options).map_err(failed)?;
     let seconds = t0.elapsed().as_secs_f64();
     // A mesh model is the whole surface, so a scan of it lies on it entirely
     // at the right pose (measured 100 % within 3 × rmse for the pump-cover
@@ -271,7 +298,7 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, method: &Regis
         "run": run_record("geom register", &[scene, model], &outputs),
         "scene": scene.display().to_string(), "model": model.display().to_string(), "model_points": model_points,
         "matrix": r.transform.matrix(), "iterations": r.iterations, "rmse": r.rmse, "overlap": r.overlap,
-        "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "options": options,
+        "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "options": options, "toward_sensor": toward_sensor,
         "coarse_overlap": r.coarse_overlap.map(|(xi0, xi1)| serde_json::json!({"xi0": xi0, "xi1": xi1})),
     });
     if json {

@@ -48,9 +48,23 @@ impl KdTree {
     /// The nearest point within squared distance `r2` of `q`, if any. Much
     /// cheaper than [`nearest`](Self::nearest) for a query far from every
     /// point (a misaligned scene): the search never leaves the ball.
+    ///
+    /// Two stages, because kiddo's bounded search (`nearest_n_within`, a
+    /// heap and a returned `Vec` per query) costs several times its
+    /// `nearest_one`: when the leaf `q` falls in holds a point within the
+    /// ball, the nearest point is within it too, and the unbounded exact
+    /// search (which visits that leaf first) answers; only otherwise does
+    /// the bounded search run. Same answer either way.
     #[inline]
     pub fn nearest_within(&self, q: &V3, r2: f64) -> Option<(u32, f64)> {
         const ONE: NonZero<usize> = NonZero::new(1).unwrap();
+        if self.len == 0 {
+            return None;
+        }
+        if self.tree.approx_nearest_one::<SquaredEuclidean>(q).distance <= r2 {
+            let n = self.tree.nearest_one::<SquaredEuclidean>(q);
+            return Some((n.item as u32, n.distance));
+        }
         self.tree.nearest_n_within::<SquaredEuclidean>(q, r2, ONE, false).first().map(|n| (n.item as u32, n.distance))
     }
 
@@ -104,9 +118,13 @@ mod tests {
             // The approximate nearest is a real point, never nearer than the nearest.
             let (ai, ad) = tree.nearest_approx(&q);
             assert!((d2(&pts[ai as usize]) - ad).abs() < 1e-12 && ad >= d2(&pts[best]) - 1e-15);
-            let hit = tree.nearest_within(&q, 0.04);
-            let inside = d2(&pts[best]) <= 0.04;
-            assert_eq!(hit.map(|h| h.0 as usize), inside.then_some(best));
+            // Both stages: a ball the first leaf usually answers, and one
+            // it usually does not (the bounded search then decides).
+            for r2 in [0.04, 0.003, 1e-4] {
+                let hit = tree.nearest_within(&q, r2);
+                let inside = d2(&pts[best]) <= r2;
+                assert_eq!(hit.map(|h| h.0 as usize), inside.then_some(best), "r2 {r2}");
+            }
             tree.within(&q, 0.04, &mut out);
             assert_eq!(out.len(), pts.iter().filter(|p| d2(p) <= 0.04).count());
         }

@@ -45,13 +45,21 @@ impl AreaTable {
     /// One area-uniform point; draws three numbers from `u` (uniform on
     /// [0, 1]): the triangle, then the two barycentric coordinates.
     pub(crate) fn pick(&self, u: &mut impl FnMut() -> f64) -> V3 {
+        self.pick_on(u).0
+    }
+
+    /// As [`pick`](Self::pick), with the unit normal of the triangle the
+    /// point lies on (by the triangle's winding: a' → b' → c'
+    /// counter-clockwise seen from where it points).
+    pub(crate) fn pick_on(&self, u: &mut impl FnMut() -> f64) -> (V3, V3) {
         let x = u() * self.total;
         let (a, b, c) = self.tris[self.cum.partition_point(|&c| c < x).min(self.tris.len() - 1)];
+        let normal = normalize(cross(sub(b, a), sub(c, a)));
         let (mut r1, mut r2) = (u(), u());
         if r1 + r2 > 1.0 {
             (r1, r2) = (1.0 - r1, 1.0 - r2);
         }
-        add(a, add(scale(sub(b, a), r1), scale(sub(c, a), r2)))
+        (add(a, add(scale(sub(b, a), r1), scale(sub(c, a), r2))), normal)
     }
 }
 
@@ -66,6 +74,20 @@ pub fn sample_surface_points(positions: &[V3], faces: &[[u64; 3]], n: usize, see
     let mut rng = SplitMix(seed);
     let mut u = move || 0.5 * (rng.symmetric() + 1.0);
     (0..n).map(|_| table.pick(&mut u)).collect()
+}
+
+/// As [`sample_surface_points`] (the same points for the same seed), with
+/// each point's triangle's unit normal (#P × 3, by the faces' winding: for
+/// a closed, consistently wound mesh with a positive signed volume, the
+/// outward normal).
+pub fn sample_surface_points_with_normals(positions: &[V3], faces: &[[u64; 3]], n: usize, seed: u64) -> (Vec<V3>, Vec<V3>) {
+    let table = AreaTable::new(positions, faces, |_, _| true);
+    if table.is_empty() {
+        return (Vec::new(), Vec::new());
+    }
+    let mut rng = SplitMix(seed);
+    let mut u = move || 0.5 * (rng.symmetric() + 1.0);
+    (0..n).map(|_| table.pick_on(&mut u)).unzip()
 }
 
 #[cfg(test)]
@@ -90,6 +112,26 @@ mod tests {
             }
         }
         assert_eq!(pts, sample_surface_points(&p, &f, 6000, 3));
+    }
+
+    /// Each sample carries its triangle's winding normal: on the cube, the
+    /// unit axis of the face it lies on, one sign per face; the points are
+    /// those of `sample_surface_points`.
+    #[test]
+    fn sample_surface_points_with_normals_on_a_cube() {
+        let p: Vec<V3> = (0..8).map(|i| [(i & 1) as f64, ((i >> 1) & 1) as f64, ((i >> 2) & 1) as f64]).collect();
+        // Wound outward: counter-clockwise seen from outside.
+        let quads = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]];
+        let f: Vec<[u64; 3]> = quads.iter().flat_map(|q| [[q[0], q[1], q[2]], [q[0], q[2], q[3]]]).collect();
+        let (pts, normals) = sample_surface_points_with_normals(&p, &f, 3000, 5);
+        assert_eq!(pts, sample_surface_points(&p, &f, 3000, 5));
+        assert_eq!(normals.len(), pts.len());
+        for (q, n) in pts.iter().zip(&normals) {
+            // Outward: from the cube's centre towards the face.
+            let axis = (0..3).max_by(|&a, &b| n[a].abs().total_cmp(&n[b].abs())).unwrap();
+            assert!((n[axis].abs() - 1.0).abs() < 1e-12, "{n:?}");
+            assert!(n[axis] * (q[axis] - 0.5) > 0.0, "{q:?} {n:?}");
+        }
     }
 
     /// Degenerate and out-of-range triangles are skipped, never indexed.

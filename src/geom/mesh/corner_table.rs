@@ -120,6 +120,26 @@ impl Mesh {
         0.5 * norm(cross(sub(b, a), sub(c, a)))
     }
 
+    /// Whether every edge has two faces (no boundary): the mesh encloses a volume.
+    pub fn is_closed(&self) -> bool {
+        (0..self.n_vertices() as u32).all(|v| !self.is_boundary_vertex(v))
+    }
+
+    /// The signed volume enclosed, by the faces' winding (positive when
+    /// they are counter-clockwise seen from outside, i.e. their normals
+    /// point outward); meaningful for a closed mesh only. Input length
+    /// unit cubed; summed about the centroid of the vertices, so that a
+    /// part far from the origin loses no digits.
+    pub fn signed_volume(&self) -> f64 {
+        use crate::geom::vec3::{cross, dot, scale, sub};
+        let n = self.positions.len().max(1) as f64;
+        let c = scale(self.positions.iter().fold([0.0; 3], |a, p| [a[0] + p[0], a[1] + p[1], a[2] + p[2]]), 1.0 / n);
+        self.faces.iter().map(|f| {
+            let [a, b, d] = f.map(|v| sub(self.positions[v as usize], c));
+            dot(a, cross(b, d))
+        }).sum::<f64>() / 6.0
+    }
+
     /// Axis-aligned bounding box diagonal length.
     pub fn bbox_diagonal(&self) -> f64 {
         let mut lo = [f64::INFINITY; 3];

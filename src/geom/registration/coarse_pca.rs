@@ -231,6 +231,9 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     };
     let (small, large) = (sample_of(SAMPLE), sample_of(8 * SAMPLE));
     let large_step = (scene.points.len() / (8 * SAMPLE)).max(1);
+    // Oriented normals of the samples, when both sides are known (see `Facing`).
+    let facing_of = |n: usize| scene.oriented_normals_strided((scene.points.len() / n).max(1), model);
+    let (small_facing, large_facing) = (facing_of(SAMPLE), facing_of(8 * SAMPLE));
     let reach = 3.0 * model.spacing.max(1e-12);
     // The starts and the twins pair with the k-d tree's approximate nearest
     // point: from poses tens of degrees off, an exact search backtracks
@@ -250,7 +253,7 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
                 (out.transform, out.rmse)
             }
             None => {
-                let out = icp(pts, None, model, t, first_fine, params).ok()?;
+                let out = icp(pts, None, small_facing.as_deref(), model, t, first_fine, params).ok()?;
                 (out.transform, out.rmse)
             }
         };
@@ -297,7 +300,7 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
             // pump-cover view 2), so the turned pose starts ~10° off and far
             // in translation: point-to-plane, which converges from there.
             let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
-            if let Ok(out) = icp(&small, None, model, t, Fine::PointToPlane, &twin) {
+            if let Ok(out) = icp(&small, None, small_facing.as_deref(), model, t, Fine::PointToPlane, &twin) {
                 picked.push(Candidate { transform: out.transform, rmse: out.rmse, common: 0.0, score: 0.0, share: 0.0 });
             }
         }
@@ -310,11 +313,12 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     super::phase("coarse: twins", clock);
     let clock = std::time::Instant::now();
     let mid = sample_of(2 * SAMPLE);
+    let mid_facing = facing_of(2 * SAMPLE);
     let first = IcpParams { max_iterations: 20, ..IcpParams::default() };
     let mut pre: Vec<Candidate> = picked
         .par_iter()
         .filter_map(|c| {
-            let out = icp(&mid, None, model, c.transform, Fine::PointToPlane, &first).ok()?;
+            let out = icp(&mid, None, mid_facing.as_deref(), model, c.transform, Fine::PointToPlane, &first).ok()?;
             Some(Candidate { transform: out.transform, rmse: out.rmse, common: 0.0, score: 0.0, share: common_share(&mid, model, &out.transform, reach) })
         })
         .collect();
@@ -343,7 +347,7 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     let mut finals: Vec<Candidate> = kept
         .par_iter()
         .filter_map(|c| {
-            let out = icp(&large, None, model, c.transform, Fine::PointToPlane, &longer).ok()?;
+            let out = icp(&large, None, large_facing.as_deref(), model, c.transform, Fine::PointToPlane, &longer).ok()?;
             let agree = curvature_agreement(scene, model, &out.transform, large_step, reach);
             let (score, share) = plane_score(&large, model, &out.transform, 2.0 * model.spacing.max(1e-12));
             Some(Candidate { transform: out.transform, rmse: out.rmse, common: agree, score, share })

@@ -121,11 +121,17 @@ fn radii(shape: &PointShape, cap: f64) -> (f64, f64) {
 
 /// Runs the fine step from `init`. `scene_shape` (one entry per scene
 /// point) is read by CFR only, for the scene points' curvature; borders are
-/// the model's (see the pairing below).
-pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, init: Rigid, fine: Fine, p: &IcpParams) -> Result<Outcome, RegistrationError> {
+/// the model's (see the pairing below). `scene_facing` (one oriented unit
+/// normal per scene point, scene frame), with a model whose
+/// [`Facing`](super::Facing) is known, refuses pairs whose oriented normals
+/// are more than 90° apart at the current pose: the two surfaces face
+/// opposite ways there, so the pair lies across material, not on one
+/// surface (normal compatibility).
+pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3]>, model: &Prepared, init: Rigid, fine: Fine, p: &IcpParams) -> Result<Outcome, RegistrationError> {
     if scene.len() < 3 {
         return Err(RegistrationError::TooFewPoints { what: "scene", n: scene.len(), min: 3 });
     }
+    let facing = scene_facing.filter(|n| n.len() == scene.len() && !matches!(model.facing, super::Facing::Unknown));
     let overlap = p.overlap.clamp(0.05, 1.0);
     let clock0 = std::time::Instant::now();
     let cap = model.size.max(1e-300);
@@ -220,6 +226,11 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, model: &Prepared, ini
             // views 1 → 2).
             if model.shape_at(j as usize).boundary {
                 return (i as u32, u32::MAX, f64::INFINITY);
+            }
+            if let (Some(ns), Some(nm)) = (facing, model.oriented_normal(j as usize).filter(|_| facing.is_some())) {
+                if dot(t.rotate(ns[i]), nm) < 0.0 {
+                    return (i as u32, u32::MAX, f64::INFINITY);
+                }
             }
             (i as u32, j, d2)
         }));

@@ -42,6 +42,8 @@ pub enum RegistrationError {
     NoOverlap,
     #[error("the pairs do not determine a rigid motion (degenerate correspondence set)")]
     Degenerate,
+    #[error("the facing given does not fit the points: one unit outward normal per point, or one unit sensor direction")]
+    BadFacing,
 }
 
 /// A point set prepared for registration: k-d tree, local shape, size.
@@ -64,6 +66,27 @@ pub struct Prepared {
     pub variances: [f64; 3],
     /// Median distance from a point to its nearest neighbour (sampled).
     pub spacing: f64,
+    /// What fixes the sign of each point's normal, when the input says.
+    pub facing: Facing,
+}
+
+/// What fixes the sign of a point's normal. A k-NN normal is a line; a
+/// side is known only from outside the points: a closed mesh's winding, or
+/// where the sensor stood. With both sets' sides known, a pose that lays a
+/// scan on the model from inside the material (the pump cover's flipped
+/// twin: the scan's top on the CAD's bottom face, 2–5 % of the normals
+/// agreeing) is refused pair by pair.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub enum Facing {
+    /// Unknown: the normals are lines.
+    #[default]
+    Unknown,
+    /// Per point, its outward direction (unit; a CAD mesh's face normal at
+    /// each surface sample).
+    Outward(Vec<V3>),
+    /// A single-view scan: every point faces the sensor, which lies along
+    /// this direction (unit) from the part.
+    Toward(V3),
 }
 
 /// Neighbours per point for normals and curvature.
@@ -92,6 +115,46 @@ impl Prepared {
         let tree = KdTree::build(&points);
         let shape = (0..points.len()).map(|i| OnceLock::from(shape.get(i))).collect();
         Ok(Self::assemble(points, tree, shape))
+    }
+
+    /// The same set with its side known. An `Outward` list must have one
+    /// unit vector per point, a `Toward` direction must be a unit vector.
+    pub fn with_facing(mut self, facing: Facing) -> Result<Self, RegistrationError> {
+        let unit = |v: &V3| v.iter().all(|c| c.is_finite()) && (norm(*v) - 1.0).abs() < 1e-6;
+        let ok = match &facing {
+            Facing::Unknown => true,
+            Facing::Outward(n) => n.len() == self.points.len() && n.iter().all(unit),
+            Facing::Toward(d) => unit(d),
+        };
+        if !ok {
+            return Err(RegistrationError::BadFacing);
+        }
+        self.facing = facing;
+        Ok(self)
+    }
+
+    /// The normal of point `i` with its sign fixed by [`Facing`], or None
+    /// when the side is unknown.
+    #[inline]
+    pub fn oriented_normal(&self, i: usize) -> Option<V3> {
+        let side = match &self.facing {
+            Facing::Unknown => return None,
+            Facing::Outward(n) => n[i],
+            Facing::Toward(d) => *d,
+        };
+        let n = self.shape_at(i).normal;
+        Some(if dot(n, side) < 0.0 { scale(n, -1.0) } else { n })
+    }
+
+    /// The oriented normals of every `step`-th point (see
+    /// [`oriented_normal`](Self::oriented_normal)), when this set's side is
+    /// known and `other`'s too (otherwise no pairing can use them).
+    pub fn oriented_normals_strided(&self, step: usize, other: &Prepared) -> Option<Vec<V3>> {
+        if matches!(self.facing, Facing::Unknown) || matches!(other.facing, Facing::Unknown) {
+            return None;
+        }
+        let idx: Vec<usize> = (0..self.points.len()).step_by(step.max(1)).collect();
+        idx.par_iter().map(|&i| self.oriented_normal(i)).collect()
     }
 
     /// The local shape of point `i` (computed on first use).
@@ -140,7 +203,7 @@ impl Prepared {
             .collect();
         nn.sort_by(f64::total_cmp);
         let spacing = nn.get(nn.len() / 2).copied().unwrap_or(0.0);
-        Prepared { points, tree, shape, size, centroid, axes, variances, spacing }
+        Prepared { points, tree, shape, size, centroid, axes, variances, spacing, facing: Facing::Unknown }
     }
 
     /// This set moved by `t` (points and normals), re-indexed.
@@ -155,7 +218,13 @@ impl Prepared {
             })
             .collect();
         let tree = KdTree::build(&points);
-        Self::assemble(points, tree, shape)
+        let mut out = Self::assemble(points, tree, shape);
+        out.facing = match &self.facing {
+            Facing::Unknown => Facing::Unknown,
+            Facing::Outward(n) => Facing::Outward(n.iter().map(|v| t.rotate(*v)).collect()),
+            Facing::Toward(d) => Facing::Toward(t.rotate(*d)),
+        };
+        out
     }
 
     /// Whether the set is (nearly) planar: its third principal variance
@@ -255,20 +324,21 @@ fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(
     // Only CFR reads the scene's curvature.
     let shape = |step: usize| matches!(o.fine, icp::Fine::Cfr { .. }).then(|| s.local_shape_strided(step));
     let step = (s.points.len() / o.sample.max(1)).max(1);
+    let facing = |step: usize| s.oriented_normals_strided(step, m);
     if step == 1 {
-        let out = icp::icp(&s.points, shape(1).as_ref(), m, init, o.fine, &o.icp)?;
+        let out = icp::icp(&s.points, shape(1).as_ref(), facing(1).as_deref(), m, init, o.fine, &o.icp)?;
         let iterations = out.iterations;
         return Ok((out, iterations));
     }
     let sample: Vec<V3> = s.points.iter().step_by(step).copied().collect();
-    let first = icp::icp(&sample, shape(step).as_ref(), m, init, o.fine, &o.icp)?;
+    let first = icp::icp(&sample, shape(step).as_ref(), facing(step).as_deref(), m, init, o.fine, &o.icp)?;
     // A last pass on every scene point. (A 3σ cut on the point-to-plane
     // residual here made the pump-cover views worse: 0.025 mm against
     // 0.011 mm; `IcpParams::residual_cut` stays off by default.)
     // Its first pairing is bounded by the sampled pass's rmse (see
     // `IcpParams::start_rmse`).
     let last = icp::IcpParams { max_iterations: 10, start_rmse: first.rmse, ..o.icp };
-    let out = icp::icp(&s.points, shape(1).as_ref(), m, first.transform, o.fine, &last)?;
+    let out = icp::icp(&s.points, shape(1).as_ref(), facing(1).as_deref(), m, first.transform, o.fine, &last)?;
     let iterations = first.iterations + out.iterations;
     Ok((out, iterations))
 }
