@@ -15,9 +15,10 @@ def ground_truth():
     return json.load(open(os.path.join(VIEWS, 'ground_truth.json')))
 
 
-def view_in_part_frame(gt, k):
+def view_in_part_frame(gt, k, with_noise=False):
     """View k's points in the part frame (n, 3), their true faces (n,), the
-    file-to-part matrix (4, 4) and the sensor record."""
+    file-to-part matrix (4, 4) and the sensor record; with `with_noise`,
+    also each point's recorded range noise (n,; mm along the laser ray)."""
     v = gt['views'][k]
     b = open(os.path.join(VIEWS, v['file']), 'rb').read()
     i = b.index(b'end_header\n') + len(b'end_header\n')
@@ -25,7 +26,8 @@ def view_in_part_frame(gt, k):
     dt = np.dtype([('x', '<f8'), ('y', '<f8'), ('z', '<f8'), ('f', '<i4'), ('r', '<f4')])
     a = np.frombuffer(b[i:i + n * dt.itemsize], dtype=dt)
     m = np.array(v['transform']['matrix_4x4'])
-    return np.stack([a['x'], a['y'], a['z']], 1) @ m[:3, :3].T + m[:3, 3], a['f'].copy(), m, v['sensor']
+    out = (np.stack([a['x'], a['y'], a['z']], 1) @ m[:3, :3].T + m[:3, 3], a['f'].copy(), m, v['sensor'])
+    return out + (a['r'].astype(float),) if with_noise else out
 
 
 def surface_distance(kind, origin, axis, radii, p):

@@ -16,22 +16,12 @@ supported neighbourhood), two (both normals), sym (sum of normals).
 Environment: K (normal neighbours, 16), KC, RHO, H, KI, TAU.
 Prints the rotation (deg) and translation (mm, t0) of the fixed point.
 """
-import numpy as np, json, sys, os
-D=os.path.join(os.path.dirname(os.path.abspath(__file__)),'..','tests/data/multisensor/pump_cover','')
-def ply(fn):
-    b=open(fn,'rb').read()
-    i=b.index(b'end_header\n')+len(b'end_header\n')
-    hdr=b[:i].decode()
-    n=int([l for l in hdr.split('\n') if l.startswith('element vertex')][0].split()[2])
-    dt=np.dtype([('x','<f8'),('y','<f8'),('z','<f8'),('f','<i4'),('r','<f4')])
-    a=np.frombuffer(b[i:i+n*dt.itemsize],dtype=dt)
-    return np.stack([a['x'],a['y'],a['z']],1), a['f'].copy(), a['r'].astype(float)
-G=json.load(open(D+'ground_truth.json'))
+import numpy as np, sys, os
+from pump_cover_views import ground_truth, view_in_part_frame
+G=ground_truth()
 def view(k):
-    v=G['views'][k]; P,f,r=ply(D+v['file'])
-    M=np.array(v['transform']['matrix_4x4']); Q=P@M[:3,:3].T+M[:3,3]
-    d=np.array(v['sensor']['laser_direction_part_frame'])
-    return Q,f,r,d
+    Q,f,_,sensor,r=view_in_part_frame(G,k,with_noise=True)
+    return Q,f,r,np.array(sensor['laser_direction_part_frame'])
 from scipy.spatial import cKDTree
 a,b=int(sys.argv[1]),int(sys.argv[2]); mode=sys.argv[3]
 clean='clean' in sys.argv; k=int(os.environ.get('K','16')); KC=int(os.environ.get('KC','6')); RHO=float(os.environ.get('RHO','1.0'))
