@@ -70,6 +70,38 @@ pub struct Candidate {
     pub share: f64,
 }
 
+/// Iterations after which a tier's candidates are compared and the hopeless
+/// ones stop (see [`refine_in_rounds`]).
+const ROUND: usize = 10;
+
+/// Refines every start by point-to-plane ICP on `pts` for up to
+/// `p.max_iterations`, in two rounds: `ROUND` iterations for all, then the
+/// rest only for those still converging whose rmse is within `ratio` × the
+/// best of the round (and, when `floor` > 0, above `floor` too: a candidate
+/// that close to the model is never dropped). The dropped ones are left out
+/// of the result. The continuation starts from the round's pose with its
+/// rmse as the reach (`IcpParams::start_rmse`), which is what its next
+/// iteration would have used. Deterministic: the cut depends on the
+/// round's results only, not on which thread finished first.
+fn refine_in_rounds(starts: &[Rigid], pts: &[V3], facing: Option<&[V3]>, model: &Prepared, p: &IcpParams, ratio: f64, floor: f64) -> Vec<(Rigid, f64)> {
+    let round = IcpParams { max_iterations: ROUND.min(p.max_iterations), ..*p };
+    let first: Vec<Option<super::icp::Outcome>> = starts.par_iter().map(|t| icp(pts, None, facing, model, *t, Fine::PointToPlane, &round).ok()).collect();
+    let best = first.iter().flatten().map(|o| o.rmse).fold(f64::INFINITY, f64::min);
+    let rest = p.max_iterations.saturating_sub(ROUND);
+    first
+        .into_par_iter()
+        .flatten()
+        .filter(|o| o.rmse <= ratio * best || o.rmse <= floor)
+        .filter_map(|o| {
+            if o.iterations < round.max_iterations || rest == 0 {
+                return Some((o.transform, o.rmse));
+            }
+            let more = IcpParams { max_iterations: rest, start_rmse: o.rmse, ..*p };
+            icp(pts, None, facing, model, o.transform, Fine::PointToPlane, &more).ok().map(|m| (m.transform, m.rmse))
+        })
+        .collect()
+}
+
 /// (RMS of r, share of `sample`) over the moved sample points whose nearest
 /// model point is within `cap`, r the distance to that point's tangent
 /// plane. (Tried as the rank of partial views, neither the share nor the
@@ -315,12 +347,14 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     let mid = sample_of(2 * SAMPLE);
     let mid_facing = facing_of(2 * SAMPLE);
     let first = IcpParams { max_iterations: 20, ..IcpParams::default() };
-    let mut pre: Vec<Candidate> = picked
-        .par_iter()
-        .filter_map(|c| {
-            let out = icp(&mid, None, mid_facing.as_deref(), model, c.transform, Fine::PointToPlane, &first).ok()?;
-            Some(Candidate { transform: out.transform, rmse: out.rmse, common: 0.0, score: 0.0, share: common_share(&mid, model, &out.transform, reach) })
-        })
+    // After the first round, candidates with 10 × the best rmse and more
+    // than 10 model spacings stop: on the pump-cover views and the
+    // 100,000-point pair these sat at 10–14 mm from the first iteration to
+    // the last, and cost the most (their pairs are far, the searches long).
+    let starts: Vec<Rigid> = picked.iter().map(|c| c.transform).collect();
+    let mut pre: Vec<Candidate> = refine_in_rounds(&starts, &mid, mid_facing.as_deref(), model, &first, 10.0, 10.0 * model.spacing)
+        .into_par_iter()
+        .map(|(transform, rmse)| Candidate { transform, rmse, common: 0.0, score: 0.0, share: common_share(&mid, model, &transform, reach) })
         .collect();
     let full_pre = pre.iter().map(|c| c.share).fold(0.0, f64::max);
     pre.sort_by(|a, b| {
@@ -343,6 +377,9 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     }
     super::phase(&format!("coarse: first tier ({} candidates)", picked.len()), clock);
     let clock = std::time::Instant::now();
+    // (No cut by rmse here: the true pose of the 100,000-point pair was at
+    // 1.00 after 10 iterations, still sliding, against its twin's 0.19, and
+    // reached 0.188 against 0.191 only after 17.)
     let longer = IcpParams { max_iterations: 30, ..IcpParams::default() };
     let mut finals: Vec<Candidate> = kept
         .par_iter()
