@@ -432,14 +432,15 @@ fn issue_4_a_mesh_model_is_sampled_on_its_surface() {
 
 /// Issue 4: never confident and wrong onto a CAD mesh. A scan of the part
 /// lies on its whole surface at the right pose; view 1 onto the 20,438-vertex
-/// mesh's samples lands on the flipped twin (measured 179.99° off, 71 % of
-/// the scan within 3 × rmse), and the output must say so. If a better coarse
-/// step gets it right, the result must be within 0.02° / 0.1 mm instead.
+/// mesh's samples, with the sides of the surfaces ignored (`--toward-sensor
+/// none`), lands on the flipped twin (measured 179.99° off, 71 % of the scan
+/// within 3 × rmse), and the output must say so. If a better coarse step
+/// gets it right, the result must be within 0.02° / 0.1 mm instead.
 #[test]
 fn issue_4_a_scan_off_a_cad_mesh_is_reported() {
     let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-        .args(["--json", "geom", "register", "--scene"]).arg(data("scan_view1.ply")).arg("--model").arg(&cad)
+        .args(["--json", "geom", "register", "--toward-sensor", "none", "--scene"]).arg(data("scan_view1.ply")).arg("--model").arg(&cad)
         .output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -484,6 +485,46 @@ fn issue_4_a_scan_with_its_sensor_side_lands_on_its_cad_mesh() {
         assert!(de <= 0.01 && mm <= 0.02, "{file}: {de}° {mm} mm");
         assert!(v["overlap"].as_f64().unwrap() > 0.99, "{file}: overlap {}", v["overlap"]);
     }
+}
+
+/// By default (`--toward-sensor auto`) the scan's side is found by trying
+/// both sides of its view axis: view 1 onto its CAD mesh lands where it does
+/// with the side given, and the side kept points within 35° of the true
+/// sensor direction (the view axis is 24–31° off the laser on these scans).
+#[test]
+fn issue_4_a_scan_finds_its_sensor_side_itself() {
+    let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
+    let file = "scan_view1.ply";
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+        .args(["--json", "geom", "register", "--scene"]).arg(data(file)).arg("--model").arg(&cad)
+        .output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
+    let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &to_part(file), &cloud(file));
+    let side: Vec<f64> = (0..3).map(|k| v["toward_sensor"]["direction"][k].as_f64().unwrap()).collect();
+    let truth = toward_sensor(file);
+    let cos = (side[0] * truth[0] + side[1] * truth[1] + side[2] * truth[2]) / (truth[0].powi(2) + truth[1].powi(2) + truth[2].powi(2)).sqrt();
+    eprintln!("{file} -> CAD mesh, side found: {de:.4}° {mm:.4} mm, {:.1}° from the sensor, toward_sensor {}", cos.acos().to_degrees(), v["toward_sensor"]);
+    assert_eq!(v["toward_sensor"]["mode"], "auto");
+    assert!(cos > 35f64.to_radians().cos(), "side {side:?} against {truth:?}");
+    assert!(de <= 0.01 && mm <= 0.02, "{de}° {mm} mm");
+}
+
+/// The view axis of one range view is found (normals on one side), that of
+/// a whole closed surface is not (normals all round).
+#[test]
+fn scan_view_axis_of_a_cap_and_of_a_sphere() {
+    use metrograph::geom::registration::{scan_view_axis::scan_view_axis, Prepared};
+    let (mesh, _) = metrograph::geom::mesh::generate::sphere(10.0, 5, 0.0, 1);
+    let all = mesh.positions().to_vec();
+    // Normals within 41° of the axis: mean |n·z| about 0.87.
+    let cap: Vec<[f64; 3]> = all.iter().copied().filter(|p| p[2] > 7.5).collect();
+    let prep = |p: Vec<[f64; 3]>| Prepared::new(&PointCloud::new(p).unwrap(), "scene").unwrap();
+    let (u, mean) = scan_view_axis(&prep(cap)).expect("a cap is one view");
+    assert!(u[2].abs() > 0.999, "{u:?}");
+    assert!(mean > 0.8);
+    assert_eq!(scan_view_axis(&prep(all)), None);
 }
 
 /// `--toward-sensor` is a usage error (exit 2) without a closed mesh model

@@ -179,13 +179,15 @@ pub enum GeomCommand {
         /// used as it is. 0: always its vertices; at most 20,000,000.
         #[arg(long, default_value_t = 200_000, value_name = "N")]
         model_samples: usize,
-        /// The scene is one view of a range scanner and the sensor was along
-        /// this direction from the part (scene frame; any length). With a
-        /// closed mesh model sampled on its surface, pairs whose surfaces face
-        /// opposite ways are refused, so no pose can lay the scan on the
-        /// model from inside the material.
-        #[arg(long, value_name = "X,Y,Z", value_parser = parse_direction, allow_hyphen_values = true)]
-        toward_sensor: Option<[f64; 3]>,
+        /// Where the scene's sensor was, for a single-view scan onto a closed
+        /// mesh model sampled on its surface: pairs whose surfaces face
+        /// opposite ways are refused, so no pose can lay the scan on the model
+        /// from inside the material. X,Y,Z: the direction from the part to the
+        /// sensor (scene frame; any length). auto: when the scene looks like
+        /// one view, both sides of its view axis are tried and the one putting
+        /// more of the scan on the model is kept (twice the time). none: off.
+        #[arg(long, value_name = "auto|none|X,Y,Z", default_value = "auto", value_parser = parse_toward_sensor, allow_hyphen_values = true)]
+        toward_sensor: TowardSensor,
         #[command(flatten)]
         method: RegisterMethod,
         /// Write the scene moved into the model frame (PLY, points only).
@@ -364,10 +366,26 @@ pub enum ExportFormatArg {
     Jsonld,
 }
 
+/// `--toward-sensor`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum TowardSensor {
+    Auto,
+    Off,
+    Given([f64; 3]),
+}
+
+fn parse_toward_sensor(text: &str) -> Result<TowardSensor, String> {
+    match text {
+        "auto" => Ok(TowardSensor::Auto),
+        "none" => Ok(TowardSensor::Off),
+        _ => parse_direction(text).map(TowardSensor::Given),
+    }
+}
+
 /// A direction given as `X,Y,Z`: three finite numbers, not all zero.
 fn parse_direction(text: &str) -> Result<[f64; 3], String> {
     let parts: Vec<&str> = text.split(',').map(str::trim).collect();
-    let [x, y, z] = parts.as_slice() else { return Err(format!("expected X,Y,Z (three numbers), got {text:?}")) };
+    let [x, y, z] = parts.as_slice() else { return Err(format!("expected auto, none or X,Y,Z (three numbers), got {text:?}")) };
     let num = |t: &str| t.parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| format!("{t:?} is not a finite number"));
     let d = [num(x)?, num(y)?, num(z)?];
     if d == [0.0; 3] {

@@ -254,8 +254,9 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
     })
 }
 
-pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor: Option<[f64; 3]>, method: &RegisterMethod, out: Option<&Path>, json: bool) -> Result<u8, Error> {
-    use crate::geom::registration::{register_prepared, Facing, Prepared};
+pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor: super::args::TowardSensor, method: &RegisterMethod, out: Option<&Path>, json: bool) -> Result<u8, Error> {
+    use super::args::TowardSensor;
+    use crate::geom::registration::{register_either_side, register_prepared, Facing, Prepared};
     let options = register_options(method)?;
     if model_samples > MAX_MODEL_SAMPLES {
         return Err(Error::Usage(format!("--model-samples must be at most {MAX_MODEL_SAMPLES}, not {model_samples}")));
@@ -263,16 +264,27 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
     let progress = super::progress::Progress::start(format!("reading {} and {}", scene.display(), model.display()));
     let s = read_points(scene)?;
     let ModelPoints { cloud: m, record: model_points, is_mesh: mesh_model, facing: model_facing } = read_model_points(model, model_samples)?;
-    if toward_sensor.is_some() && model_facing == Facing::Unknown {
+    if matches!(toward_sensor, TowardSensor::Given(_)) && model_facing == Facing::Unknown {
         return Err(Error::Usage(format!("--toward-sensor needs a closed mesh model sampled on its surface (--model-samples above its vertex count); {} is not one", model.display())));
     }
     progress.phase(format!("registering {} onto {} points", s.len(), m.len()));
     let t0 = Instant::now();
     let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}", scene.display(), model.display()));
-    let scene_facing = toward_sensor.map_or(Facing::Unknown, |d| Facing::Toward(crate::geom::vec3::normalize(d)));
-    let sp = Prepared::new(&s, "scene").and_then(|p| p.with_facing(scene_facing)).map_err(failed)?;
     let mp = Prepared::new(&m, "model").and_then(|p| p.with_facing(model_facing)).map_err(failed)?;
-    let mut r = register_prepared(&sp, &mp, &options).map_err(failed)?;
+    let sp = Prepared::new(&s, "scene").map_err(failed)?;
+    let (mut r, side) = match toward_sensor {
+        TowardSensor::Given(d) => {
+            let d = crate::geom::vec3::normalize(d);
+            let sp = sp.with_facing(Facing::Toward(d)).map_err(failed)?;
+            (register_prepared(&sp, &mp, &options).map_err(failed)?, Some(d))
+        }
+        TowardSensor::Auto => register_either_side(sp, &mp, &options).map_err(failed)?,
+        TowardSensor::Off => (register_prepared(&sp, &mp, &options).map_err(failed)?, None),
+    };
+    let toward_sensor_record = serde_json::json!({
+        "mode": match toward_sensor { TowardSensor::Auto => "auto", TowardSensor::Off => "none", TowardSensor::Given(_) => "given" },
+        "direction": side,
+    });
     let seconds = t0.elapsed().as_secs_f64();
     // A mesh model is the whole surface, so a scan of it lies on it entirely
     // at the right pose (measured 100 % within 3 × rmse for the pump-cover
@@ -298,7 +310,7 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
         "run": run_record("geom register", &[scene, model], &outputs),
         "scene": scene.display().to_string(), "model": model.display().to_string(), "model_points": model_points,
         "matrix": r.transform.matrix(), "iterations": r.iterations, "rmse": r.rmse, "overlap": r.overlap,
-        "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "options": options, "toward_sensor": toward_sensor,
+        "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "options": options, "toward_sensor": toward_sensor_record,
         "coarse_overlap": r.coarse_overlap.map(|(xi0, xi1)| serde_json::json!({"xi0": xi0, "xi1": xi1})),
     });
     if json {

@@ -351,6 +351,8 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     // than 10 model spacings stop: on the pump-cover views and the
     // 100,000-point pair these sat at 10–14 mm from the first iteration to
     // the last, and cost the most (their pairs are far, the searches long).
+    // (Its first pairing is unbounded: bounded by each start's own rmse, it
+    // sent other losers to the second tier and gained no time.)
     let starts: Vec<Rigid> = picked.iter().map(|c| c.transform).collect();
     let mut pre: Vec<Candidate> = refine_in_rounds(&starts, &mid, mid_facing.as_deref(), model, &first, 10.0, 10.0 * model.spacing)
         .into_par_iter()
@@ -384,7 +386,12 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     let mut finals: Vec<Candidate> = kept
         .par_iter()
         .filter_map(|c| {
-            let out = icp(&large, None, large_facing.as_deref(), model, c.transform, Fine::PointToPlane, &longer).ok()?;
+            // The first pairing bounded by the first tier's rmse, like any
+            // later one: unbounded, the non-overlap's far pairs dragged the
+            // true pose of the 100,000-point pair from rmse 0.19 to 5.6 in
+            // one step, and it took 16 more to come back.
+            let bounded = IcpParams { start_rmse: c.rmse, ..longer };
+            let out = icp(&large, None, large_facing.as_deref(), model, c.transform, Fine::PointToPlane, &bounded).ok()?;
             let agree = curvature_agreement(scene, model, &out.transform, large_step, reach);
             let (score, share) = plane_score(&large, model, &out.transform, 2.0 * model.spacing.max(1e-12));
             Some(Candidate { transform: out.transform, rmse: out.rmse, common: agree, score, share })

@@ -22,6 +22,7 @@ pub mod coarse_pca;
 pub mod icp;
 pub mod multi_view;
 pub mod rigid;
+pub mod scan_view_axis;
 
 use std::sync::OnceLock;
 
@@ -360,6 +361,51 @@ pub(crate) use crate::util::timing_level;
 pub(crate) fn phase(name: &str, since: std::time::Instant) {
     if timing_level() >= 1 {
         eprintln!("[timing] {name}: {:.3} s", since.elapsed().as_secs_f64());
+    }
+}
+
+/// Two registrations whose overlaps differ by less than this are ranked by rmse.
+const SAME_OVERLAP: f64 = 0.02;
+
+/// Registers a scene whose side is unknown onto a model whose outward side
+/// is known (a closed CAD mesh's samples), when the scene looks like one
+/// range view ([`scan_view_axis::scan_view_axis`]): once with each of the
+/// two sensor directions ±u the view's axis allows, keeping the result that
+/// puts more of the scene on the model (the wrong side can only lay the
+/// scan on the model from inside, on the pump cover 71 % of it), then the
+/// smaller rmse. Returns the registration and the direction towards the
+/// sensor it settled on; without a known model side or a single view, it is
+/// [`register_prepared`] and None. The scene's local shape is computed once
+/// for both runs.
+pub fn register_either_side(scene: Prepared, model: &Prepared, o: &Options) -> Result<(Registration, Option<V3>), RegistrationError> {
+    let axis = match (&scene.facing, &model.facing) {
+        (Facing::Unknown, Facing::Outward(_)) if scene.points.len() >= SPARSE_SCENE => scan_view_axis::scan_view_axis(&scene),
+        _ => None,
+    };
+    let Some((u, _)) = axis else { return register_prepared(&scene, model, o).map(|r| (r, None)) };
+    let mut best: Option<(Registration, V3)> = None;
+    let mut failure = None;
+    let mut scene = scene;
+    for d in [u, scale(u, -1.0)] {
+        scene = scene.with_facing(Facing::Toward(d))?;
+        match register_prepared(&scene, model, o) {
+            Ok(r) => {
+                let better = best.as_ref().is_none_or(|(b, _)| {
+                    if (r.overlap - b.overlap).abs() > SAME_OVERLAP { r.overlap > b.overlap } else { r.rmse < b.rmse }
+                });
+                if timing_level() >= 1 {
+                    eprintln!("[side] towards [{:.4}, {:.4}, {:.4}]: overlap {:.3}, rmse {:.4}", d[0], d[1], d[2], r.overlap, r.rmse);
+                }
+                if better {
+                    best = Some((r, d));
+                }
+            }
+            Err(e) => failure = Some(e),
+        }
+    }
+    match best {
+        Some((r, d)) => Ok((r, Some(d))),
+        None => Err(failure.unwrap_or(RegistrationError::NoOverlap)),
     }
 }
 
