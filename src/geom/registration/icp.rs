@@ -227,8 +227,8 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<
             if model.shape_at(j as usize).boundary {
                 return (i as u32, u32::MAX, f64::INFINITY);
             }
-            if let (Some(ns), Some(nm)) = (facing, model.oriented_normal(j as usize).filter(|_| facing.is_some())) {
-                if dot(t.rotate(ns[i]), nm) < 0.0 {
+            if let Some(ns) = facing {
+                if model.oriented_normal(j as usize).is_some_and(|nm| dot(t.rotate(ns[i]), nm) < 0.0) {
                     return (i as u32, u32::MAX, f64::INFINITY);
                 }
             }
