@@ -75,14 +75,13 @@ pub struct Candidate {
 const ROUND: usize = 10;
 
 /// Refines every start by point-to-plane ICP on `pts` for up to
-/// `p.max_iterations`, in two rounds: `ROUND` iterations for all, then the
-/// rest only for those still converging whose rmse is within `ratio` × the
-/// best of the round (and, when `floor` > 0, above `floor` too: a candidate
-/// that close to the model is never dropped). The dropped ones are left out
-/// of the result. The continuation starts from the round's pose with its
-/// rmse as the reach (`IcpParams::start_rmse`), which is what its next
-/// iteration would have used. Deterministic: the cut depends on the
-/// round's results only, not on which thread finished first.
+/// `p.max_iterations`, in two rounds: `ROUND` iterations for all; then a
+/// candidate whose rmse exceeds both `ratio` × the round's best and `floor`
+/// is dropped from the result, and the others that have not converged go
+/// on. The continuation starts from the round's pose with its rmse as the
+/// reach (`IcpParams::start_rmse`), which is what its next iteration would
+/// have used. Deterministic: the cut depends on the round's results only,
+/// not on which thread finished first.
 fn refine_in_rounds(starts: &[Rigid], pts: &[V3], facing: Option<&[V3]>, model: &Prepared, p: &IcpParams, ratio: f64, floor: f64) -> Vec<(Rigid, f64)> {
     let round = IcpParams { max_iterations: ROUND.min(p.max_iterations), ..*p };
     let first: Vec<Option<super::icp::Outcome>> = starts.par_iter().map(|t| icp(pts, None, facing, model, *t, Fine::PointToPlane, &round).ok()).collect();
@@ -379,9 +378,10 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     }
     super::phase(&format!("coarse: first tier ({} candidates)", picked.len()), clock);
     let clock = std::time::Instant::now();
-    // (No cut by rmse here: the true pose of the 100,000-point pair was at
-    // 1.00 after 10 iterations, still sliding, against its twin's 0.19, and
-    // reached 0.188 against 0.191 only after 17.)
+    // (No cut by rmse here: before the first pairing was bounded, below,
+    // the true pose of the 100,000-point pair was at 1.00 after 10
+    // iterations, still sliding, against its twin's 0.19, and reached 0.188
+    // against 0.191 only after 17; a cut at 3 × the best picked the twin.)
     let longer = IcpParams { max_iterations: 30, ..IcpParams::default() };
     let mut finals: Vec<Candidate> = kept
         .par_iter()
