@@ -13,6 +13,8 @@ use crate::geom::vec3::*;
 /// areas, to draw area-uniform points from.
 pub(crate) struct AreaTable {
     tris: Vec<(V3, V3, V3)>,
+    /// Unit normal of each triangle, by its winding.
+    normals: Vec<V3>,
     cum: Vec<f64>,
     total: f64,
 }
@@ -22,7 +24,7 @@ impl AreaTable {
     /// skipped) with a positive area for which `keep(doubled normal,
     /// doubled area)` holds.
     pub(crate) fn new(positions: &[V3], faces: &[[u64; 3]], keep: impl Fn(V3, f64) -> bool) -> Self {
-        let (mut tris, mut cum, mut total) = (Vec::new(), Vec::new(), 0.0);
+        let (mut tris, mut normals, mut cum, mut total) = (Vec::new(), Vec::new(), Vec::new(), 0.0);
         for f in faces {
             let corner = |k: usize| usize::try_from(f[k]).ok().and_then(|i| positions.get(i)).copied();
             let (Some(a), Some(b), Some(c)) = (corner(0), corner(1), corner(2)) else { continue };
@@ -34,8 +36,9 @@ impl AreaTable {
             total += area2;
             cum.push(total);
             tris.push((a, b, c));
+            normals.push(normalize(nrm));
         }
-        AreaTable { tris, cum, total }
+        AreaTable { tris, normals, cum, total }
     }
 
     pub(crate) fn is_empty(&self) -> bool {
@@ -49,12 +52,12 @@ impl AreaTable {
     }
 
     /// As [`pick`](Self::pick), with the unit normal of the triangle the
-    /// point lies on (by the triangle's winding: a' → b' → c'
-    /// counter-clockwise seen from where it points).
+    /// point lies on (by its winding: the corners run counter-clockwise seen
+    /// from where it points).
     pub(crate) fn pick_on(&self, u: &mut impl FnMut() -> f64) -> (V3, V3) {
         let x = u() * self.total;
-        let (a, b, c) = self.tris[self.cum.partition_point(|&c| c < x).min(self.tris.len() - 1)];
-        let normal = normalize(cross(sub(b, a), sub(c, a)));
+        let k = self.cum.partition_point(|&c| c < x).min(self.tris.len() - 1);
+        let ((a, b, c), normal) = (self.tris[k], self.normals[k]);
         let (mut r1, mut r2) = (u(), u());
         if r1 + r2 > 1.0 {
             (r1, r2) = (1.0 - r1, 1.0 - r2);
@@ -67,13 +70,7 @@ impl AreaTable {
 /// `faces` (#F × 3), in their frame and units. Deterministic in `seed`.
 /// Empty when no triangle has an area (or `n` is 0).
 pub fn sample_surface_points(positions: &[V3], faces: &[[u64; 3]], n: usize, seed: u64) -> Vec<V3> {
-    let table = AreaTable::new(positions, faces, |_, _| true);
-    if table.is_empty() {
-        return Vec::new();
-    }
-    let mut rng = SplitMix(seed);
-    let mut u = move || 0.5 * (rng.symmetric() + 1.0);
-    (0..n).map(|_| table.pick(&mut u)).collect()
+    sample_surface_points_with_normals(positions, faces, n, seed).0
 }
 
 /// As [`sample_surface_points`] (the same points for the same seed), with

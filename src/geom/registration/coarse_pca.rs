@@ -256,14 +256,14 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     for s in starts.iter_mut() {
         s.t = sub(model.centroid, s.rotate(scene.centroid));
     }
-    let sample_of = |n: usize| -> Vec<V3> {
-        let step = (scene.points.len() / n).max(1);
-        scene.points.iter().step_by(step).copied().collect()
-    };
+    // Every sample of about `n` scene points is strided by `step_of(n)`, and
+    // its oriented normals (when both sides are known, see `Facing`) by the
+    // same step, so the two stay index for index.
+    let step_of = |n: usize| (scene.points.len() / n).max(1);
+    let sample_of = |n: usize| -> Vec<V3> { scene.points.iter().step_by(step_of(n)).copied().collect() };
+    let facing_of = |n: usize| scene.oriented_normals_strided(step_of(n), model);
     let (small, large) = (sample_of(SAMPLE), sample_of(8 * SAMPLE));
-    let large_step = (scene.points.len() / (8 * SAMPLE)).max(1);
-    // Oriented normals of the samples, when both sides are known (see `Facing`).
-    let facing_of = |n: usize| scene.oriented_normals_strided((scene.points.len() / n).max(1), model);
+    let (small_step, large_step) = (step_of(SAMPLE), step_of(8 * SAMPLE));
     let (small_facing, large_facing) = (facing_of(SAMPLE), facing_of(8 * SAMPLE));
     let reach = 3.0 * model.spacing.max(1e-12);
     // The starts and the twins pair with the k-d tree's approximate nearest
@@ -276,26 +276,25 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     // the same candidates, poses and times, 4.8–5.6 s either way).
     let short = IcpParams { max_iterations: if sparse { 30 } else { 12 }, approximate_iterations: usize::MAX, accelerate: false, ..IcpParams::default() };
     let first_fine = if sparse { Fine::PointToPlane } else { Fine::PointToPoint };
-    let small_step = (scene.points.len() / SAMPLE).max(1);
-    let refine = |pts: &[V3], t: Rigid, params: &IcpParams| -> Option<Candidate> {
+    let refine = |t: Rigid, params: &IcpParams| -> Option<Candidate> {
         let (transform, rmse) = match overlap {
             Some((fs, fm, op)) => {
                 let out = overlap_alignment(scene, fs, model, fm, t, small_step, op)?;
                 (out.transform, out.rmse)
             }
             None => {
-                let out = icp(pts, None, small_facing.as_deref(), model, t, first_fine, params).ok()?;
+                let out = icp(&small, None, small_facing.as_deref(), model, t, first_fine, params).ok()?;
                 (out.transform, out.rmse)
             }
         };
         let agree = curvature_agreement(scene, model, &transform, small_step, reach);
-        let cover = common_share(pts, model, &transform, reach);
+        let cover = common_share(&small, model, &transform, reach);
         // Coverage picks poses that put the scene on the model at all;
         // curvature agreement separates a near-symmetric twin from the truth.
         Some(Candidate { transform, rmse, common: agree * cover.sqrt(), score: 0.0, share: 0.0 })
     };
     let clock = std::time::Instant::now();
-    let mut cands: Vec<Candidate> = starts.par_iter().filter_map(|t| refine(&small, *t, &short)).collect();
+    let mut cands: Vec<Candidate> = starts.par_iter().filter_map(|t| refine(*t, &short)).collect();
     super::phase(&format!("coarse: {} starts", starts.len()), clock);
     if cands.is_empty() {
         return Err(RegistrationError::NoOverlap);
