@@ -16,7 +16,8 @@
 //! (coarse + fine, from the two point arrays: trees and local shape
 //! included) and the baseline measured in the same run: building a k-d tree
 //! of the model and finding every scene point's exact nearest model point
-//! once, at the true pose (the least any ICP does once). Then the medians
+//! once, at the true pose, the queries in Morton order (the least any ICP
+//! does once). Then the medians
 //! and their ratio, and the pose error against the construction.
 //! `--write DIR` also writes `scene.ply`, `model.ply` and `T_true.txt`
 //! (4×4 row-major, scene → model), so peers can run on the same inputs.
@@ -24,6 +25,7 @@
 use metrograph::geom::io::ply::{read_ply, write_ply};
 use metrograph::geom::kdtree::KdTree;
 use metrograph::geom::mesh::generate::SplitMix;
+use metrograph::geom::morton_order::morton_order;
 use metrograph::geom::point_cloud::PointCloud;
 use metrograph::geom::registration::rigid::Rigid;
 use metrograph::geom::registration::{register, Options};
@@ -82,7 +84,10 @@ fn main() -> Result<(), String> {
     for run in 0..runs {
         let t0 = std::time::Instant::now();
         let tree = KdTree::build(&model);
-        let sum: f64 = scene.par_iter().map(|p| tree.nearest(&truth.apply(*p)).1).sum();
+        // In Morton order, as the registration queries (input order: 4.0 s
+        // against 2.8 s at a million points, one run).
+        let order = morton_order(&scene);
+        let sum: f64 = order.par_iter().map(|&i| tree.nearest(&truth.apply(scene[i as usize])).1).sum();
         let b = t0.elapsed().as_secs_f64();
         std::hint::black_box(sum);
         let t0 = std::time::Instant::now();

@@ -270,8 +270,9 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
     progress.phase(format!("registering {} onto {} points", s.len(), m.len()));
     let t0 = Instant::now();
     let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}", scene.display(), model.display()));
-    let mp = Prepared::new(&m, "model").and_then(|p| p.with_facing(model_facing)).map_err(failed)?;
-    let sp = Prepared::new(&s, "scene").map_err(failed)?;
+    // Both trees at once (kiddo builds each on one thread).
+    let (mp, sp) = rayon::join(|| Prepared::new(&m, "model").and_then(|p| p.with_facing(model_facing)), || Prepared::new(&s, "scene"));
+    let (mp, sp) = (mp.map_err(failed)?, sp.map_err(failed)?);
     let (mut r, side) = match toward_sensor {
         TowardSensor::Given(d) => {
             let d = crate::geom::vec3::normalize(d);

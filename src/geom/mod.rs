@@ -8,6 +8,7 @@ pub mod fit;
 pub mod io;
 pub mod kdtree;
 pub mod mesh;
+pub mod morton_order;
 pub mod normals;
 pub mod point_cloud;
 pub mod recognition;

@@ -376,6 +376,9 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
         }
     }
     super::phase(&format!("coarse: first tier ({} candidates)", picked.len()), clock);
+    if super::timing_level() >= 2 {
+        eprintln!("[shape] after the first tier: model {} of {} points", model.shapes_computed(), model.points.len());
+    }
     let clock = std::time::Instant::now();
     // (No cut by rmse here: before the first pairing was bounded, below,
     // the true pose of the 100,000-point pair was at 1.00 after 10

@@ -31,6 +31,7 @@ use rayon::prelude::*;
 use super::accelerate_besl_mckay::Accelerator;
 use super::rigid::{fit_point_to_plane, fit_rigid_quaternion, Rigid};
 use super::{Prepared, RegistrationError};
+use crate::geom::morton_order::morton_order;
 use crate::geom::point_cloud::{LocalShape, PointShape};
 use crate::geom::vec3::*;
 
@@ -163,12 +164,17 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<
     // the run goes back there and on without acceleration.
     let mut before_jump: Option<Rigid> = None;
     let trace = super::timing_level() >= 3;
+    // Queries in Morton order: consecutive ones read the same tree leaves
+    // and model points (measured at 1,000,000 random-order points: one
+    // nearest pass 4.0 s in input order, 2.8 s in this order).
+    let order = morton_order(scene);
     for it in 0..p.max_iterations {
         iterations = it + 1;
         pairs.clear();
         let bound2 = (rmse.is_finite() && overlap >= 1.0).then(|| (3.0 * rmse).powi(2).max(4.0 * model.spacing * model.spacing));
-        pairs.par_extend(scene.par_iter().enumerate().map_init(Vec::new, |buf: &mut Vec<(u32, f64)>, (i, s)| {
-            let q = t.apply(*s);
+        pairs.par_extend(order.par_iter().map_init(Vec::new, |buf: &mut Vec<(u32, f64)>, &i| {
+            let i = i as usize;
+            let q = t.apply(scene[i]);
             let (j, d2) = match fine {
                 Fine::Cfr { .. } => {
                     let shape = scene_shape.expect("checked above");
@@ -235,6 +241,9 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<
             (i as u32, j, d2)
         }));
         pairs.retain(|pr| pr.1 != u32::MAX);
+        // Back to scene order, so that every sum below is the same as with
+        // the queries made in index order.
+        pairs.par_sort_unstable_by_key(|pr| pr.0);
         // (Fewer than 6 pairs: nothing to trim; the check below fails.)
         let keep = ((pairs.len() as f64 * overlap).ceil() as usize).max(6);
         if keep < pairs.len() {
@@ -333,7 +342,7 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<
     };
     // Measured overlap: scene points with a model point within 3 rmse.
     let reach2 = (3.0 * rmse).powi(2).max(1e-300);
-    let close = scene.par_iter().filter(|s| model.tree.nearest_within(&t.apply(**s), reach2).is_some()).count();
+    let close = order.par_iter().filter(|&&i| model.tree.nearest_within(&t.apply(scene[i as usize]), reach2).is_some()).count();
     if super::timing_level() >= 2 {
         eprintln!("[icp] {} points, {} iterations ({jumps} accelerated), {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
     }

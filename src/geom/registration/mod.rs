@@ -164,6 +164,11 @@ impl Prepared {
         self.shape[i].get_or_init(|| SCRATCH.with(|s| point_shape(&self.points, &self.tree, SHAPE_NEIGHBOURS, i, &mut s.borrow_mut())))
     }
 
+    /// How many points have had their local shape computed so far.
+    pub fn shapes_computed(&self) -> usize {
+        self.shape.iter().filter(|c| c.get().is_some()).count()
+    }
+
     /// The local shape of every `step`-th point (all of them for 1).
     pub fn local_shape_strided(&self, step: usize) -> LocalShape {
         let idx: Vec<usize> = (0..self.points.len()).step_by(step.max(1)).collect();
@@ -309,8 +314,10 @@ const AMBIGUOUS: f64 = 1.02;
 /// Registers `scene` onto `model`.
 pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<Registration, RegistrationError> {
     let t0 = std::time::Instant::now();
-    let s = Prepared::new(scene, "scene")?;
-    let m = Prepared::new(model, "model")?;
+    // Both trees at once: kiddo builds each on one thread (1.1 s for a
+    // million points here).
+    let (s, m) = rayon::join(|| Prepared::new(scene, "scene"), || Prepared::new(model, "model"));
+    let (s, m) = (s?, m?);
     phase("prepare (trees, local shape)", t0);
     register_prepared(&s, &m, o)
 }
@@ -339,6 +346,9 @@ fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(
     // Its first pairing is bounded by the sampled pass's rmse (see
     // `IcpParams::start_rmse`).
     let last = icp::IcpParams { max_iterations: 10, start_rmse: first.rmse, ..o.icp };
+    if timing_level() >= 2 {
+        eprintln!("[shape] before the last pass: model {} of {} points", m.shapes_computed(), m.points.len());
+    }
     let out = icp::icp(&s.points, shape(1).as_ref(), facing(1).as_deref(), m, first.transform, o.fine, &last)?;
     let iterations = first.iterations + out.iterations;
     Ok((out, iterations))
@@ -467,7 +477,7 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
     }
     phase("fine", t0);
     if timing_level() >= 2 {
-        eprintln!("[shape] computed for scene {} of {} points, model {} of {}", s.shape.iter().filter(|c| c.get().is_some()).count(), s.points.len(), m.shape.iter().filter(|c| c.get().is_some()).count(), m.points.len());
+        eprintln!("[shape] computed for scene {} of {} points, model {} of {}", s.shapes_computed(), s.points.len(), m.shapes_computed(), m.points.len());
     }
     if out.flat_count >= 2 {
         let what = format!("{} motions are not determined by the data (the shape maps onto itself under more than one motion: a plane, a sphere, or too little of it)", out.flat_count);

@@ -15,6 +15,8 @@
 //! its own points and carried along with its pose: shaping a union would mix
 //! two noisy scans in one neighbourhood.
 
+use rayon::prelude::*;
+
 use super::{register_prepared, rigid::Rigid, Coarse, Options, Prepared, RegistrationError};
 use crate::geom::point_cloud::{LocalShape, PointCloud};
 use crate::geom::vec3::*;
@@ -73,7 +75,9 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
     if views.len() < 2 {
         return Err(ViewError { index: views.len(), source: RegistrationError::TooFewPoints { what: "view list (views)", n: views.len(), min: 2 } });
     }
-    let parts: Vec<Prepared> = views.iter().enumerate().map(|(k, v)| Prepared::new(v, "view").map_err(err(k))).collect::<Result<_, _>>()?;
+    // The trees in parallel; the first bad view (lowest index) is reported.
+    let built: Vec<Result<Prepared, RegistrationError>> = views.par_iter().map(|v| Prepared::new(v, "view")).collect();
+    let parts: Vec<Prepared> = built.into_iter().enumerate().map(|(k, r)| r.map_err(err(k))).collect::<Result<_, _>>()?;
     let mut poses = vec![Rigid::IDENTITY; parts.len()];
     let mut out: Vec<ViewPose> = vec![ViewPose { transform: Rigid::IDENTITY, rmse: 0.0, pairs: 0, overlap: 1.0, ambiguity: None }];
     let fine_only = Options { coarse: Coarse::None, ..*o };
