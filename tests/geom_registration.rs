@@ -511,6 +511,28 @@ fn issue_4_a_scan_finds_its_sensor_side_itself() {
     assert!(de <= 0.01 && mm <= 0.02, "{de}° {mm} mm");
 }
 
+/// A model above `coarse_pca`'s 200,000-point limit is strided down for
+/// the stages that propose poses and used whole for the one that ranks
+/// them: scan view 2 onto 600,000 samples of its CAD mesh lands as onto
+/// the default 200,000 (measured 0.0050° / 0.0019 mm, all of the scan on
+/// the mesh).
+#[test]
+fn issue_4_a_model_above_the_coarse_limit_is_thinned_for_the_proposals_only() {
+    let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
+    let file = "scan_view2.ply";
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+        .args(["--json", "geom", "register", "--model-samples", "600000", "--scene"]).arg(data(file)).arg("--model").arg(&cad)
+        .output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
+    let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &to_part(file), &cloud(file));
+    let overlap = v["overlap"].as_f64().unwrap();
+    eprintln!("{file} -> 600,000 CAD samples: {de:.4}° {mm:.4} mm, overlap {overlap}");
+    assert_eq!(v["model_points"]["count"].as_u64(), Some(600_000), "{}", v["model_points"]);
+    assert!(de <= 0.01 && mm <= 0.01 && overlap >= 0.99, "{de}° {mm} mm, overlap {overlap}");
+}
+
 /// The view axis of one range view is found (normals on one side), that of
 /// a whole closed surface is not (normals all round).
 #[test]

@@ -189,6 +189,13 @@ fn dominant_normal(model: &Prepared) -> V3 {
 /// Distinct candidates refined in the second tier.
 const TIER2: usize = 4;
 
+/// Largest model the proposing stages (starts, twins, first tier) run on;
+/// a larger one is strided down to it for them. At a million points the
+/// first tier spent 2.6–2.9 s, most of it in the local shape of model
+/// points met for the first time and in exact searches from far-off poses.
+/// (The default CAD model, 200,000 surface samples, is not thinned.)
+const COARSE_MODEL: usize = 200_000;
+
 /// A share of the scene this close to the model means the scene lies inside it.
 const FULL_OVERLAP: f64 = 0.9;
 
@@ -256,6 +263,15 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     for s in starts.iter_mut() {
         s.t = sub(model.centroid, s.rotate(scene.centroid));
     }
+    // The stages that only propose poses (starts, twins, first tier) run on
+    // a model of at most `COARSE_MODEL` points; the second tier, which
+    // ranks, on the whole model.
+    let thinned = match model.points.len() > COARSE_MODEL {
+        true => Some(model.thinned(model.points.len().div_ceil(COARSE_MODEL))?),
+        false => None,
+    };
+    let full_model = model;
+    let model: &Prepared = thinned.as_ref().unwrap_or(full_model);
     // Every sample of about `n` scene points is strided by `step_of(n)`, and
     // its oriented normals (when both sides are known, see `Facing`) by the
     // same step, so the two stay index for index.
@@ -379,6 +395,8 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     if super::timing_level() >= 2 {
         eprintln!("[shape] after the first tier: model {} of {} points", model.shapes_computed(), model.points.len());
     }
+    let model = full_model;
+    let reach = 3.0 * model.spacing.max(1e-12);
     let clock = std::time::Instant::now();
     // (No cut by rmse here: before the first pairing was bounded, below,
     // the true pose of the 100,000-point pair was at 1.00 after 10

@@ -164,6 +164,21 @@ impl Prepared {
         self.shape[i].get_or_init(|| SCRATCH.with(|s| point_shape(&self.points, &self.tree, SHAPE_NEIGHBOURS, i, &mut s.borrow_mut())))
     }
 
+    /// Every `step`-th point (input order) as a set of its own, with its
+    /// own tree and local shape; the facing goes with the points.
+    pub fn thinned(&self, step: usize) -> Result<Prepared, RegistrationError> {
+        let step = step.max(1);
+        let points: Vec<V3> = self.points.iter().step_by(step).copied().collect();
+        Self::check(&points, "thinned model")?;
+        let tree = KdTree::build(&points);
+        let shape = (0..points.len()).map(|_| OnceLock::new()).collect();
+        let facing = match &self.facing {
+            Facing::Outward(n) => Facing::Outward(n.iter().step_by(step).copied().collect()),
+            f => f.clone(),
+        };
+        Self::assemble(points, tree, shape).with_facing(facing)
+    }
+
     /// How many points have had their local shape computed so far.
     pub fn shapes_computed(&self) -> usize {
         self.shape.iter().filter(|c| c.get().is_some()).count()
