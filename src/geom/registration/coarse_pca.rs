@@ -82,9 +82,15 @@ const ROUND: usize = 10;
 /// reach (`IcpParams::start_rmse`), which is what its next iteration would
 /// have used. Deterministic: the cut depends on the round's results only,
 /// not on which thread finished first.
-fn refine_in_rounds(starts: &[Rigid], pts: &[V3], facing: Option<&[V3]>, model: &Prepared, p: &IcpParams, ratio: f64, floor: f64) -> Vec<(Rigid, f64)> {
+///
+/// Each start comes with the rmse that bounds its first pairing (0: none,
+/// see `IcpParams::start_rmse`).
+fn refine_in_rounds(starts: &[(Rigid, f64)], pts: &[V3], facing: Option<&[V3]>, model: &Prepared, p: &IcpParams, ratio: f64, floor: f64) -> Vec<(Rigid, f64)> {
     let round = IcpParams { max_iterations: ROUND.min(p.max_iterations), ..*p };
-    let first: Vec<Option<super::icp::Outcome>> = starts.par_iter().map(|t| icp(pts, None, facing, model, *t, Fine::PointToPlane, &round).ok()).collect();
+    let first: Vec<Option<super::icp::Outcome>> = starts
+        .par_iter()
+        .map(|&(t, start_rmse)| icp(pts, None, facing, model, t, Fine::PointToPlane, &IcpParams { start_rmse, ..round }).ok())
+        .collect();
     let best = first.iter().flatten().map(|o| o.rmse).fold(f64::INFINITY, f64::min);
     let rest = p.max_iterations.saturating_sub(ROUND);
     first
@@ -188,6 +194,13 @@ fn dominant_normal(model: &Prepared) -> V3 {
 
 /// Distinct candidates refined in the second tier.
 const TIER2: usize = 4;
+
+/// After the second tier's first round, a candidate above this many times
+/// the best rmse stops. The twins it must keep were within 2 % of the truth
+/// on every pair measured. The losers it drops sat at 2.1–2.3 × (the
+/// 100,000-point pair: 0.39 and 0.42 against 0.19) and ran all 30
+/// iterations, the longest of the tier.
+const SECOND_CUT: f64 = 1.5;
 
 /// Largest model the proposing stages (starts, twins, first tier) run on;
 /// a larger one is strided down to it for them. At a million points the
@@ -367,7 +380,7 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     // the last, and cost the most (their pairs are far, the searches long).
     // (Its first pairing is unbounded: bounded by each start's own rmse, it
     // sent other losers to the second tier and gained no time.)
-    let starts: Vec<Rigid> = picked.iter().map(|c| c.transform).collect();
+    let starts: Vec<(Rigid, f64)> = picked.iter().map(|c| (c.transform, 0.0)).collect();
     let mut pre: Vec<Candidate> = refine_in_rounds(&starts, &mid, mid_facing.as_deref(), model, &first, 10.0, 10.0 * model.spacing)
         .into_par_iter()
         .map(|(transform, rmse)| Candidate { transform, rmse, common: 0.0, score: 0.0, share: common_share(&mid, model, &transform, reach) })
@@ -398,23 +411,23 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     let model = full_model;
     let reach = 3.0 * model.spacing.max(1e-12);
     let clock = std::time::Instant::now();
-    // (No cut by rmse here: before the first pairing was bounded, below,
-    // the true pose of the 100,000-point pair was at 1.00 after 10
-    // iterations, still sliding, against its twin's 0.19, and reached 0.188
-    // against 0.191 only after 17; a cut at 3 × the best picked the twin.)
+    // In two rounds too, with a tighter cut (`SECOND_CUT`). (Before the
+    // first pairing was bounded, below, no cut was safe here: the true pose
+    // of the 100,000-point pair was at 1.00 after 10 iterations, still
+    // sliding, against its twin's 0.19; a cut at 3 × the best picked the
+    // twin. Bounded, it converges in 6.)
     let longer = IcpParams { max_iterations: 30, ..IcpParams::default() };
-    let mut finals: Vec<Candidate> = kept
-        .par_iter()
-        .filter_map(|c| {
-            // The first pairing bounded by the first tier's rmse, like any
-            // later one: unbounded, the non-overlap's far pairs dragged the
-            // true pose of the 100,000-point pair from rmse 0.19 to 5.6 in
-            // one step, and it took 16 more to come back.
-            let bounded = IcpParams { start_rmse: c.rmse, ..longer };
-            let out = icp(&large, None, large_facing.as_deref(), model, c.transform, Fine::PointToPlane, &bounded).ok()?;
-            let agree = curvature_agreement(scene, model, &out.transform, large_step, reach);
-            let (score, share) = plane_score(&large, model, &out.transform, 2.0 * model.spacing.max(1e-12));
-            Some(Candidate { transform: out.transform, rmse: out.rmse, common: agree, score, share })
+    // The first pairing bounded by the first tier's rmse, like any later
+    // one: unbounded, the non-overlap's far pairs dragged the true pose of
+    // the 100,000-point pair from rmse 0.19 to 5.6 in one step, and it took
+    // 16 more to come back.
+    let starts: Vec<(Rigid, f64)> = kept.iter().map(|c| (c.transform, c.rmse)).collect();
+    let mut finals: Vec<Candidate> = refine_in_rounds(&starts, &large, large_facing.as_deref(), model, &longer, SECOND_CUT, 0.0)
+        .into_par_iter()
+        .map(|(transform, rmse)| {
+            let agree = curvature_agreement(scene, model, &transform, large_step, reach);
+            let (score, share) = plane_score(&large, model, &transform, 2.0 * model.spacing.max(1e-12));
+            Candidate { transform, rmse, common: agree, score, share }
         })
         .collect();
     super::phase("coarse: second tier", clock);
