@@ -248,6 +248,21 @@ fn axis_maps(all: bool) -> Vec<[[f64; 3]; 3]> {
 /// stage refines each pose by the overlapping alignment (eq. 4-9) instead of
 /// point-to-point ICP.
 pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Option<(&Features, &Features, &OverlapParams)>) -> Result<Vec<Candidate>, RegistrationError> {
+    coarse_pca_sharing(scene, model, search, overlap, None)
+}
+
+/// The refined starts of [`coarse_pca`], kept for another run on the same
+/// two sets. Only the overlapping alignment's starts are kept: they read
+/// no side ([`Facing`](super::Facing)), so a run with the scene facing the
+/// other way gets the same ones, while the point-to-point starts of `pca`
+/// refuse pairs by side.
+#[derive(Default)]
+pub struct SharedStarts(std::sync::OnceLock<Vec<Candidate>>);
+
+/// [`coarse_pca`], taking the refined starts from `shared` when a previous
+/// run on the same sets left them there (and leaving them there).
+pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: bool, overlap: Option<(&Features, &Features, &OverlapParams)>, shared: Option<&SharedStarts>) -> Result<Vec<Candidate>, RegistrationError> {
+    let shared = shared.filter(|_| overlap.is_some());
     let near = |v: &[f64; 3]| v[1] > NEAR_EQUAL * v[0] || v[2] > NEAR_EQUAL * v[1];
     let maps = axis_maps(search || near(&scene.variances) || near(&model.variances));
     let (es, em) = (scene.axes, model.axes);
@@ -323,7 +338,11 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
         Some(Candidate { transform, rmse, common: agree * cover.sqrt(), score: 0.0, share: 0.0 })
     };
     let clock = std::time::Instant::now();
-    let mut cands: Vec<Candidate> = starts.par_iter().filter_map(|t| refine(*t, &short)).collect();
+    let run = || -> Vec<Candidate> { starts.par_iter().filter_map(|t| refine(*t, &short)).collect() };
+    let mut cands: Vec<Candidate> = match shared {
+        Some(cache) => cache.0.get_or_init(run).clone(),
+        None => run(),
+    };
     super::phase(&format!("coarse: {} starts", starts.len()), clock);
     if cands.is_empty() {
         return Err(RegistrationError::NoOverlap);

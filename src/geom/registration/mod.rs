@@ -411,9 +411,12 @@ pub fn register_either_side(scene: Prepared, model: &Prepared, o: &Options) -> R
     let mut best: Option<(Registration, V3)> = None;
     let mut failure = None;
     let mut scene = scene;
+    // The overlapping alignment's starts read no side: both runs share them
+    // (view 1 onto the CAD mesh: 2.0–2.4 s of each run's 5 s).
+    let shared = coarse_pca::SharedStarts::default();
     for d in [u, scale(u, -1.0)] {
         scene = scene.with_facing(Facing::Toward(d))?;
-        match register_prepared(&scene, model, o) {
+        match register_prepared_sharing(&scene, model, o, Some(&shared)) {
             Ok(r) => {
                 let better = best.as_ref().is_none_or(|(b, _)| {
                     if (r.overlap - b.overlap).abs() > SAME_OVERLAP { r.overlap > b.overlap } else { r.rmse < b.rmse }
@@ -436,6 +439,12 @@ pub fn register_either_side(scene: Prepared, model: &Prepared, o: &Options) -> R
 
 /// Registers prepared sets (reuse a prepared model for several scenes).
 pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Registration, RegistrationError> {
+    register_prepared_sharing(s, m, o, None)
+}
+
+/// [`register_prepared`] with the coarse step's refined starts shared with
+/// other runs on the same two sets (see [`coarse_pca::SharedStarts`]).
+fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Option<&coarse_pca::SharedStarts>) -> Result<Registration, RegistrationError> {
     let mut ambiguity = None;
     let t0 = std::time::Instant::now();
     let mut xi = None;
@@ -446,7 +455,7 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
                 let plane = coarse_overlap::plane_level(s, m);
                 (coarse_overlap::Features { plane }, coarse_overlap::Features { plane })
             });
-            let c = coarse_pca::coarse_pca(s, m, o.coarse == Coarse::Search, feats.as_ref().map(|(a, b)| (a, b, &o.overlap)))?;
+            let c = coarse_pca::coarse_pca_sharing(s, m, o.coarse == Coarse::Search, feats.as_ref().map(|(a, b)| (a, b, &o.overlap)), shared)?;
             if let Some((fs, fm)) = &feats {
                 let step = (s.points.len() / 2000).max(1);
                 // ξ0, ξ1 at the chosen pose (one more pass, from there).
