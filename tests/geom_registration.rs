@@ -533,6 +533,31 @@ fn issue_4_a_model_above_the_coarse_limit_is_thinned_for_the_proposals_only() {
     assert!(de <= 0.01 && mm <= 0.01 && overlap >= 0.99, "{de}° {mm} mm, overlap {overlap}");
 }
 
+/// `--toward-sensor auto` runs both sides and shares the coarse step's
+/// refined starts between them (they read no side). The side it keeps must
+/// give the pose a run given that side gets, which refines its own starts.
+#[test]
+fn the_two_sides_share_their_starts_without_changing_the_pose() {
+    let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
+    let run = |extra: &[&str]| -> serde_json::Value {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+            .args(["--json", "geom", "register", "--scene"]).arg(data("scan_view1.ply")).arg("--model").arg(&cad).args(extra)
+            .output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let auto = run(&[]);
+    let d: Vec<f64> = (0..3).map(|k| auto["toward_sensor"]["direction"][k].as_f64().unwrap()).collect();
+    let given = run(&[&format!("--toward-sensor={},{},{}", d[0], d[1], d[2])]);
+    assert_eq!(given["toward_sensor"]["mode"], "given");
+    for i in 0..4 {
+        for j in 0..4 {
+            let (a, b) = (auto["matrix"][i][j].as_f64().unwrap(), given["matrix"][i][j].as_f64().unwrap());
+            assert!((a - b).abs() <= 1e-9 * (1.0 + a.abs()), "matrix[{i}][{j}]: {a} (auto) against {b} (given)");
+        }
+    }
+}
+
 /// The view axis of one range view is found (normals on one side), that of
 /// a whole closed surface is not (normals all round).
 #[test]

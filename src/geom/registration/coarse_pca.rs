@@ -262,7 +262,6 @@ pub struct SharedStarts(std::sync::OnceLock<Vec<Candidate>>);
 /// [`coarse_pca`], taking the refined starts from `shared` when a previous
 /// run on the same sets left them there (and leaving them there).
 pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: bool, overlap: Option<(&Features, &Features, &OverlapParams)>, shared: Option<&SharedStarts>) -> Result<Vec<Candidate>, RegistrationError> {
-    let shared = shared.filter(|_| overlap.is_some());
     let near = |v: &[f64; 3]| v[1] > NEAR_EQUAL * v[0] || v[2] > NEAR_EQUAL * v[1];
     let maps = axis_maps(search || near(&scene.variances) || near(&model.variances));
     let (es, em) = (scene.axes, model.axes);
@@ -285,6 +284,9 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     let sparse = scene.points.len() < super::SPARSE_SCENE;
     // ... and its k-NN curvature is meaningless, so no feature matching.
     let overlap = if sparse { None } else { overlap };
+    // (After the line above: a sparse scene's starts are point-to-plane
+    // runs that read the side, so they are never shared.)
+    let shared = shared.filter(|_| overlap.is_some());
     if search || sparse {
         starts.extend(uniform_rotations(GRID, 0x5EED));
     }
