@@ -257,7 +257,7 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
 /// other way gets the same ones, while the point-to-point starts of `pca`
 /// refuse pairs by side.
 #[derive(Default)]
-pub struct SharedStarts(std::sync::OnceLock<Vec<Candidate>>);
+pub(crate) struct SharedStarts(std::sync::OnceLock<Vec<Candidate>>);
 
 /// [`coarse_pca`], taking the refined starts from `shared` when a previous
 /// run on the same sets left them there (and leaving them there).

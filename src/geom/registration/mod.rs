@@ -101,7 +101,12 @@ impl Prepared {
     /// Builds the tree; refuses clouds that cannot anchor a rotation (fewer
     /// than 3 points, collinear).
     pub fn new(cloud: &PointCloud, what: &'static str) -> Result<Self, RegistrationError> {
-        let points = cloud.positions().to_vec();
+        Self::from_points(cloud.positions().to_vec(), what)
+    }
+
+    /// [`new`](Self::new) from finite points (a cloud's, or a subset of a
+    /// prepared set's), no local shape computed yet.
+    fn from_points(points: Vec<V3>, what: &'static str) -> Result<Self, RegistrationError> {
         Self::check(&points, what)?;
         let tree = KdTree::build(&points);
         let shape = (0..points.len()).map(|_| OnceLock::new()).collect();
@@ -168,15 +173,11 @@ impl Prepared {
     /// own tree and local shape; the facing goes with the points.
     pub fn thinned(&self, step: usize) -> Result<Prepared, RegistrationError> {
         let step = step.max(1);
-        let points: Vec<V3> = self.points.iter().step_by(step).copied().collect();
-        Self::check(&points, "thinned model")?;
-        let tree = KdTree::build(&points);
-        let shape = (0..points.len()).map(|_| OnceLock::new()).collect();
         let facing = match &self.facing {
             Facing::Outward(n) => Facing::Outward(n.iter().step_by(step).copied().collect()),
             f => f.clone(),
         };
-        Self::assemble(points, tree, shape).with_facing(facing)
+        Self::from_points(self.points.iter().step_by(step).copied().collect(), "thinned model")?.with_facing(facing)
     }
 
     /// How many points have had their local shape computed so far.
