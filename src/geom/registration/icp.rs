@@ -168,6 +168,10 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<
     // and model points (measured at 1,000,000 random-order points: one
     // nearest pass 4.0 s in input order, 2.8 s in this order).
     let order = morton_order(scene);
+    // Each scene point's squared distance to its model point in the last
+    // pairing (infinite: none within reach), which tells the next search
+    // whether the one-leaf probe of `nearest_within` is worth making.
+    let mut last_d2: Vec<f32> = vec![f32::INFINITY; scene.len()];
     for it in 0..p.max_iterations {
         iterations = it + 1;
         pairs.clear();
@@ -216,7 +220,7 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<
                     (j, d2)
                 }
                 _ => match bound2 {
-                    Some(r2) => match model.tree.nearest_within(&q, r2) {
+                    Some(r2) => match nearest_within_hinted(model, &q, r2, last_d2[i]) {
                         Some(hit) => hit,
                         None => return (i as u32, u32::MAX, f64::INFINITY),
                     },
@@ -230,16 +234,20 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<
             // Rejecting the scene's own border points too biased the step at
             // the true pose (0.088 mm against 0.011 mm for the pump cover
             // views 1 → 2).
+            // (Refused pairs keep their distance: it steers the next search.)
             if model.shape_at(j as usize).boundary {
-                return (i as u32, u32::MAX, f64::INFINITY);
+                return (i as u32, u32::MAX, d2);
             }
             if let Some(ns) = facing {
                 if model.oriented_normal(j as usize).is_some_and(|nm| dot(t.rotate(ns[i]), nm) < 0.0) {
-                    return (i as u32, u32::MAX, f64::INFINITY);
+                    return (i as u32, u32::MAX, d2);
                 }
             }
             (i as u32, j, d2)
         }));
+        for pr in &pairs {
+            last_d2[pr.0 as usize] = pr.2 as f32;
+        }
         pairs.retain(|pr| pr.1 != u32::MAX);
         // Back to scene order, so that every sum below is the same as with
         // the queries made in index order.
@@ -342,11 +350,28 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<
     };
     // Measured overlap: scene points with a model point within 3 rmse.
     let reach2 = (3.0 * rmse).powi(2).max(1e-300);
-    let close = order.par_iter().filter(|&&i| model.tree.nearest_within(&t.apply(scene[i as usize]), reach2).is_some()).count();
+    let close = order.par_iter().filter(|&&i| nearest_within_hinted(model, &t.apply(scene[i as usize]), reach2, last_d2[i as usize]).is_some()).count();
     if super::timing_level() >= 2 {
         eprintln!("[icp] {} points, {} iterations ({jumps} accelerated), {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
     }
     Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap: close as f64 / scene.len() as f64, flattest, flat_count })
+}
+
+/// [`KdTree::nearest_within`](crate::geom::kdtree::KdTree::nearest_within),
+/// the same answer, for a query whose point was `last_d2` from its model
+/// point in the previous pairing. When that was within the ball, the point
+/// almost surely still is (the pose moves little between pairings), so the
+/// exact search runs at once: the one-leaf probe that protects far queries
+/// from a long unbounded search would only repeat its first descent
+/// (measured at a million points near the model: the probe alone took half
+/// of `nearest_within`'s time).
+#[inline]
+fn nearest_within_hinted(model: &Prepared, q: &V3, r2: f64, last_d2: f32) -> Option<(u32, f64)> {
+    if (last_d2 as f64) <= r2 {
+        Some(model.tree.nearest(q)).filter(|hit| hit.1 <= r2)
+    } else {
+        model.tree.nearest_within(q, r2)
+    }
 }
 
 /// The flattest direction of a 6×6 point-to-plane normal matrix, its
