@@ -18,7 +18,7 @@ use nalgebra::{Matrix3, SymmetricEigen};
 use rayon::prelude::*;
 
 use super::coarse_overlap::{overlap_alignment, Features, OverlapParams};
-use super::icp::{icp, Fine, IcpParams};
+use super::icp::{icp_unmeasured, Fine, IcpParams};
 use super::rigid::Rigid;
 use super::{Prepared, RegistrationError};
 use crate::geom::vec3::*;
@@ -89,7 +89,7 @@ fn refine_in_rounds(starts: &[(Rigid, f64)], pts: &[V3], facing: Option<&[V3]>, 
     let round = IcpParams { max_iterations: ROUND.min(p.max_iterations), ..*p };
     let first: Vec<Option<super::icp::Outcome>> = starts
         .par_iter()
-        .map(|&(t, start_rmse)| icp(pts, None, facing, model, t, Fine::PointToPlane, &IcpParams { start_rmse, ..round }).ok())
+        .map(|&(t, start_rmse)| icp_unmeasured(pts, None, facing, model, t, Fine::PointToPlane, &IcpParams { start_rmse, ..round }).ok())
         .collect();
     let best = first.iter().flatten().map(|o| o.rmse).fold(f64::INFINITY, f64::min);
     let rest = p.max_iterations.saturating_sub(ROUND);
@@ -102,7 +102,7 @@ fn refine_in_rounds(starts: &[(Rigid, f64)], pts: &[V3], facing: Option<&[V3]>, 
                 return Some((o.transform, o.rmse));
             }
             let more = IcpParams { max_iterations: rest, start_rmse: o.rmse, ..*p };
-            icp(pts, None, facing, model, o.transform, Fine::PointToPlane, &more).ok().map(|m| (m.transform, m.rmse))
+            icp_unmeasured(pts, None, facing, model, o.transform, Fine::PointToPlane, &more).ok().map(|m| (m.transform, m.rmse))
         })
         .collect()
 }
@@ -329,7 +329,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
                 (out.transform, out.rmse)
             }
             None => {
-                let out = icp(&small, None, small_facing.as_deref(), model, t, first_fine, params).ok()?;
+                let out = icp_unmeasured(&small, None, small_facing.as_deref(), model, t, first_fine, params).ok()?;
                 (out.transform, out.rmse)
             }
         };
@@ -380,7 +380,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
             // pump-cover view 2), so the turned pose starts ~10° off and far
             // in translation: point-to-plane, which converges from there.
             let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
-            if let Ok(out) = icp(&small, None, small_facing.as_deref(), model, t, Fine::PointToPlane, &twin) {
+            if let Ok(out) = icp_unmeasured(&small, None, small_facing.as_deref(), model, t, Fine::PointToPlane, &twin) {
                 picked.push(Candidate { transform: out.transform, rmse: out.rmse, common: 0.0, score: 0.0, share: 0.0 });
             }
         }

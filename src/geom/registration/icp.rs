@@ -101,7 +101,7 @@ pub struct Outcome {
     pub rmse: f64,
     pub pairs: usize,
     /// Share of scene points with a model point within 3 × rmse (ξ0 as
-    /// measured after convergence, eq. 4-10).
+    /// measured after convergence, eq. 4-10); NaN from [`icp_unmeasured`].
     pub overlap: f64,
     /// Unit eigenvector (ω·L, t) and relative eigenvalue of the flattest
     /// direction of the point-to-plane normal matrix at the final pairs.
@@ -129,6 +129,18 @@ fn radii(shape: &PointShape, cap: f64) -> (f64, f64) {
 /// opposite ways there, so the pair lies across material, not on one
 /// surface (normal compatibility).
 pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3]>, model: &Prepared, init: Rigid, fine: Fine, p: &IcpParams) -> Result<Outcome, RegistrationError> {
+    run(scene, scene_shape, scene_facing, model, init, fine, p, true)
+}
+
+/// [`icp`] for a stage that reads only the pose and the rmse (the coarse
+/// step's refinements, the fine step's sampled pass): `Outcome::overlap`
+/// is not measured (NaN), which saves one more search per scene point.
+pub(crate) fn icp_unmeasured(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3]>, model: &Prepared, init: Rigid, fine: Fine, p: &IcpParams) -> Result<Outcome, RegistrationError> {
+    run(scene, scene_shape, scene_facing, model, init, fine, p, false)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3]>, model: &Prepared, init: Rigid, fine: Fine, p: &IcpParams, measure_overlap: bool) -> Result<Outcome, RegistrationError> {
     if scene.len() < 3 {
         return Err(RegistrationError::TooFewPoints { what: "scene", n: scene.len(), min: 3 });
     }
@@ -350,11 +362,14 @@ pub fn icp(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<
     };
     // Measured overlap: scene points with a model point within 3 rmse.
     let reach2 = (3.0 * rmse).powi(2).max(1e-300);
-    let close = order.par_iter().filter(|&&i| nearest_within_hinted(model, &t.apply(scene[i as usize]), reach2, last_d2[i as usize]).is_some()).count();
+    let overlap = match measure_overlap {
+        true => order.par_iter().filter(|&&i| nearest_within_hinted(model, &t.apply(scene[i as usize]), reach2, last_d2[i as usize]).is_some()).count() as f64 / scene.len() as f64,
+        false => f64::NAN,
+    };
     if super::timing_level() >= 2 {
         eprintln!("[icp] {} points, {} iterations ({jumps} accelerated), {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
     }
-    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap: close as f64 / scene.len() as f64, flattest, flat_count })
+    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap, flattest, flat_count })
 }
 
 /// [`KdTree::nearest_within`](crate::geom::kdtree::KdTree::nearest_within),

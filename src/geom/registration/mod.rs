@@ -355,7 +355,7 @@ fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(
         return Ok((out, iterations));
     }
     let sample: Vec<V3> = s.points.iter().step_by(step).copied().collect();
-    let first = icp::icp(&sample, shape(step).as_ref(), facing(step).as_deref(), m, init, o.fine, &o.icp)?;
+    let first = icp::icp_unmeasured(&sample, shape(step).as_ref(), facing(step).as_deref(), m, init, o.fine, &o.icp)?;
     // A last pass on every scene point. (A 3σ cut on the point-to-plane
     // residual here made the pump-cover views worse: 0.025 mm against
     // 0.011 mm; `IcpParams::residual_cut` stays off by default.)
