@@ -209,6 +209,17 @@ const SECOND_CUT: f64 = 1.5;
 /// (The default CAD model, 200,000 surface samples, is not thinned.)
 const COARSE_MODEL: usize = 200_000;
 
+/// A twin of the winner goes on to the second tier's refinement only if,
+/// after the short refinement on the small sample, its rmse is within this
+/// factor of the winner's (measured on the 100,000-point pair: the true
+/// pose 0.212 against the winner's 0.188 when proposals had lost it; the
+/// other twins 12–17).
+const CHALLENGE: f64 = 3.0;
+
+/// A final within 2° of a twin, with an rmse within this factor of the
+/// winner's, already stands for that twin.
+const KNOWN: f64 = 1.1;
+
 /// A share of the scene this close to the model means the scene lies inside it.
 const FULL_OVERLAP: f64 = 0.9;
 
@@ -464,9 +475,49 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // and a pose leaving points off the model is wrong however well the
     // rest fits (the 180° twin of the pump cover's probe points leaves the
     // 16 pin-hole points off and fits the others as well as the truth).
-    let full = finals.iter().map(|f| f.share).fold(0.0, f64::max);
-    let inside = |f: &Candidate| full >= FULL_OVERLAP && f.share >= full - 0.02;
-    finals.sort_by(|a, b| inside(b).cmp(&inside(a)).then(if full >= FULL_OVERLAP { a.score.total_cmp(&b.score) } else { a.rmse.total_cmp(&b.rmse) }));
+    let rank = |finals: &mut Vec<Candidate>| {
+        let full = finals.iter().map(|f| f.share).fold(0.0, f64::max);
+        let inside = |f: &Candidate| full >= FULL_OVERLAP && f.share >= full - 0.02;
+        finals.sort_by(|a, b| inside(b).cmp(&inside(a)).then(if full >= FULL_OVERLAP { a.score.total_cmp(&b.score) } else { a.rmse.total_cmp(&b.rmse) }));
+    };
+    rank(&mut finals);
+    // The winner's half-turn twins, refined as the second tier refines: the
+    // truth is its twin's twin, so proposing stages that lost the truth
+    // cannot hand the twin an unchallenged win.
+    let clock = std::time::Instant::now();
+    let winner = finals[0].transform;
+    let challengers: Vec<Candidate> = axes
+        .par_iter()
+        .filter_map(|&axis| {
+            let turn = Rigid::rotation(axis, std::f64::consts::PI);
+            let mut t = Rigid { r: turn.after(&winner).r, t: [0.0; 3] };
+            t.t = sub(model.centroid, t.rotate(scene.centroid));
+            let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
+            let out = icp_unmeasured(&small, None, small_facing.as_deref(), model, t, Fine::PointToPlane, &twin).ok()?;
+            // Only a twin that fits nearly as well goes on (the others cost
+            // the most: far pairs), and not when a final already holds that
+            // pose at nearly the winner's rmse.
+            let known = finals.iter().any(|f| out.transform.after(&f.transform.inverse()).angle_deg() <= 2.0 && f.rmse <= KNOWN * finals[0].rmse);
+            if known || out.rmse > CHALLENGE * finals[0].rmse {
+                return None;
+            }
+            let (transform, rmse) = refine_in_rounds(&[(out.transform, out.rmse)], &large, large_facing.as_deref(), model, &longer, SECOND_CUT, 0.0).into_iter().next()?;
+            let agree = curvature_agreement(scene, model, &transform, large_step, reach);
+            let (score, share) = plane_score(&large, model, &transform, 2.0 * model.spacing.max(1e-12));
+            Some(Candidate { transform, rmse, common: agree, score, share })
+        })
+        .collect();
+    // A challenger at a final's pose replaces it when it fits better (that
+    // final had stopped short of converging), and joins them otherwise.
+    for c in challengers {
+        match finals.iter_mut().find(|f| c.transform.after(&f.transform.inverse()).angle_deg() <= 1.0) {
+            Some(f) if c.rmse < f.rmse => *f = c,
+            Some(_) => {}
+            None => finals.push(c),
+        }
+    }
+    rank(&mut finals);
+    super::phase("coarse: the winner's twins", clock);
     if super::timing_level() >= 1 {
         for f in &finals {
             let d = f.transform.after(&finals[0].transform.inverse());
