@@ -382,16 +382,21 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     let clock = std::time::Instant::now();
     let leaders: Vec<Candidate> = picked.iter().take(2).copied().collect();
     let axes = [model.axes[0], model.axes[1], model.axes[2], dominant_normal(model)];
+    // A pose's half turn about `axis`, translation re-aligned on the
+    // centroids, refined on the small sample against `on`. The principal
+    // axis is only near the symmetry axis (5.7° off on pump-cover view 2),
+    // so the turned pose starts ~10° off and far in translation:
+    // point-to-plane, which converges from there.
+    let half_turn = |pose: &Rigid, axis: V3, on: &Prepared| {
+        let turn = Rigid::rotation(axis, std::f64::consts::PI);
+        let mut t = Rigid { r: turn.after(pose).r, t: [0.0; 3] };
+        t.t = sub(on.centroid, t.rotate(scene.centroid));
+        let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
+        icp_unmeasured(&small, None, small_facing.as_deref(), on, t, Fine::PointToPlane, &twin)
+    };
     for c in leaders {
         for axis in axes {
-            let turn = Rigid::rotation(axis, std::f64::consts::PI);
-            let mut t = Rigid { r: turn.after(&c.transform).r, t: [0.0; 3] };
-            t.t = sub(model.centroid, t.rotate(scene.centroid));
-            // The principal axis is only near the symmetry axis (5.7° off on
-            // pump-cover view 2), so the turned pose starts ~10° off and far
-            // in translation: point-to-plane, which converges from there.
-            let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
-            if let Ok(out) = icp_unmeasured(&small, None, small_facing.as_deref(), model, t, Fine::PointToPlane, &twin) {
+            if let Ok(out) = half_turn(&c.transform, axis, model) {
                 picked.push(Candidate { transform: out.transform, rmse: out.rmse, common: 0.0, score: 0.0, share: 0.0 });
             }
         }
@@ -454,14 +459,13 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // the 100,000-point pair from rmse 0.19 to 5.6 in one step, and it took
     // 16 more to come back.
     let starts: Vec<(Rigid, f64)> = kept.iter().map(|c| (c.transform, c.rmse)).collect();
-    let mut finals: Vec<Candidate> = refine_in_rounds(&starts, &large, large_facing.as_deref(), model, &longer, SECOND_CUT, 0.0)
-        .into_par_iter()
-        .map(|(transform, rmse)| {
-            let agree = curvature_agreement(scene, model, &transform, large_step, reach);
-            let (score, share) = plane_score(&large, model, &transform, 2.0 * model.spacing.max(1e-12));
-            Candidate { transform, rmse, common: agree, score, share }
-        })
-        .collect();
+    // A second-tier pose scored for the ranking below.
+    let finalist = |(transform, rmse): (Rigid, f64)| {
+        let agree = curvature_agreement(scene, model, &transform, large_step, reach);
+        let (score, share) = plane_score(&large, model, &transform, 2.0 * model.spacing.max(1e-12));
+        Candidate { transform, rmse, common: agree, score, share }
+    };
+    let mut finals: Vec<Candidate> = refine_in_rounds(&starts, &large, large_facing.as_deref(), model, &longer, SECOND_CUT, 0.0).into_par_iter().map(finalist).collect();
     super::phase("coarse: second tier", clock);
     if finals.is_empty() {
         return Err(RegistrationError::NoOverlap);
@@ -489,11 +493,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     let challengers: Vec<Candidate> = axes
         .par_iter()
         .filter_map(|&axis| {
-            let turn = Rigid::rotation(axis, std::f64::consts::PI);
-            let mut t = Rigid { r: turn.after(&winner).r, t: [0.0; 3] };
-            t.t = sub(model.centroid, t.rotate(scene.centroid));
-            let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
-            let out = icp_unmeasured(&small, None, small_facing.as_deref(), model, t, Fine::PointToPlane, &twin).ok()?;
+            let out = half_turn(&winner, axis, model).ok()?;
             // Only a twin that fits nearly as well goes on (the others cost
             // the most: far pairs), and not when a final already holds that
             // pose at nearly the winner's rmse.
@@ -501,10 +501,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
             if known || out.rmse > CHALLENGE * finals[0].rmse {
                 return None;
             }
-            let (transform, rmse) = refine_in_rounds(&[(out.transform, out.rmse)], &large, large_facing.as_deref(), model, &longer, SECOND_CUT, 0.0).into_iter().next()?;
-            let agree = curvature_agreement(scene, model, &transform, large_step, reach);
-            let (score, share) = plane_score(&large, model, &transform, 2.0 * model.spacing.max(1e-12));
-            Some(Candidate { transform, rmse, common: agree, score, share })
+            refine_in_rounds(&[(out.transform, out.rmse)], &large, large_facing.as_deref(), model, &longer, SECOND_CUT, 0.0).into_iter().next().map(finalist)
         })
         .collect();
     // A challenger at a final's pose replaces it when it fits better (that
