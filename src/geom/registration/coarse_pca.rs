@@ -394,13 +394,14 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
         icp_unmeasured(&small, None, small_facing.as_deref(), on, t, Fine::PointToPlane, &twin)
     };
-    for c in leaders {
-        for axis in axes {
-            if let Ok(out) = half_turn(&c.transform, axis, model) {
-                picked.push(Candidate { transform: out.transform, rmse: out.rmse, common: 0.0, score: 0.0, share: 0.0 });
-            }
-        }
-    }
+    // In parallel, in a fixed order (each refinement is deterministic).
+    let turns: Vec<(Rigid, V3)> = leaders.iter().flat_map(|c| axes.map(|axis| (c.transform, axis))).collect();
+    let twins: Vec<Candidate> = turns
+        .par_iter()
+        .filter_map(|(pose, axis)| half_turn(pose, *axis, model).ok())
+        .map(|out| Candidate { transform: out.transform, rmse: out.rmse, common: 0.0, score: 0.0, share: 0.0 })
+        .collect();
+    picked.extend(twins);
     // Two tiers: every candidate refined on 2,000 points, those converging
     // to one pose merged, the `TIER2` best distinct ones refined on 8,000.
     // (Ranking on 4,000 points and 20 iterations alone picked the twin on
