@@ -1,8 +1,20 @@
 //! Nearest-neighbour search over 3D points: the only file that names kiddo.
 //! An immutable, balanced k-d tree over a point slice; items are the
 //! points' indices. Distances returned are squared Euclidean.
+//!
+//! The tree splits along the axes of a fixed oblique frame, not the input
+//! frame. Parts in their CAD or machine frame have large faces normal to
+//! the input axes, and an axis-aligned split then cuts a face into slabs
+//! that a query near it must all visit: measured on a pump-cover scan in
+//! the CAD frame, 17 nearest points took 5.2 µs each in the input frame and
+//! 2.4 µs in a turned one. Distances are the tree's, in its frame: they
+//! differ from the input frame's by rounding only, and the same point
+//! turned twice is the same point (a scan onto itself is at 0). The
+//! one-leaf search (`nearest_approx`), whose answer depends on the leaves,
+//! keeps a tree in the input frame (see there).
 
 use std::num::NonZero;
+use std::sync::OnceLock;
 
 use kiddo::SquaredEuclidean;
 
@@ -10,15 +22,46 @@ use super::vec3::V3;
 
 /// A k-d tree over `#P` points (indices into the slice it was built from).
 pub struct KdTree {
+    /// Over the points turned by `OBLIQUE`.
     tree: kiddo::ImmutableKdTree<f64, 3>,
+    /// Over the points as given, built on the first one-leaf search.
+    input_frame: OnceLock<kiddo::ImmutableKdTree<f64, 3>>,
+    /// The points as given (`#P`), for `input_frame`. (Not for distances:
+    /// reading them at every answer, in input order, cost a cache miss a
+    /// point and made a million-point registration 20 % slower.)
+    points: Vec<V3>,
     len: usize,
+}
+
+/// A rotation by about 51.6° about (0.3, −0.5, 0.7): no input axis or
+/// coordinate plane stays near an axis or plane of the tree's frame.
+const OBLIQUE: [[f64; 3]; 3] = oblique();
+
+const fn oblique() -> [[f64; 3]; 3] {
+    let (c, s) = (0.62160996827066439, 0.78332690962748341);
+    let n = 0.91104335791442992; // |(0.3, -0.5, 0.7)|
+    let (x, y, z) = (0.3 / n, -0.5 / n, 0.7 / n);
+    let k = 1.0 - c;
+    [
+        [c + x * x * k, x * y * k - z * s, x * z * k + y * s],
+        [y * x * k + z * s, c + y * y * k, y * z * k - x * s],
+        [z * x * k - y * s, z * y * k + x * s, c + z * z * k],
+    ]
+}
+
+/// `p` in the tree's frame.
+#[inline]
+fn turn(p: &V3) -> V3 {
+    let r = &OBLIQUE;
+    [r[0][0] * p[0] + r[0][1] * p[1] + r[0][2] * p[2], r[1][0] * p[0] + r[1][1] * p[1] + r[1][2] * p[2], r[2][0] * p[0] + r[2][1] * p[1] + r[2][2] * p[2]]
 }
 
 impl KdTree {
     /// Builds the tree; the points must be finite (a `PointCloud` or a
     /// `Mesh` guarantees it).
     pub fn build(points: &[V3]) -> Self {
-        KdTree { tree: kiddo::ImmutableKdTree::new_from_slice(points), len: points.len() }
+        let turned: Vec<V3> = points.iter().map(turn).collect();
+        KdTree { tree: kiddo::ImmutableKdTree::new_from_slice(&turned), input_frame: OnceLock::new(), points: points.to_vec(), len: points.len() }
     }
 
     pub fn len(&self) -> usize {
@@ -32,16 +75,22 @@ impl KdTree {
     /// The nearest point to `q`: (index, squared distance).
     #[inline]
     pub fn nearest(&self, q: &V3) -> (u32, f64) {
-        let n = self.tree.nearest_one::<SquaredEuclidean>(q);
+        let n = self.tree.nearest_one::<SquaredEuclidean>(&turn(q));
         (n.item as u32, n.distance)
     }
 
     /// A near point to `q`, not always the nearest: the best of the one
     /// leaf `q` falls in (no backtracking). For the coarse stages, whose
-    /// poses the exact fine step refines anyway.
+    /// poses the exact fine step refines anyway. On a tree in the input
+    /// frame: which near point this returns depends on the leaves, and the
+    /// coarse step's choice between a near-symmetric part's two poses
+    /// (residuals 1.5 % apart) depends on these answers; on the oblique
+    /// tree the pump cover's views 2 → 3 went to the twin
+    /// (docs/registration.md).
     #[inline]
     pub fn nearest_approx(&self, q: &V3) -> (u32, f64) {
-        let n = self.tree.approx_nearest_one::<SquaredEuclidean>(q);
+        let tree = self.input_frame.get_or_init(|| kiddo::ImmutableKdTree::new_from_slice(&self.points));
+        let n = tree.approx_nearest_one::<SquaredEuclidean>(q);
         (n.item as u32, n.distance)
     }
 
@@ -61,18 +110,19 @@ impl KdTree {
         if self.len == 0 {
             return None;
         }
-        if self.tree.approx_nearest_one::<SquaredEuclidean>(q).distance <= r2 {
-            let n = self.tree.nearest_one::<SquaredEuclidean>(q);
+        let t = &turn(q);
+        if self.tree.approx_nearest_one::<SquaredEuclidean>(t).distance <= r2 {
+            let n = self.tree.nearest_one::<SquaredEuclidean>(t);
             return Some((n.item as u32, n.distance));
         }
-        self.tree.nearest_n_within::<SquaredEuclidean>(q, r2, ONE, false).first().map(|n| (n.item as u32, n.distance))
+        self.tree.nearest_n_within::<SquaredEuclidean>(t, r2, ONE, false).first().map(|n| (n.item as u32, n.distance))
     }
 
     /// The `k` nearest points to `q`, nearest first, into `out`.
     pub fn nearest_k(&self, q: &V3, k: usize, out: &mut Vec<(u32, f64)>) {
         out.clear();
         let Some(k) = NonZero::new(k.min(self.len)) else { return };
-        out.extend(self.tree.nearest_n::<SquaredEuclidean>(q, k).into_iter().map(|n| (n.item as u32, n.distance)));
+        out.extend(self.tree.nearest_n::<SquaredEuclidean>(&turn(q), k).into_iter().map(|n| (n.item as u32, n.distance)));
     }
 
     /// The `k` nearest points within squared distance `r2` of `q`, nearest
@@ -80,13 +130,13 @@ impl KdTree {
     pub fn nearest_k_within(&self, q: &V3, k: usize, r2: f64, out: &mut Vec<(u32, f64)>) {
         out.clear();
         let Some(k) = NonZero::new(k.min(self.len)) else { return };
-        out.extend(self.tree.nearest_n_within::<SquaredEuclidean>(q, r2, k, true).into_iter().map(|n| (n.item as u32, n.distance)));
+        out.extend(self.tree.nearest_n_within::<SquaredEuclidean>(&turn(q), r2, k, true).into_iter().map(|n| (n.item as u32, n.distance)));
     }
 
     /// Every point within squared distance `r2` of `q`, into `out` (unsorted).
     pub fn within(&self, q: &V3, r2: f64, out: &mut Vec<(u32, f64)>) {
         out.clear();
-        out.extend(self.tree.within_unsorted::<SquaredEuclidean>(q, r2).into_iter().map(|n| (n.item as u32, n.distance)));
+        out.extend(self.tree.within_unsorted::<SquaredEuclidean>(&turn(q), r2).into_iter().map(|n| (n.item as u32, n.distance)));
     }
 }
 

@@ -312,7 +312,8 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         false => None,
     };
     let full_model = model;
-    let model: &Prepared = thinned.as_ref().unwrap_or(full_model);
+    let proposing: &Prepared = thinned.as_ref().unwrap_or(full_model);
+    let model = proposing;
     // Every sample of about `n` scene points is strided by `step_of(n)`, and
     // its oriented normals (when both sides are known, see `Facing`) by the
     // same step, so the two stay index for index.
@@ -488,13 +489,15 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     rank(&mut finals);
     // The winner's half-turn twins, refined as the second tier refines: the
     // truth is its twin's twin, so proposing stages that lost the truth
-    // cannot hand the twin an unchallenged win.
+    // cannot hand the twin an unchallenged win. Their short refinement
+    // proposes, so it runs on the proposing model (at a million points, on
+    // the full model it spent 0.45 s building the one-leaf search's tree).
     let clock = std::time::Instant::now();
     let winner = finals[0].transform;
     let challengers: Vec<Candidate> = axes
         .par_iter()
         .filter_map(|&axis| {
-            let out = half_turn(&winner, axis, model).ok()?;
+            let out = half_turn(&winner, axis, proposing).ok()?;
             // Only a twin that fits nearly as well goes on (the others cost
             // the most: far pairs), and not when a final already holds that
             // pose at nearly the winner's rmse.

@@ -360,8 +360,10 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         }
         None => (None, 0),
     };
-    // Measured overlap: scene points with a model point within 3 rmse.
-    let reach2 = (3.0 * rmse).powi(2).max(1e-300);
+    // Measured overlap: scene points with a model point within 3 rmse (at
+    // least a billionth of the model's size: an exact fit's rmse is
+    // rounding, and so is whether a point lies within 3 × rounding).
+    let reach2 = (3.0 * rmse).powi(2).max((1e-9 * model.size).powi(2)).max(1e-300);
     let overlap = match measure_overlap {
         true => order.par_iter().filter(|&&i| nearest_within_hinted(model, &t.apply(scene[i as usize]), reach2, last_d2[i as usize]).is_some()).count() as f64 / scene.len() as f64,
         false => f64::NAN,
