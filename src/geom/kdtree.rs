@@ -5,9 +5,9 @@
 //! The tree splits along the axes of a fixed oblique frame, not the input
 //! frame. Parts in their CAD or machine frame have large faces normal to
 //! the input axes, and an axis-aligned split then cuts a face into slabs
-//! that a query near it must all visit: measured on a pump-cover scan in
-//! the CAD frame, 17 nearest points took 5.2 µs each in the input frame and
-//! 2.4 µs in a turned one. Distances are the tree's, in its frame: they
+//! that a query near it must all visit: measured on 100,000 samples of the
+//! pump cover's CAD mesh in its own frame, the 17 nearest points took
+//! 5.2 µs a query on an input-frame tree and 2.4 µs on a turned one. Distances are the tree's, in its frame: they
 //! differ from the input frame's by rounding only, and the same point
 //! turned twice is the same point (a scan onto itself is at 0). The
 //! one-leaf search (`nearest_approx`), whose answer depends on the leaves,
