@@ -327,6 +327,33 @@ const POOR_FIT: f64 = 3.0;
 /// the best one's is reported as an ambiguity.
 const AMBIGUOUS: f64 = 1.02;
 
+/// Two clearly different coarse poses (best first, `finals`) that fit
+/// equally well: what is undetermined, in words. A pose that differs from
+/// the best by a turn is named by its angle and axis; one that differs only
+/// by a shift (under 1°, the scene's centroid `centroid` moved more than 1 %
+/// of the model's `size`), by the shift's length and direction.
+fn coarse_ambiguity(finals: &[coarse_pca::Candidate], centroid: V3, size: f64) -> Option<String> {
+    let best = finals.first()?;
+    let at = best.transform.apply(centroid);
+    let second = finals.iter().skip(1).find(|k| {
+        let d = k.transform.after(&best.transform.inverse());
+        d.angle_deg() > 1.0 || norm(sub(d.apply(at), at)) > 0.01 * size
+    })?;
+    if !(second.rmse <= AMBIGUOUS * best.rmse) {
+        return None;
+    }
+    let d = second.transform.after(&best.transform.inverse());
+    let (fit, a) = (format!("fit equally well (rmse {:.4} vs {:.4})", best.rmse, second.rmse), d.axis());
+    Some(match d.angle_deg() > 1.0 {
+        true => format!("coarse: poses {:.1}° apart about the axis [{:.4}, {:.4}, {:.4}] (model frame) {fit}; the shape may be symmetric", d.angle_deg(), a[0], a[1], a[2]),
+        false => {
+            let shift = sub(d.apply(at), at);
+            let u = normalize(shift);
+            format!("coarse: poses {:.4} apart by a shift along [{:.4}, {:.4}, {:.4}] (model frame) {fit}; the shape may repeat along it", norm(shift), u[0], u[1], u[2])
+        }
+    })
+}
+
 /// Registers `scene` onto `model`.
 pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<Registration, RegistrationError> {
     let t0 = std::time::Instant::now();
@@ -463,19 +490,8 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
                 let at = coarse_overlap::OverlapParams { iterations: 1, ..o.overlap };
                 xi = coarse_overlap::overlap_alignment(s, fs, m, fm, c[0].transform, step, &at).map(|r| (r.xi0, r.xi1));
             }
-            // Two clearly different poses that fit equally well: say so.
-            if let Some(second) = c.iter().skip(1).find(|k| {
-                let d = k.transform.after(&c[0].transform.inverse());
-                d.angle_deg() > 1.0 || norm(d.t) > 0.01 * m.size
-            }) {
-                if second.rmse <= AMBIGUOUS * c[0].rmse {
-                    let d = second.transform.after(&c[0].transform.inverse());
-                    let a = d.axis();
-                    ambiguity = Some(format!(
-                        "coarse: poses {:.1}° apart about the axis [{:.4}, {:.4}, {:.4}] (model frame) fit equally well (rmse {:.4} vs {:.4}); the shape may be symmetric",
-                        d.angle_deg(), a[0], a[1], a[2], c[0].rmse, second.rmse
-                    ));
-                }
+            if let Some(a) = coarse_ambiguity(&c, s.centroid, m.size) {
+                ambiguity = Some(a);
             }
             (c[0].transform, c.len(), c[0].rmse)
         }
@@ -528,4 +544,40 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
         add_note(&mut ambiguity, what);
     }
     Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands, coarse_overlap: xi, conditioning: out.flattest.map_or(0.0, |f| f.1) })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::coarse_pca::Candidate;
+    use super::rigid::Rigid;
+    use super::*;
+
+    fn candidate(transform: Rigid, rmse: f64) -> Candidate {
+        Candidate { transform, rmse, common: 0.0, score: 0.0, share: 0.0 }
+    }
+
+    /// `coarse_ambiguity(finals, centroid, size)` against the expected text
+    /// (None: nothing to report), finals given as (pose, rmse).
+    fn check(finals: &[(Rigid, f64)], expected: Option<&str>) {
+        let finals: Vec<Candidate> = finals.iter().map(|&(t, r)| candidate(t, r)).collect();
+        assert_eq!(coarse_ambiguity(&finals, [10.0, 0.0, 0.0], 100.0).as_deref(), expected);
+    }
+
+    #[test]
+    fn coarse_ambiguity_names_a_turn_a_shift_or_nothing() {
+        let best = Rigid::IDENTITY;
+        let half_turn = Rigid::rotation([0.0, 0.0, 1.0], std::f64::consts::PI);
+        let mut shifted = Rigid::IDENTITY;
+        shifted.t = [0.0, 0.0, 5.0];
+        // A half turn that fits as well.
+        check(&[(best, 0.1), (half_turn, 0.101)], Some("coarse: poses 180.0° apart about the axis [0.0000, 0.0000, 1.0000] (model frame) fit equally well (rmse 0.1000 vs 0.1010); the shape may be symmetric"));
+        // A shift along z, no turn: named as a shift, not as "0.0° apart".
+        check(&[(best, 0.1), (shifted, 0.1)], Some("coarse: poses 5.0000 apart by a shift along [0.0000, 0.0000, 1.0000] (model frame) fit equally well (rmse 0.1000 vs 0.1000); the shape may repeat along it"));
+        // A worse second pose, or one that is the same pose: nothing.
+        check(&[(best, 0.1), (half_turn, 0.2)], None);
+        let mut tiny = Rigid::rotation([0.0, 0.0, 1.0], 0.5f64.to_radians());
+        tiny.t = [0.0, 0.0, 0.5];
+        check(&[(best, 0.1), (tiny, 0.1)], None);
+        check(&[(best, 0.1)], None);
+    }
 }
