@@ -433,8 +433,9 @@ fn issue_4_a_mesh_model_is_sampled_on_its_surface() {
 /// Issue 4: never confident and wrong onto a CAD mesh. A scan of the part
 /// lies on its whole surface at the right pose; view 1 onto the 20,438-vertex
 /// mesh's samples, with the sides of the surfaces ignored (`--toward-sensor
-/// none`), lands on the flipped twin (measured 179.99° off, 71 % of the scan
-/// within 3 × rmse), and the output must say so. If a better coarse step
+/// none`), lands on a wrong pose (measured 90.09° off, 74 % of the scan
+/// within 3 × rmse; 179.99° off, 82 %, before the one-leaf search stopped
+/// pairing with point 0 from empty leaves), and the output must say so. If a better coarse step
 /// gets it right, the result must be within 0.02° / 0.1 mm instead.
 #[test]
 fn issue_4_a_scan_off_a_cad_mesh_is_reported() {

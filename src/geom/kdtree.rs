@@ -7,11 +7,12 @@
 //! the input axes, and an axis-aligned split then cuts a face into slabs
 //! that a query near it must all visit: measured on 100,000 samples of the
 //! pump cover's CAD mesh in its own frame, the 17 nearest points took
-//! 5.2 µs a query on an input-frame tree and 2.4 µs on a turned one. Distances are the tree's, in its frame: they
-//! differ from the input frame's by rounding only, and the same point
-//! turned twice is the same point (a scan onto itself is at 0). The
-//! one-leaf search (`nearest_approx`), whose answer depends on the leaves,
-//! keeps a tree in the input frame (see there).
+//! 5.2 µs a query on an input-frame tree and 2.4 µs on a turned one.
+//! Distances are the tree's, in its frame: they differ from the input
+//! frame's by rounding only, and the same point turned twice is the same
+//! point (a scan onto itself is at 0). The one-leaf search
+//! (`nearest_approx`), whose answer depends on the leaves, keeps a tree in
+//! the input frame (see there).
 
 use std::num::NonZero;
 use std::sync::OnceLock;
@@ -91,6 +92,14 @@ impl KdTree {
     pub fn nearest_approx(&self, q: &V3) -> (u32, f64) {
         let tree = self.input_frame.get_or_init(|| kiddo::ImmutableKdTree::new_from_slice(&self.points));
         let n = tree.approx_nearest_one::<SquaredEuclidean>(q);
+        // When the query's leaf holds no point, kiddo answers (item 0,
+        // f64::MAX): a pair with point 0 that the first, unbounded, pairing
+        // of an ICP would keep. Its trees can leave leaves empty (met in
+        // `kdtree_on_axis_aligned_faces_matches_a_brute_force_scan`, and by
+        // scan view 1 onto the CAD mesh's samples); the exact search answers.
+        if n.distance == f64::MAX {
+            return self.nearest(q);
+        }
         (n.item as u32, n.distance)
     }
 
@@ -143,6 +152,39 @@ impl KdTree {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The case the oblique frame is for: points on faces normal to the
+    /// input axes (a box's, on a 0.5 grid, so distances tie), queries near
+    /// them. Every exact answer is at the brute-force distance.
+    #[test]
+    fn kdtree_on_axis_aligned_faces_matches_a_brute_force_scan() {
+        let mut pts: Vec<V3> = Vec::new();
+        for i in 0..=20 {
+            for j in 0..=20 {
+                let (u, v) = (0.5 * i as f64, 0.5 * j as f64);
+                pts.extend([[u, v, 0.0], [u, v, 10.0], [u, 0.0, v], [0.0, u, v]]);
+            }
+        }
+        let tree = KdTree::build(&pts);
+        let mut rng = crate::geom::mesh::generate::SplitMix(5);
+        let mut out = Vec::new();
+        for _ in 0..200 {
+            let q = [5.0 + 6.0 * rng.symmetric(), 5.0 + 6.0 * rng.symmetric(), 5.0 + 6.0 * rng.symmetric()];
+            let d2 = |p: &V3| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+            let mut all: Vec<f64> = pts.iter().map(d2).collect();
+            all.sort_by(f64::total_cmp);
+            let (i, d) = tree.nearest(&q);
+            assert!((d - all[0]).abs() <= 1e-9 * all[0].max(1.0) && (d2(&pts[i as usize]) - d).abs() <= 1e-9 * d.max(1.0), "{q:?}");
+            tree.nearest_k(&q, 8, &mut out);
+            for (k, &(j, dk)) in out.iter().enumerate() {
+                assert!((dk - all[k]).abs() <= 1e-9 * all[k].max(1.0) && (d2(&pts[j as usize]) - dk).abs() <= 1e-9 * dk.max(1.0), "{q:?}: neighbour {k}");
+            }
+            let (a, ad) = tree.nearest_approx(&q);
+            // A real point at its distance, never nearer than the nearest
+            // (also when the query's leaf is empty, as some are here).
+            assert!(ad >= all[0] * (1.0 - 1e-12) && (d2(&pts[a as usize]) - ad).abs() <= 1e-12 * ad.max(1.0), "{q:?}: one-leaf {a} at {ad}, point at {}, nearest {}", d2(&pts[a as usize]), all[0]);
+        }
+    }
 
     #[test]
     fn kdtree_matches_a_brute_force_scan() {
