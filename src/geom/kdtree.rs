@@ -31,7 +31,6 @@ pub struct KdTree {
     /// reading them at every answer, in input order, cost a cache miss a
     /// point and made a million-point registration 20 % slower.)
     points: Vec<V3>,
-    len: usize,
 }
 
 /// A rotation by about 51.6° about (0.3, −0.5, 0.7): no input axis or
@@ -62,15 +61,15 @@ impl KdTree {
     /// `Mesh` guarantees it).
     pub fn build(points: &[V3]) -> Self {
         let turned: Vec<V3> = points.iter().map(turn).collect();
-        KdTree { tree: kiddo::ImmutableKdTree::new_from_slice(&turned), input_frame: OnceLock::new(), points: points.to_vec(), len: points.len() }
+        KdTree { tree: kiddo::ImmutableKdTree::new_from_slice(&turned), input_frame: OnceLock::new(), points: points.to_vec() }
     }
 
     pub fn len(&self) -> usize {
-        self.len
+        self.points.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.len == 0
+        self.points.is_empty()
     }
 
     /// The nearest point to `q`: (index, squared distance).
@@ -116,7 +115,7 @@ impl KdTree {
     #[inline]
     pub fn nearest_within(&self, q: &V3, r2: f64) -> Option<(u32, f64)> {
         const ONE: NonZero<usize> = NonZero::new(1).unwrap();
-        if self.len == 0 {
+        if self.is_empty() {
             return None;
         }
         let t = &turn(q);
@@ -127,10 +126,27 @@ impl KdTree {
         self.tree.nearest_n_within::<SquaredEuclidean>(t, r2, ONE, false).first().map(|n| (n.item as u32, n.distance))
     }
 
+    /// [`nearest_within`](Self::nearest_within), the same answer, for a
+    /// query whose point was `last_d2` from its nearest point in a previous
+    /// search (an ICP's last pairing). When that was within the ball, the
+    /// point almost surely still is (the pose moves little between
+    /// pairings), so the exact search runs at once: the one-leaf probe that
+    /// protects far queries from a long unbounded search would only repeat
+    /// its first descent (measured at a million points near the model: the
+    /// probe alone took half of `nearest_within`'s time).
+    #[inline]
+    pub fn nearest_within_hinted(&self, q: &V3, r2: f64, last_d2: f32) -> Option<(u32, f64)> {
+        if (last_d2 as f64) <= r2 {
+            Some(self.nearest(q)).filter(|hit| hit.1 <= r2)
+        } else {
+            self.nearest_within(q, r2)
+        }
+    }
+
     /// The `k` nearest points to `q`, nearest first, into `out`.
     pub fn nearest_k(&self, q: &V3, k: usize, out: &mut Vec<(u32, f64)>) {
         out.clear();
-        let Some(k) = NonZero::new(k.min(self.len)) else { return };
+        let Some(k) = NonZero::new(k.min(self.len())) else { return };
         out.extend(self.tree.nearest_n::<SquaredEuclidean>(&turn(q), k).into_iter().map(|n| (n.item as u32, n.distance)));
     }
 
@@ -138,7 +154,7 @@ impl KdTree {
     /// first, into `out` (fewer when the ball holds fewer).
     pub fn nearest_k_within(&self, q: &V3, k: usize, r2: f64, out: &mut Vec<(u32, f64)>) {
         out.clear();
-        let Some(k) = NonZero::new(k.min(self.len)) else { return };
+        let Some(k) = NonZero::new(k.min(self.len())) else { return };
         out.extend(self.tree.nearest_n_within::<SquaredEuclidean>(&turn(q), r2, k, true).into_iter().map(|n| (n.item as u32, n.distance)));
     }
 
@@ -216,6 +232,10 @@ mod tests {
                 let hit = tree.nearest_within(&q, r2);
                 let inside = d2(&pts[best]) <= r2;
                 assert_eq!(hit.map(|h| h.0 as usize), inside.then_some(best), "r2 {r2}");
+                // Whatever the hint, the same answer.
+                for hint in [0.0, f32::INFINITY] {
+                    assert_eq!(tree.nearest_within_hinted(&q, r2, hint), hit, "r2 {r2}, hint {hint}");
+                }
             }
             tree.within(&q, 0.04, &mut out);
             assert_eq!(out.len(), pts.iter().filter(|p| d2(p) <= 0.04).count());

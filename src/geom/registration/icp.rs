@@ -232,7 +232,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
                     (j, d2)
                 }
                 _ => match bound2 {
-                    Some(r2) => match nearest_within_hinted(model, &q, r2, last_d2[i]) {
+                    Some(r2) => match model.tree.nearest_within_hinted(&q, r2, last_d2[i]) {
                         Some(hit) => hit,
                         None => return (i as u32, u32::MAX, f64::INFINITY),
                     },
@@ -365,30 +365,13 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
     // rounding, and so is whether a point lies within 3 × rounding).
     let reach2 = (3.0 * rmse).powi(2).max((1e-9 * model.size).powi(2)).max(1e-300);
     let overlap = match measure_overlap {
-        true => order.par_iter().filter(|&&i| nearest_within_hinted(model, &t.apply(scene[i as usize]), reach2, last_d2[i as usize]).is_some()).count() as f64 / scene.len() as f64,
+        true => order.par_iter().filter(|&&i| model.tree.nearest_within_hinted(&t.apply(scene[i as usize]), reach2, last_d2[i as usize]).is_some()).count() as f64 / scene.len() as f64,
         false => f64::NAN,
     };
     if super::timing_level() >= 2 {
         eprintln!("[icp] {} points, {} iterations ({jumps} accelerated), {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
     }
     Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap, flattest, flat_count })
-}
-
-/// [`KdTree::nearest_within`](crate::geom::kdtree::KdTree::nearest_within),
-/// the same answer, for a query whose point was `last_d2` from its model
-/// point in the previous pairing. When that was within the ball, the point
-/// almost surely still is (the pose moves little between pairings), so the
-/// exact search runs at once: the one-leaf probe that protects far queries
-/// from a long unbounded search would only repeat its first descent
-/// (measured at a million points near the model: the probe alone took half
-/// of `nearest_within`'s time).
-#[inline]
-fn nearest_within_hinted(model: &Prepared, q: &V3, r2: f64, last_d2: f32) -> Option<(u32, f64)> {
-    if (last_d2 as f64) <= r2 {
-        Some(model.tree.nearest(q)).filter(|hit| hit.1 <= r2)
-    } else {
-        model.tree.nearest_within(q, r2)
-    }
 }
 
 /// The flattest direction of a 6×6 point-to-plane normal matrix, its
