@@ -170,19 +170,33 @@ fn a_plane_leaves_rotation_about_its_normal_undetermined() {
     let r = register(&scene, &model, &Options { coarse: Coarse::None, ..Options::default() }).unwrap();
     let a = r.ambiguity.expect("a plane cannot fix an in-plane motion");
     assert!(a.contains("not determined"), "{a}");
+    // Nor a variance for the motions it leaves free.
+    assert_eq!(r.uncertainty, None);
 }
 
-/// Open: point-to-point stays 4.8° off from a 5° start onto its own view:
-/// the plate matches and the 3 × rmse reach drops the holes' pairs that
-/// would turn it (0.34° off with the reach off in a scratch build).
+/// A view onto itself from 5° / 2.5 mm, no coarse step: point-to-plane and
+/// CFR reach the exact pose (measured: under 0.00001° and 0.000001 mm,
+/// rmse 3e-14 to 6e-14, in 8 and 22 iterations).
+#[test]
+fn a_view_registers_onto_itself_from_a_rough_start() {
+    check_onto_itself_from_a_rough_start(&[Fine::PointToPlane, Fine::Cfr { lambda: 0.8 }]);
+}
+
+/// Open: point-to-point stays 4.8° off from the same start: the plate
+/// matches and the 3 × rmse reach drops the holes' pairs that would turn it
+/// (0.34° off with the reach off in a scratch build).
 #[test]
 #[ignore = "open (issue 4): fails today, see docs/registration.md"]
-fn a_view_registers_onto_itself_from_a_rough_start() {
+fn point_to_point_registers_a_view_onto_itself_from_a_rough_start() {
+    check_onto_itself_from_a_rough_start(&[Fine::PointToPoint]);
+}
+
+fn check_onto_itself_from_a_rough_start(fines: &[Fine]) {
     let m = cloud("scan_view2.ply");
     let mut start = Rigid::rotation([0.3, 0.5, 0.8], 5f64.to_radians());
     start.t = [2.0, -1.0, 1.5];
     let scene = PointCloud::new(m.positions().iter().map(|p| start.apply(*p)).collect()).unwrap();
-    for fine in [Fine::PointToPoint, Fine::PointToPlane, Fine::Cfr { lambda: 0.8 }] {
+    for &fine in fines {
         let r = register(&scene, &m, &Options { coarse: Coarse::None, fine, ..Options::default() }).unwrap();
         let (de, mm) = errors(&r.transform, &start.inverse(), &scene);
         eprintln!("self {fine:?}: {de:.6}° {mm:.6} mm, rmse {:.2e}, {} iterations", r.rmse, r.iterations);
@@ -234,6 +248,13 @@ fn geom_register_command_prints_the_documented_json() {
     for key in ["iterations", "rmse", "overlap", "pairs", "seconds", "ambiguity"] {
         assert!(v.get(key).is_some(), "{key} missing: {v}");
     }
+    // A copy of the model: the residuals are rounding, so is the uncertainty.
+    let u = &v["uncertainty"];
+    for key in ["rotation_std_deg", "translation_std", "residual_sigma"] {
+        let x = u[key].as_f64().unwrap_or(f64::NAN);
+        assert!((0.0..1e-6).contains(&x), "uncertainty.{key} {x}: {u}");
+    }
+    assert_eq!(u["covariance"].as_array().map(|rows| rows.len()), Some(6), "{u}");
     assert!(std::fs::metadata(&out).unwrap().len() > 1000);
     std::fs::write(&scene, "0 0 0\n1 0 0\n").unwrap();
     let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
@@ -734,4 +755,58 @@ fn issue_4_a_bounded_first_pairing_keeps_a_good_start() {
     let (free, bounded) = (run(0.0), run(0.6 / 3.0));
     assert!(bounded.0 <= 0.02 && bounded.1 <= 0.05, "bounded: {bounded:?}");
     assert!(bounded.2 < free.2, "bounded {} iterations, unbounded {}", bounded.2, free.2);
+}
+
+/// The reported pose uncertainty where its assumptions hold (independent
+/// residuals of one variance): a cube's surface, noise-free model samples,
+/// scenes of fresh random samples with Gaussian noise (σ 0.01) along the
+/// face normals. Over the trials, the mean squared translation error at the
+/// reported point and the mean squared rotation error must match the trace
+/// of the reported covariance blocks (a cube has no worst direction). Limits
+/// of the estimate on real scans are in docs/registration.md (*The pose's
+/// uncertainty*).
+#[test]
+fn issue_4_reported_uncertainty_matches_the_spread_of_noisy_trials() {
+    let face = |axis: usize, side: f64, u: f64, v: f64| {
+        let mut p = [0.0; 3];
+        p[axis] = side * 10.0;
+        p[(axis + 1) % 3] = 10.0 * u;
+        p[(axis + 2) % 3] = 10.0 * v;
+        let mut n = [0.0; 3];
+        n[axis] = side;
+        (p, n)
+    };
+    let m = 60;
+    let model: Vec<[f64; 3]> = (0..6)
+        .flat_map(|f| (0..m * m).map(move |k| face(f / 2, if f % 2 == 0 { -1.0 } else { 1.0 }, (2 * (k / m) + 1) as f64 / m as f64 - 1.0, (2 * (k % m) + 1) as f64 / m as f64 - 1.0).0))
+        .collect();
+    let model = PointCloud::new(model).unwrap();
+    let mut rng = metrograph::geom::mesh::generate::SplitMix(17);
+    let (mut t2, mut w2, mut rep_t2, mut rep_w2) = (0.0, 0.0, 0.0, 0.0);
+    let trials = 40;
+    for _ in 0..trials {
+        let mut gauss = || {
+            let (a, b) = (0.5 * (rng.symmetric() + 1.0), 0.5 * (rng.symmetric() + 1.0));
+            (-2.0 * (1.0 - a).ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+        };
+        let scene: Vec<[f64; 3]> = (0..6000)
+            .map(|k| {
+                let (u, v, e) = (gauss().tanh(), gauss().tanh(), 0.01 * gauss());
+                let (p, n) = face(k % 3, if k % 6 < 3 { -1.0 } else { 1.0 }, u, v);
+                [p[0] + e * n[0], p[1] + e * n[1], p[2] + e * n[2]]
+            })
+            .collect();
+        let scene = PointCloud::new(scene).unwrap();
+        let r = register(&scene, &model, &Options { coarse: Coarse::None, ..Options::default() }).unwrap();
+        let u = r.uncertainty.expect("a cube pins every motion");
+        let at = u.about;
+        let q = r.transform.apply(at);
+        t2 += (0..3).map(|i| (q[i] - at[i]).powi(2)).sum::<f64>();
+        w2 += r.transform.angle_deg().to_radians().powi(2);
+        rep_t2 += (3..6).map(|i| u.covariance[i][i]).sum::<f64>();
+        rep_w2 += (0..3).map(|i| u.covariance[i][i]).sum::<f64>();
+    }
+    let (rt, rw) = ((t2 / rep_t2).sqrt(), (w2 / rep_w2).sqrt());
+    eprintln!("uncertainty on a noisy cube, {trials} trials: translation spread / reported {rt:.3}, rotation {rw:.3}");
+    assert!((0.75..1.33).contains(&rt) && (0.75..1.33).contains(&rw), "translation {rt}, rotation {rw}");
 }

@@ -313,6 +313,7 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
         "matrix": r.transform.matrix(), "iterations": r.iterations, "rmse": r.rmse, "overlap": r.overlap,
         "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "options": options, "toward_sensor": toward_sensor_record,
         "coarse_overlap": r.coarse_overlap.map(|(xi0, xi1)| serde_json::json!({"xi0": xi0, "xi1": xi1})),
+        "uncertainty": r.uncertainty.as_ref().map(uncertainty_record),
     });
     if json {
         super::print_json(&summary)?;
@@ -327,6 +328,19 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
         }
     }
     Ok(exit::OK)
+}
+
+/// A pose's standard uncertainty as `--json` prints it (docs/registration.md,
+/// *The pose's uncertainty*).
+fn uncertainty_record(u: &crate::geom::registration::pose_covariance::PoseCovariance) -> serde_json::Value {
+    let ((rs, axis), (ts, dir)) = (u.rotation_std_deg(), u.translation_std());
+    serde_json::json!({
+        "rotation_std_deg": rs, "rotation_axis": axis,
+        "translation_std": ts, "translation_direction": dir, "at": u.about,
+        "residual_sigma": u.sigma, "pairs": u.pairs,
+        "covariance": u.covariance,
+        "basis": "least squares on the final point-to-plane pairs, independent residuals assumed; bias excluded; on partial scans the translation's real scatter measured 1.6-3.4 times this (docs/registration.md)",
+    })
 }
 
 /// `geom register-views`: all views into the first one's frame.

@@ -109,6 +109,10 @@ pub struct Outcome {
     /// Eigenvalues of that matrix below `FLAT_SHARE` of the largest: the
     /// number of motions the data leave undetermined (3 rotations on a sphere).
     pub flat_count: usize,
+    /// The pose's covariance from the final pairs (see
+    /// [`pose_covariance`](super::pose_covariance)); None from
+    /// [`icp_unmeasured`].
+    pub covariance: Option<super::pose_covariance::PoseCovariance>,
 }
 
 /// See [`Outcome::flat_count`].
@@ -360,6 +364,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         }
         None => (None, 0),
     };
+    let covariance = measure_overlap.then(|| super::pose_covariance::pose_covariance(&last.0, &last.1, &last.2)).flatten();
     // Measured overlap: scene points with a model point within 3 rmse (at
     // least a billionth of the model's size: an exact fit's rmse is
     // rounding, and so is whether a point lies within 3 × rounding).
@@ -371,7 +376,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
     if super::timing_level() >= 2 {
         eprintln!("[icp] {} points, {} iterations ({jumps} accelerated), {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
     }
-    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap, flattest, flat_count })
+    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap, flattest, flat_count, covariance })
 }
 
 /// The flattest direction of a 6×6 point-to-plane normal matrix, its

@@ -21,6 +21,7 @@ pub mod coarse_overlap;
 pub mod coarse_pca;
 pub mod icp;
 pub mod multi_view;
+pub mod pose_covariance;
 pub mod rigid;
 pub mod scan_view_axis;
 
@@ -314,6 +315,10 @@ pub struct Registration {
     /// at the final pairs (rotations scaled by the model size): how well the
     /// data pin the least constrained motion.
     pub conditioning: f64,
+    /// The pose's standard uncertainty from the final pairs (what the noise
+    /// alone allows: a lower bound, see [`pose_covariance`]); None when a
+    /// motion is undetermined. With `--symmetric`, the forward run's.
+    pub uncertainty: Option<pose_covariance::PoseCovariance>,
 }
 
 /// Flat directions below this relative eigenvalue are undetermined motions
@@ -543,7 +548,7 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
         let what = format!("poor fit: rmse {:.4} is {:.1} × the model's point spacing; the alignment is unreliable", out.rmse, out.rmse / m.spacing.max(1e-300));
         add_note(&mut ambiguity, what);
     }
-    Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands, coarse_overlap: xi, conditioning: out.flattest.map_or(0.0, |f| f.1) })
+    Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands, coarse_overlap: xi, conditioning: out.flattest.map_or(0.0, |f| f.1), uncertainty: out.covariance })
 }
 
 #[cfg(test)]

@@ -1,0 +1,73 @@
+"""Is the reported pose uncertainty (`geom register --json` `uncertainty`)
+calibrated? Re-noises the simulated pump-cover views and compares the
+spread of the fine step's results with what it reports.
+
+    python3 benches/registration_uncertainty.py BIN [TRIALS] [PAIRS...]
+
+BIN: the metrograph binary. PAIRS: e.g. 12 23 31 (default all three).
+Each trial takes both views in the part frame, removes their recorded range
+noise (ground truth: a diagnosis, not a method) and adds fresh Gaussian
+noise of the same σ (0.01 mm) along each view's laser direction, then runs
+`geom register --coarse none` from the true pose (the identity: both in
+the part frame). Prints, per pair, the empirical standard deviation of the
+result along the direction the reports name as the worst (translation at
+the reported point, rotation about the reported axis) against the mean
+reported value. MODEL_CLEAN=1 leaves the model view noise-free (only the
+scene re-noised). Needs numpy.
+"""
+import json, os, subprocess, sys, tempfile
+import numpy as np
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from pump_cover_views import ground_truth, view_in_part_frame
+
+BIN = sys.argv[1]
+TRIALS = int(sys.argv[2]) if len(sys.argv) > 2 else 20
+PAIRS = sys.argv[3:] or ['12', '23', '31']
+SIGMA = 0.01
+gt = ground_truth()
+
+
+def clean(k):
+    q, _, _, sensor, r = view_in_part_frame(gt, k, with_noise=True)
+    d = np.array(sensor['laser_direction_part_frame'], float)
+    d /= np.linalg.norm(d)
+    return q - r[:, None] * d, d
+
+
+def rotvec(r):
+    a = np.arccos(np.clip((np.trace(r) - 1) / 2, -1, 1))
+    if a < 1e-15:
+        return np.zeros(3)
+    w = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]]) / (2 * np.sin(a))
+    return a * w
+
+
+rng = np.random.default_rng(7)
+with tempfile.TemporaryDirectory() as tmp:
+    for pair in PAIRS:
+        a, b = int(pair[0]) - 1, int(pair[1]) - 1
+        (ca, da), (cb, db) = clean(a), clean(b)
+        ts, ws, reps = [], [], []
+        for _ in range(TRIALS):
+            sa = ca + rng.normal(0, SIGMA, len(ca))[:, None] * da
+            sb = cb + (0 if os.environ.get("MODEL_CLEAN") else 1) * rng.normal(0, SIGMA, len(cb))[:, None] * db
+            fa, fb = os.path.join(tmp, 'a.xyz'), os.path.join(tmp, 'b.xyz')
+            np.savetxt(fa, sa, fmt='%.9f')
+            np.savetxt(fb, sb, fmt='%.9f')
+            out = subprocess.run([BIN, '--json', 'geom', 'register', '--scene', fa, '--model', fb, '--coarse', 'none'], capture_output=True, text=True, check=True)
+            j = json.loads(out.stdout)
+            m = np.array(j['matrix'])
+            u = j['uncertainty']
+            at = np.array(u['at'])
+            ts.append(m[:3, :3] @ at + m[:3, 3] - at)
+            ws.append(np.degrees(rotvec(m[:3, :3])))
+            reps.append(u)
+        ts, ws = np.array(ts), np.array(ws)
+        tdir = np.array(reps[0]['translation_direction'])
+        wax = np.array(reps[0]['rotation_axis'])
+        rep_t = np.mean([r['translation_std'] for r in reps])
+        rep_w = np.mean([r['rotation_std_deg'] for r in reps])
+        emp_t = np.std(ts @ tdir, ddof=1)
+        emp_w = np.std(ws @ wax, ddof=1)
+        emp_tmax = np.sqrt(np.linalg.eigvalsh(np.cov(ts.T)).max())
+        print(f'{pair[0]} -> {pair[1]}, {TRIALS} trials: translation along the reported direction: spread {emp_t:.4f} mm, reported {rep_t:.4f} mm (largest spread in any direction {emp_tmax:.4f}); rotation about the reported axis: spread {emp_w:.4f}°, reported {rep_w:.4f}°; mean offset {np.linalg.norm(ts.mean(0)):.4f} mm')
