@@ -13,7 +13,8 @@ the part frame). Prints, per pair, the empirical standard deviation of the
 result along the direction the reports name as the worst (translation at
 the reported point, rotation about the reported axis) against the mean
 reported value. MODEL_CLEAN=1 leaves the model view noise-free (only the
-scene re-noised). Needs numpy.
+scene re-noised); EXTRA adds options to `geom register` (e.g. EXTRA='--fine
+imls'). Needs numpy.
 """
 import json, os, subprocess, sys, tempfile
 import numpy as np
@@ -54,7 +55,7 @@ with tempfile.TemporaryDirectory() as tmp:
             fa, fb = os.path.join(tmp, 'a.xyz'), os.path.join(tmp, 'b.xyz')
             np.savetxt(fa, sa, fmt='%.9f')
             np.savetxt(fb, sb, fmt='%.9f')
-            out = subprocess.run([BIN, '--json', 'geom', 'register', '--scene', fa, '--model', fb, '--coarse', 'none'], capture_output=True, text=True, check=True)
+            out = subprocess.run([BIN, '--json', 'geom', 'register', '--scene', fa, '--model', fb, '--coarse', 'none', *os.environ.get('EXTRA', '').split()], capture_output=True, text=True, check=True)
             j = json.loads(out.stdout)
             m = np.array(j['matrix'])
             u = j['uncertainty']

@@ -810,3 +810,43 @@ fn issue_4_reported_uncertainty_matches_the_spread_of_noisy_trials() {
     eprintln!("uncertainty on a noisy cube, {trials} trials: translation spread / reported {rt:.3}, rotation {rw:.3}");
     assert!((0.75..1.33).contains(&rt) && (0.75..1.33).contains(&rw), "translation {rt}, rotation {rw}");
 }
+
+/// `Fine::Imls` on the view pairs, from the true pose spoiled by 10°/3 mm:
+/// bounds at about 1.5 × the measured level (see docs/registration.md, *The
+/// IMLS surface*, for its bias against point-to-plane over re-noised trials).
+#[test]
+fn issue_4_imls_fine_step_registers_the_pump_cover_views() {
+    let pairs = [("scan_view1.ply", "scan_view2.ply"), ("scan_view2.ply", "scan_view3.ply"), ("scan_view3.ply", "scan_view1.ply")];
+    let errs: Vec<(f64, f64)> = pairs.iter().map(|(s, m)| fine_errors(s, m, Fine::Imls { width: 0.6 }, 10.0, 3.0)).collect();
+    for ((s, m), (de, mm)) in pairs.iter().zip(&errs) {
+        assert!(*de <= 0.015 && *mm <= 0.05, "{s} -> {m}: {de}° {mm} mm");
+    }
+}
+
+/// On noise-free samples of a cube the IMLS surface is each face's plane
+/// away from the edges: a scene of other samples, moved by 2° / 0.5 mm,
+/// comes back to a small fraction of the sampling.
+#[test]
+fn imls_fine_step_recovers_a_motion_of_a_sampled_cube() {
+    let face = |f: usize, u: f64, v: f64| {
+        let (axis, side) = (f / 2, if f % 2 == 0 { -10.0 } else { 10.0 });
+        let mut p = [0.0; 3];
+        p[axis] = side;
+        p[(axis + 1) % 3] = 10.0 * u;
+        p[(axis + 2) % 3] = 10.0 * v;
+        p
+    };
+    let m = 60;
+    let model = PointCloud::new((0..6 * m * m).map(|k| face(k / (m * m), (2 * (k % (m * m) / m) + 1) as f64 / m as f64 - 1.0, (2 * (k % m) + 1) as f64 / m as f64 - 1.0)).collect()).unwrap();
+    let mut rng = metrograph::geom::mesh::generate::SplitMix(23);
+    let mut start = Rigid::rotation([0.3, 0.5, 0.8], 2f64.to_radians());
+    start.t = [0.5, -0.3, 0.2];
+    let scene = PointCloud::new((0..8000).map(|k| start.apply(face(k % 6, rng.symmetric(), rng.symmetric()))).collect()).unwrap();
+    let r = register(&scene, &model, &Options { coarse: Coarse::None, fine: Fine::Imls { width: 0.6 }, ..Options::default() }).unwrap();
+    let (de, mm) = errors(&r.transform, &start.inverse(), &scene);
+    eprintln!("IMLS, sampled cube from 2°/0.5 mm: {de:.6}° {mm:.6} mm, {} iterations", r.iterations);
+    // Measured 0.0019° / 0.00017 mm (point-to-plane: 0.00058° / 0.00036 mm):
+    // the edges, where neither surface is a plane. Under 0.001 mm of motion
+    // at the faces, 0.3 % of the 0.33 mm sampling.
+    assert!(de < 0.005 && mm < 0.001, "{de}° {mm} mm");
+}

@@ -276,9 +276,13 @@ pub struct RegisterMethod {
     /// by point-to-point ICP), search (pca plus a grid of 240 rotations; slower), or none.
     #[arg(long, value_enum, default_value_t = CoarseMethod::Overlap)]
     pub coarse: CoarseMethod,
-    /// Fine step: point-to-plane, icp (point-to-point) or cfr (thesis' curvature-aided).
+    /// Fine step: point-to-plane, icp (point-to-point), cfr (thesis' curvature-aided) or
+    /// imls (point-to-plane onto the model's implicit moving-least-squares surface).
     #[arg(long, value_enum, default_value_t = FineMethod::PointToPlane)]
     pub fine: FineMethod,
+    /// IMLS's Gaussian width, in model point spacings.
+    #[arg(long, default_value_t = 0.6, value_name = "W")]
+    pub imls_width: f64,
     /// CFR's λ (weight of the Euclidean distance, 0–1).
     #[arg(long, default_value_t = 0.8)]
     pub lambda: f64,
@@ -310,6 +314,7 @@ pub enum FineMethod {
     PointToPlane,
     Icp,
     Cfr,
+    Imls,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

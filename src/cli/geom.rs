@@ -223,6 +223,9 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
     if !(m.lambda > 0.0 && m.lambda <= 1.0) {
         return Err(Error::Usage(format!("--lambda must be in (0, 1], not {}", m.lambda)));
     }
+    if !(m.imls_width > 0.0 && m.imls_width.is_finite()) {
+        return Err(Error::Usage(format!("--imls-width must be a positive number of point spacings, not {}", m.imls_width)));
+    }
     if !(m.feature_threshold > 0.0 && m.feature_threshold.is_finite()) {
         return Err(Error::Usage(format!("--feature-threshold must be a positive number, not {}", m.feature_threshold)));
     }
@@ -246,6 +249,7 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
             FineMethod::PointToPlane => Fine::PointToPlane,
             FineMethod::Icp => Fine::PointToPoint,
             FineMethod::Cfr => Fine::Cfr { lambda: m.lambda },
+            FineMethod::Imls => Fine::Imls { width: m.imls_width },
         },
         overlap: OverlapParams { threshold: m.feature_threshold, ..OverlapParams::default() },
         symmetric: m.symmetric,

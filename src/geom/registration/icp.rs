@@ -42,7 +42,19 @@ pub enum Fine {
     PointToPoint,
     PointToPlane,
     Cfr { lambda: f64 },
+    /// Point-to-plane onto the implicit moving-least-squares surface of the
+    /// model (Kolluri's IMLS) instead of the nearest point's tangent plane:
+    /// the offset is the Gaussian-weighted mean of the offsets from the
+    /// `IMLS_NEIGHBOURS` nearest model points' tangent planes, weight
+    /// exp(−d² / h²), h = `width` × the model's point spacing. A smooth
+    /// function of the scene point's position, so it does not jump when the
+    /// nearest model point changes.
+    Imls { width: f64 },
 }
+
+/// Model points in an IMLS offset (weights beyond the 8th were measured
+/// negligible at the widths used: docs/registration.md).
+pub const IMLS_NEIGHBOURS: usize = 8;
 
 /// Parameters of the fine step (recorded with every run).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
@@ -170,8 +182,10 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
     let mut iterations = 0;
     let (mut rmse, mut kept_n) = (if p.start_rmse > 0.0 { p.start_rmse } else { f64::NAN }, 0);
     let mut last: (Vec<V3>, Vec<V3>, Vec<V3>) = Default::default();
-    let mut pairs: Vec<(u32, u32, f64)> = Vec::with_capacity(scene.len());
-    let mut accelerator = (p.accelerate && fine != Fine::PointToPlane).then(|| {
+    // (scene index, model index (u32::MAX: refused), squared distance, IMLS
+    // offset: NaN unless `Fine::Imls`).
+    let mut pairs: Vec<(u32, u32, f64, f64)> = Vec::with_capacity(scene.len());
+    let mut accelerator = (p.accelerate && matches!(fine, Fine::PointToPoint | Fine::Cfr { .. })).then(|| {
         let c = scale(scene.iter().fold([0.0; 3], |a, q| add(a, *q)), 1.0 / scene.len() as f64);
         Accelerator::new(c, model.size)
     });
@@ -184,6 +198,10 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
     // and model points (measured at 1,000,000 random-order points: one
     // nearest pass 4.0 s in input order, 2.8 s in this order).
     let order = morton_order(scene);
+    let imls_h2 = match fine {
+        Fine::Imls { width } => (width * model.spacing).powi(2).max(1e-300),
+        _ => f64::NAN,
+    };
     // Each scene point's squared distance to its model point in the last
     // pairing (infinite: none within reach), which tells the next search
     // whether the one-leaf probe of `nearest_within` is worth making.
@@ -228,17 +246,25 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
                 // Once a reach is known (and nothing is trimmed by rank),
                 // pairs beyond it are dropped below anyway: search only the
                 // ball, which is what makes misaligned starts cheap.
+                Fine::Imls { .. } => {
+                    match bound2 {
+                        Some(r2) => model.tree.nearest_k_within(&q, IMLS_NEIGHBOURS, r2, buf),
+                        None => model.tree.nearest_k(&q, IMLS_NEIGHBOURS, buf),
+                    }
+                    let Some(&(j, d2)) = buf.first() else { return (i as u32, u32::MAX, f64::INFINITY, f64::NAN) };
+                    (j, d2)
+                }
                 _ if it < p.approximate_iterations => {
                     let (j, d2) = model.tree.nearest_approx(&q);
                     if bound2.is_some_and(|r2| d2 > r2) {
-                        return (i as u32, u32::MAX, f64::INFINITY);
+                        return (i as u32, u32::MAX, f64::INFINITY, f64::NAN);
                     }
                     (j, d2)
                 }
                 _ => match bound2 {
                     Some(r2) => match model.tree.nearest_within_hinted(&q, r2, last_d2[i]) {
                         Some(hit) => hit,
-                        None => return (i as u32, u32::MAX, f64::INFINITY),
+                        None => return (i as u32, u32::MAX, f64::INFINITY, f64::NAN),
                     },
                     None => model.tree.nearest(&q),
                 },
@@ -252,14 +278,31 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
             // views 1 → 2).
             // (Refused pairs keep their distance: it steers the next search.)
             if model.shape_at(j as usize).boundary {
-                return (i as u32, u32::MAX, d2);
+                return (i as u32, u32::MAX, d2, f64::NAN);
             }
             if let Some(ns) = facing {
                 if model.oriented_normal(j as usize).is_some_and(|nm| dot(t.rotate(ns[i]), nm) < 0.0) {
-                    return (i as u32, u32::MAX, d2);
+                    return (i as u32, u32::MAX, d2, f64::NAN);
                 }
             }
-            (i as u32, j, d2)
+            let offset = match fine {
+                // The neighbours' normals turned to agree with the nearest
+                // one's (a k-NN normal's sign is arbitrary).
+                Fine::Imls { .. } => {
+                    let n0 = model.shape_at(j as usize).normal;
+                    let (mut sw, mut swr) = (0.0, 0.0);
+                    for &(k, dk2) in buf.iter() {
+                        let nk = model.shape_at(k as usize).normal;
+                        let nk = if dot(nk, n0) < 0.0 { scale(nk, -1.0) } else { nk };
+                        let w = (-dk2 / imls_h2).exp();
+                        sw += w;
+                        swr += w * dot(sub(q, model.points[k as usize]), nk);
+                    }
+                    if sw > 0.0 { swr / sw } else { dot(sub(q, model.points[j as usize]), n0) }
+                }
+                _ => f64::NAN,
+            };
+            (i as u32, j, d2, offset)
         }));
         for pr in &pairs {
             last_d2[pr.0 as usize] = pr.2 as f32;
@@ -295,7 +338,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         if p.residual_cut && fine == Fine::PointToPlane {
             let res: Vec<f64> = pairs
                 .iter()
-                .map(|&(i, j, _)| dot(sub(t.apply(scene[i as usize]), model.points[j as usize]), model.shape_at(j as usize).normal).abs())
+                .map(|&(i, j, _, _)| dot(sub(t.apply(scene[i as usize]), model.points[j as usize]), model.shape_at(j as usize).normal).abs())
                 .collect();
             let mut sorted = res.clone();
             let mid = sorted.len() / 2;
@@ -309,12 +352,20 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
                 return Err(RegistrationError::NoOverlap);
             }
         }
-        let src: Vec<V3> = pairs.iter().map(|&(i, _, _)| t.apply(scene[i as usize])).collect();
-        let dst: Vec<V3> = pairs.iter().map(|&(_, j, _)| model.points[j as usize]).collect();
+        let src: Vec<V3> = pairs.iter().map(|&(i, _, _, _)| t.apply(scene[i as usize])).collect();
+        let dst: Vec<V3> = pairs.iter().map(|&(_, j, _, _)| model.points[j as usize]).collect();
+        // IMLS: each scene point's target is its foot on the IMLS surface
+        // along the nearest model point's normal, so the plane fit's
+        // residual is the IMLS offset.
+        let dst_fit: Vec<V3> = match fine {
+            Fine::Imls { .. } => pairs.iter().zip(&src).map(|(pr, s)| sub(*s, scale(model.shape_at(pr.1 as usize).normal, pr.3))).collect(),
+            _ => Vec::new(),
+        };
+        let target = if dst_fit.is_empty() { &dst } else { &dst_fit };
         let step = match fine {
-            Fine::PointToPlane => {
-                let normals: Vec<V3> = pairs.iter().map(|&(_, j, _)| model.shape_at(j as usize).normal).collect();
-                fit_point_to_plane(&src, &dst, &normals, model.size.max(1e-300)).ok_or(RegistrationError::Degenerate)?.0
+            Fine::PointToPlane | Fine::Imls { .. } => {
+                let normals: Vec<V3> = pairs.iter().map(|&(_, j, _, _)| model.shape_at(j as usize).normal).collect();
+                fit_point_to_plane(&src, target, &normals, model.size.max(1e-300)).ok_or(RegistrationError::Degenerate)?.0
             }
             _ => fit_rigid_quaternion(&src, &dst).ok_or(RegistrationError::Degenerate)?,
         };
@@ -326,8 +377,11 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         }).sum::<f64>() / src.len() as f64;
         rmse = e.sqrt();
         kept_n = src.len();
-        let normals: Vec<V3> = pairs.iter().map(|&(_, j, _)| model.shape_at(j as usize).normal).collect();
-        last = (src.iter().map(|s| step.apply(*s)).collect(), dst, normals);
+        let normals: Vec<V3> = pairs.iter().map(|&(_, j, _, _)| model.shape_at(j as usize).normal).collect();
+        // (IMLS: against the feet on the surface, so the final residuals
+        // are IMLS offsets.)
+        let moved_src: Vec<V3> = src.iter().map(|s| step.apply(*s)).collect();
+        last = (moved_src, if dst_fit.is_empty() { dst } else { dst_fit }, normals);
         // Also stop once the step is below what can matter: pair sets keep
         // changing near the optimum, so e_al alone rarely settles (the pump
         // cover views ran to the iteration cap before this).
