@@ -11,7 +11,8 @@ numpy and scipy.
     python3 benches/registration_cad_trials.py METROGRAPH_BINARY [probe|view1|view2|view3] [N]
 
 Prints one line per trial (rotation and translation error at the points'
-centroid) and the count within 0.02 deg / 0.1 mm.
+centroid) and the count within 0.02 deg / 0.1 mm. EXTRA adds options to
+`geom register` (e.g. EXTRA='--fine imls').
 """
 import json, os, subprocess, sys, tempfile
 import numpy as np
@@ -51,7 +52,7 @@ def main():
             with open(path, 'w') as out:
                 out.write(f'ply\nformat ascii 1.0\nelement vertex {len(moved)}\nproperty double x\nproperty double y\nproperty double z\nend_header\n')
                 out.writelines(f'{q[0]:.9f} {q[1]:.9f} {q[2]:.9f}\n' for q in moved)
-            run = subprocess.run([binary, '--json', 'geom', 'register', '--scene', path, '--model', CAD], capture_output=True, text=True, check=True)
+            run = subprocess.run([binary, '--json', 'geom', 'register', '--scene', path, '--model', CAD, *os.environ.get('EXTRA', '').split()], capture_output=True, text=True, check=True)
             result = np.array(json.loads(run.stdout)['matrix'])
             truth = np.linalg.inv(motion)
             d = result @ np.linalg.inv(truth)

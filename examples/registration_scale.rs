@@ -11,8 +11,8 @@
 //! directions are those of the simulated scans 1 and 2 (azimuth 0°/120°,
 //! elevation 58°/55°).
 //!
-//! Run: `cargo run --release --example registration_scale [N] [RUNS] [--write DIR]`
-//! (defaults 100000 and 3). Prints, per run, the registration's wall time
+//! Run: `cargo run --release --example registration_scale [N] [RUNS] [--write DIR] [--imls]`
+//! (defaults 100000 and 3; `--imls` runs the fine step as `Fine::Imls`). Prints, per run, the registration's wall time
 //! (coarse + fine, from the two point arrays: trees and local shape
 //! included) and the baseline measured in the same run: building a k-d tree
 //! of the model and finding every scene point's exact nearest model point
@@ -52,6 +52,10 @@ fn main() -> Result<(), String> {
     let n = nums.first().copied().unwrap_or(100_000);
     let runs = nums.get(1).copied().unwrap_or(3).max(1);
     let write = args.iter().position(|a| a == "--write").and_then(|i| args.get(i + 1)).map(std::path::PathBuf::from);
+    let options = match args.iter().any(|a| a == "--imls") {
+        true => Options { fine: metrograph::geom::registration::icp::Fine::Imls { width: 0.6 }, ..Options::default() },
+        false => Options::default(),
+    };
 
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
     let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;
@@ -91,7 +95,7 @@ fn main() -> Result<(), String> {
         let b = t0.elapsed().as_secs_f64();
         std::hint::black_box(sum);
         let t0 = std::time::Instant::now();
-        let r = register(&scene_cloud, &model_cloud, &Options::default()).map_err(|e| e.to_string())?;
+        let r = register(&scene_cloud, &model_cloud, &options).map_err(|e| e.to_string())?;
         let s = t0.elapsed().as_secs_f64();
         let err = r.transform.after(&truth.inverse());
         let off = sub(r.transform.apply(centroid), truth.apply(centroid));

@@ -273,15 +273,17 @@ fn geom_register_command_prints_the_documented_json() {
 /// `METROGRAPH_TRIALS=100 cargo test --release --test geom_registration
 /// random_initial -- --nocapture` gives the benchmark figure; CI runs 6.
 /// `METROGRAPH_COARSE=pca` the principal-pose coarse step alone;
-/// `METROGRAPH_FINE=icp|cfr` measures another fine step on the same
+/// `METROGRAPH_FINE=icp|cfr|imls` measures another fine step on the same
 /// starts: it must reach the true basin (0.5°, 1 mm) in 95 % of them;
-/// the default must also be within metrology tolerance (0.02°, 0.1 mm).
+/// the default and IMLS must also be within metrology tolerance (0.02°,
+/// 0.1 mm).
 #[test]
 fn issue_4_random_initial_rotations_converge() {
     let n: usize = std::env::var("METROGRAPH_TRIALS").ok().and_then(|v| v.parse().ok()).unwrap_or(6);
     let fine = match std::env::var("METROGRAPH_FINE").as_deref() {
         Ok("icp") => Fine::PointToPoint,
         Ok("cfr") => Fine::Cfr { lambda: 0.8 },
+        Ok("imls") => Fine::Imls { width: 0.6 },
         _ => Fine::PointToPlane,
     };
     // `METROGRAPH_COARSE=pca` measures the principal-pose coarse step alone.
@@ -289,7 +291,7 @@ fn issue_4_random_initial_rotations_converge() {
         Ok("pca") => Coarse::Pca,
         _ => Options::default().coarse,
     };
-    let strict = fine == Fine::PointToPlane;
+    let strict = matches!(fine, Fine::PointToPlane | Fine::Imls { .. });
     let options = Options { fine, coarse, ..Options::default() };
     let (s, m) = (cloud("scan_view1.ply"), cloud("scan_view2.ply"));
     let truth = to_part("scan_view2.ply").inverse().after(&to_part("scan_view1.ply"));
