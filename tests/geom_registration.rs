@@ -159,6 +159,10 @@ fn a_full_sphere_leaves_its_rotation_undetermined() {
     let r = register(&scene, &model, &Options::default()).unwrap();
     let a = r.ambiguity.unwrap_or_default();
     assert!(a.contains("3 motions are not determined"), "{a}");
+    // Nor an uncertainty: an exact copy's residuals are rounding, and they
+    // would report the free rotations as known to 1e-14° (measured before
+    // the flat directions were checked).
+    assert_eq!(r.uncertainty, None);
 }
 
 #[test]

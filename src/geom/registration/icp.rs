@@ -418,7 +418,9 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         }
         None => (None, 0),
     };
-    let covariance = measure_overlap.then(|| super::pose_covariance::pose_covariance(&last.0, &last.1, &last.2)).flatten();
+    // None where a motion is undetermined (`flat_count`, the same test
+    // as the ambiguity notes): its variance would be a figure of rounding.
+    let covariance = (measure_overlap && flat_count == 0).then(|| super::pose_covariance::pose_covariance(&last.0, &last.1, &last.2)).flatten();
     // Measured overlap: scene points with a model point within 3 rmse (at
     // least a billionth of the model's size: an exact fit's rmse is
     // rounding, and so is whether a point lies within 3 × rounding).
