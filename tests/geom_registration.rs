@@ -669,6 +669,13 @@ fn geom_register_views_command_prints_one_pose_per_view() {
             assert!((got - truth[i][j]).abs() < 1e-3, "view 2 matrix[{i}][{j}] {got} vs {}", truth[i][j]);
         }
     }
+    // The first view defines the frame; the second has a pose uncertainty
+    // of the size its registration measures (0.0018° / 0.0040 mm for this
+    // pair alone, session 14).
+    assert!(views[0]["uncertainty"].is_null());
+    let rot = views[1]["uncertainty"]["rotation_std_deg"].as_f64().unwrap_or(f64::NAN);
+    let tr = views[1]["uncertainty"]["translation_std"].as_f64().unwrap_or(f64::NAN);
+    assert!((1e-4..0.01).contains(&rot) && (1e-4..0.01).contains(&tr), "{rot}° {tr}");
     let header = std::fs::read(&out).unwrap();
     assert!(String::from_utf8_lossy(&header[..400.min(header.len())]).contains("property int view"));
     let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))

@@ -382,6 +382,7 @@ pub fn register_views(views: &[std::path::PathBuf], method: &RegisterMethod, rou
             serde_json::json!({
                 "file": path.display().to_string(), "matrix": v.transform.matrix(), "sequential_matrix": seq.matrix(),
                 "rmse": v.rmse, "pairs": v.pairs, "overlap": v.overlap, "ambiguity": v.ambiguity,
+                "uncertainty": v.uncertainty.as_ref().map(uncertainty_record),
             })
         })
         .collect();

@@ -32,6 +32,9 @@ pub struct ViewPose {
     pub pairs: usize,
     pub overlap: f64,
     pub ambiguity: Option<String>,
+    /// The pose's standard uncertainty from that registration (view 0's
+    /// frame; None for view 0 and where a motion is undetermined).
+    pub uncertainty: Option<super::pose_covariance::PoseCovariance>,
 }
 
 /// The outcome of a multi-view registration.
@@ -79,7 +82,7 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
     let built: Vec<Result<Prepared, RegistrationError>> = views.par_iter().map(|v| Prepared::new(v, "view")).collect();
     let parts: Vec<Prepared> = built.into_iter().enumerate().map(|(k, r)| r.map_err(err(k))).collect::<Result<_, _>>()?;
     let mut poses = vec![Rigid::IDENTITY; parts.len()];
-    let mut out: Vec<ViewPose> = vec![ViewPose { transform: Rigid::IDENTITY, rmse: 0.0, pairs: 0, overlap: 1.0, ambiguity: None }];
+    let mut out: Vec<ViewPose> = vec![ViewPose { transform: Rigid::IDENTITY, rmse: 0.0, pairs: 0, overlap: 1.0, ambiguity: None, uncertainty: None }];
     let fine_only = Options { coarse: Coarse::None, ..*o };
     for k in 1..parts.len() {
         // View k onto each placed view j, placed through it, then each such
@@ -117,7 +120,7 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
             let note = format!("placements through different views disagreed by up to {spread:.1}°; the one with the lowest residual on the placed views was kept");
             super::add_note(&mut ambiguity, note);
         }
-        out.push(ViewPose { transform: pose, rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity });
+        out.push(ViewPose { transform: pose, rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity, uncertainty: r.uncertainty });
     }
     let sequential = poses.clone();
     let mut done = 0;
@@ -134,7 +137,7 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
             last_change.1 = last_change.1.max(norm(sub(r.transform.apply(c), c)));
             poses[k] = r.transform.after(&poses[k]);
             let amb = r.ambiguity.or(out[k].ambiguity.take());
-            out[k] = ViewPose { transform: poses[k], rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: amb };
+            out[k] = ViewPose { transform: poses[k], rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: amb, uncertainty: r.uncertainty };
         }
         // No view moved by more than a thousandth of the sampling: converged.
         let spacing = parts.iter().map(|p| p.spacing).fold(f64::INFINITY, f64::min);
