@@ -71,4 +71,4 @@ with tempfile.TemporaryDirectory() as tmp:
         emp_t = np.std(ts @ tdir, ddof=1)
         emp_w = np.std(ws @ wax, ddof=1)
         emp_tmax = np.sqrt(np.linalg.eigvalsh(np.cov(ts.T)).max())
-        print(f'{pair[0]} -> {pair[1]}, {TRIALS} trials: translation along the reported direction: spread {emp_t:.4f} mm, reported {rep_t:.4f} mm (largest spread in any direction {emp_tmax:.4f}); rotation about the reported axis: spread {emp_w:.4f}°, reported {rep_w:.4f}°; mean offset {np.linalg.norm(ts.mean(0)):.4f} mm')
+        print(f'{pair[0]} -> {pair[1]}, {TRIALS} trials: translation along the reported direction: spread {emp_t:.4f} mm, reported {rep_t:.4f} mm (largest spread in any direction {emp_tmax:.4f}); rotation about the reported axis: spread {emp_w:.4f}°, reported {rep_w:.4f}°; mean offset {np.linalg.norm(ts.mean(0)):.4f} mm, mean rotation offset {np.linalg.norm(ws.mean(0)):.4f}°')
