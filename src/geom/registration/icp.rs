@@ -1,4 +1,4 @@
-//! Trimmed ICP with three pairings on one code path (thesis eq. 4-12 to
+//! Trimmed ICP with four pairings on one code path (thesis eq. 4-12 to
 //! 4-30 for CFR):
 //!
 //! - `PointToPoint`: nearest model point, Horn's closed form (Besl–McKay);
@@ -6,7 +6,11 @@
 //!   on the model's normals;
 //! - `Cfr { lambda }`: the model point minimising
 //!   d_g = λ d_e + (1 − λ) k d_c, d_c the distance between the two points'
-//!   principal-curvature radii, then Horn's closed form.
+//!   principal-curvature radii, then Horn's closed form;
+//! - `Imls { width }`: nearest model point, the point-to-plane step
+//!   towards the model's implicit moving-least-squares surface (a weighted
+//!   mean of its nearest points' tangent planes) rather than the nearest
+//!   point's own plane.
 //!
 //! The thesis scans all N_M model points per scene point (O(N_S N_M)). Here
 //! d_g is searched exactly through the k-d tree: take the Euclidean
@@ -243,9 +247,9 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
                     }
                     (bj, bd2)
                 }
-                // Once a reach is known (and nothing is trimmed by rank),
-                // pairs beyond it are dropped below anyway: search only the
-                // ball, which is what makes misaligned starts cheap.
+                // The nearest model points within the reach (all of them
+                // without one): the first is the pair's, all of them weigh
+                // in its IMLS offset below.
                 Fine::Imls { .. } => {
                     match bound2 {
                         Some(r2) => model.tree.nearest_k_within(&q, IMLS_NEIGHBOURS, r2, buf),
@@ -254,6 +258,9 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
                     let Some(&(j, d2)) = buf.first() else { return (i as u32, u32::MAX, f64::INFINITY, f64::NAN) };
                     (j, d2)
                 }
+                // Once a reach is known (and nothing is trimmed by rank),
+                // pairs beyond it are dropped below anyway: search only the
+                // ball, which is what makes misaligned starts cheap.
                 _ if it < p.approximate_iterations => {
                     let (j, d2) = model.tree.nearest_approx(&q);
                     if bound2.is_some_and(|r2| d2 > r2) {

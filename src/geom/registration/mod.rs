@@ -4,9 +4,12 @@
 //! - [`coarse_pca`]: principal poses (eq. 4-1 to 4-8), every proper
 //!   rotation between the two principal frames tried and kept by a short
 //!   trimmed ICP, so PCA's sign and order ambiguity cannot pick a wrong one;
-//! - [`icp`]: the fine step, trimmed, with three pairings on one code path:
-//!   point-to-point (Besl–McKay), point-to-plane, and the thesis' CFR
-//!   geometric distance d_g = λ d_e + (1 − λ) k d_c (eq. 4-12 to 4-16);
+//! - [`icp`]: the fine step, trimmed, with four pairings on one code path:
+//!   point-to-point (Besl–McKay), point-to-plane, the thesis' CFR
+//!   geometric distance d_g = λ d_e + (1 − λ) k d_c (eq. 4-12 to 4-16), and
+//!   point-to-plane onto the model's IMLS surface;
+//! - [`pose_covariance`]: the result's standard uncertainty from its final
+//!   pairs;
 //! - [`accelerate_besl_mckay`]: Besl–McKay's line/parabola extrapolation
 //!   of steady point-to-point and CFR steps;
 //! - [`rigid`]: the transform and its estimators (SVD with the reflection
