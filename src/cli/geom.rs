@@ -327,6 +327,10 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
             println!("{:>14.9} {:>14.9} {:>14.9} {:>14.6}", row[0], row[1], row[2], row[3]);
         }
         println!("rmse {:.6}, overlap {:.3}, {} pairs, {} iterations, {:.3} s", r.rmse, r.overlap, r.pairs, r.iterations, seconds);
+        if let Some(u) = &r.uncertainty {
+            let ((rs, _), (ts, _)) = (u.rotation_std_deg(), u.translation_std());
+            println!("uncertainty (1σ, from the residuals; a lower bound for translation on partial scans): rotation {rs:.5}°, translation {ts:.5}");
+        }
         if let Some(a) = &r.ambiguity {
             println!("ambiguity: {a}");
         }
