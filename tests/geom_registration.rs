@@ -683,6 +683,14 @@ fn geom_register_views_command_prints_one_pose_per_view() {
         .output().unwrap();
     assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stderr).contains("--lambda"), "{}", String::from_utf8_lossy(&run.stderr));
+    // The IMLS width must be a positive, finite number of spacings.
+    for w in ["0", "nan", "inf"] {
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+            .args(["geom", "register-views", "--fine", "imls", "--imls-width", w]).arg(data("scan_view1.ply")).arg(data("scan_view2.ply"))
+            .output().unwrap();
+        assert_eq!(run.status.code(), Some(2), "--imls-width {w}");
+        assert!(String::from_utf8_lossy(&run.stderr).contains("--imls-width"), "{}", String::from_utf8_lossy(&run.stderr));
+    }
 }
 
 /// `--max-distance` is a positive length and only follows `--coarse none`

@@ -364,16 +364,16 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         // IMLS: each scene point's target is its foot on the IMLS surface
         // along the nearest model point's normal, so the plane fit's
         // residual is the IMLS offset.
+        // The paired model points' normals, read once: the step, the IMLS
+        // feet and the final pairs all use them.
+        let normals: Vec<V3> = pairs.iter().map(|&(_, j, _, _)| model.shape_at(j as usize).normal).collect();
         let dst_fit: Vec<V3> = match fine {
-            Fine::Imls { .. } => pairs.iter().zip(&src).map(|(pr, s)| sub(*s, scale(model.shape_at(pr.1 as usize).normal, pr.3))).collect(),
+            Fine::Imls { .. } => pairs.iter().zip(&src).zip(&normals).map(|((pr, s), n)| sub(*s, scale(*n, pr.3))).collect(),
             _ => Vec::new(),
         };
         let target = if dst_fit.is_empty() { &dst } else { &dst_fit };
         let step = match fine {
-            Fine::PointToPlane | Fine::Imls { .. } => {
-                let normals: Vec<V3> = pairs.iter().map(|&(_, j, _, _)| model.shape_at(j as usize).normal).collect();
-                fit_point_to_plane(&src, target, &normals, model.size.max(1e-300)).ok_or(RegistrationError::Degenerate)?.0
-            }
+            Fine::PointToPlane | Fine::Imls { .. } => fit_point_to_plane(&src, target, &normals, model.size.max(1e-300)).ok_or(RegistrationError::Degenerate)?.0,
             _ => fit_rigid_quaternion(&src, &dst).ok_or(RegistrationError::Degenerate)?,
         };
         t = step.after(&t);
@@ -384,7 +384,6 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         }).sum::<f64>() / src.len() as f64;
         rmse = e.sqrt();
         kept_n = src.len();
-        let normals: Vec<V3> = pairs.iter().map(|&(_, j, _, _)| model.shape_at(j as usize).normal).collect();
         // (IMLS: against the feet on the surface, so the final residuals
         // are IMLS offsets.)
         let moved_src: Vec<V3> = src.iter().map(|s| step.apply(*s)).collect();

@@ -18,6 +18,7 @@
 
 use nalgebra::{Matrix3, Matrix6, SymmetricEigen};
 
+use super::rigid::fit_point_to_plane;
 use crate::geom::vec3::*;
 
 /// The covariance of a pose's small motion (ω in radians, t in input
@@ -48,22 +49,13 @@ pub fn pose_covariance(src: &[V3], dst: &[V3], normals: &[V3]) -> Option<PoseCov
         return None;
     }
     let about = scale(src.iter().fold([0.0; 3], |a, s| add(a, *s)), 1.0 / n as f64);
-    // Rotation rows scaled by the spread about the centroid, so both blocks
-    // of H are of one size before it is inverted.
+    // H is the point-to-plane step's own normal matrix (about the same
+    // centroid), its rotation rows scaled by the spread about it so both
+    // blocks are of one size before it is inverted.
     let spread = (src.iter().map(|s| dot(sub(*s, about), sub(*s, about))).sum::<f64>() / n as f64).sqrt().max(1e-300);
-    let mut h = Matrix6::<f64>::zeros();
-    let mut rr = 0.0;
-    for ((s, d), nn) in src.iter().zip(dst).zip(normals) {
-        let c = cross(sub(*s, about), *nn);
-        let row = [c[0] / spread, c[1] / spread, c[2] / spread, nn[0], nn[1], nn[2]];
-        for i in 0..6 {
-            for j in 0..6 {
-                h[(i, j)] += row[i] * row[j];
-            }
-        }
-        let r = dot(sub(*d, *s), *nn);
-        rr += r * r;
-    }
+    let (_, full) = fit_point_to_plane(src, dst, normals, spread)?;
+    let h = Matrix6::from_fn(|i, j| full[i][j]);
+    let rr: f64 = src.iter().zip(dst).zip(normals).map(|((s, d), nn)| dot(sub(*d, *s), *nn).powi(2)).sum();
     let sigma2 = rr / (n - 6) as f64;
     let eig = SymmetricEigen::new(h);
     let top = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
