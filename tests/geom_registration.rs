@@ -55,6 +55,12 @@ fn measured(s: &PointCloud, m: &PointCloud, truth: &Rigid, o: &Options) -> (metr
 /// of `shift` mm (the fine step's basin, without the coarse step), and
 /// returns (rotation error in degrees, translation error in mm).
 fn fine_errors(scene: &str, model: &str, fine: Fine, deg: f64, shift: f64) -> (f64, f64) {
+    let (_, de, mm) = fine_run(scene, model, fine, deg, shift);
+    (de, mm)
+}
+
+/// [`fine_errors`] with the registration itself.
+fn fine_run(scene: &str, model: &str, fine: Fine, deg: f64, shift: f64) -> (metrograph::geom::registration::Registration, f64, f64) {
     let (s, m) = (cloud(scene), cloud(model));
     let truth = to_part(model).inverse().after(&to_part(scene));
     let n = s.len() as f64;
@@ -69,7 +75,22 @@ fn fine_errors(scene: &str, model: &str, fine: Fine, deg: f64, shift: f64) -> (f
     let est = r.transform.after(&start);
     let (de, mm) = errors(&est, &truth, &s);
     eprintln!("{scene} -> {model} {fine:?} from {deg}°/{shift} mm: {de:.5}° {mm:.5} mm, rmse {:.4}, overlap {:.2}, {} iterations, ambiguity {:?}", r.rmse, r.overlap, r.iterations, r.ambiguity);
-    (de, mm)
+    (r, de, mm)
+}
+
+/// Regression (issue 4, session 15): on views 1 -> 2 and 3 -> 1 the fine
+/// step's sampled pass alternated between two pair sets from its 6th
+/// iteration to the 60-iteration cap (65 and 68 iterations in all, read
+/// before as a slow creep). It now stops on the repeated pair set, at the
+/// same pose.
+#[test]
+fn issue_4_fine_step_stops_on_a_repeated_pair_set() {
+    for (scene, model, cap) in [("scan_view1.ply", "scan_view2.ply", 0.0113), ("scan_view3.ply", "scan_view1.ply", 0.0487)] {
+        let (r, de, mm) = fine_run(scene, model, Fine::PointToPlane, 10.0, 3.0);
+        assert!(r.iterations <= 30, "{scene} -> {model}: {} iterations", r.iterations);
+        // The pose the 60-iteration run ended at (0.0112 / 0.0486 mm).
+        assert!(de < 0.0105 && mm < cap, "{scene} -> {model}: {de}° {mm} mm");
+    }
 }
 
 /// Open: from the true pose spoiled by 10°/3 mm, point-to-plane ends

@@ -24,7 +24,8 @@
 //! smallest distance and drops pairs with a border point (a scan's edge,
 //! where nearest points are not corresponding points); it stops when the
 //! alignment error e_al (eq. 4-30) changes by less than `tolerance`
-//! (relative) or after `max_iterations`. Point-to-point and CFR steps are
+//! (relative), when the kept pair set repeats one of the last four (from
+//! there the iteration cycles), or after `max_iterations`. Point-to-point and CFR steps are
 //! accelerated (Besl–McKay): measured on the pump-cover views 1 → 2 after
 //! the coarse step, the sampled point-to-point pass reached its fixed point
 //! in 55 iterations instead of 148.
@@ -198,6 +199,9 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
     // the run goes back there and on without acceleration.
     let mut before_jump: Option<Rigid> = None;
     let trace = super::timing_level() >= 3;
+    // The last `CYCLE` kept pair sets (`pair_set_hash`): see the stop below.
+    let mut recent: Vec<u64> = Vec::with_capacity(CYCLE);
+    let mut cycled = false;
     // Queries in Morton order: consecutive ones read the same tree leaves
     // and model points (measured at 1,000,000 random-order points: one
     // nearest pass 4.0 s in input order, 2.8 s in this order).
@@ -359,6 +363,12 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
                 return Err(RegistrationError::NoOverlap);
             }
         }
+        let h = pair_set_hash(&pairs);
+        let repeated = recent.contains(&h);
+        if recent.len() == CYCLE {
+            recent.remove(0);
+        }
+        recent.push(h);
         let src: Vec<V3> = pairs.iter().map(|&(i, _, _, _)| t.apply(scene[i as usize])).collect();
         let dst: Vec<V3> = pairs.iter().map(|&(_, j, _, _)| model.points[j as usize]).collect();
         // IMLS: each scene point's target is its foot on the IMLS surface
@@ -408,7 +418,21 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
             t = jump;
             jumps += 1;
             prev_e = e;
+            // The poses after a jump are not the plain iteration's: a pair
+            // set seen before it says nothing about a cycle.
+            recent.clear();
             continue;
+        }
+        // A pair set seen in the last `CYCLE` iterations: the step is a
+        // function of the pair set (exactly for Horn's, to second order in
+        // the step for the linearised point-to-plane one), so from here the
+        // iteration repeats itself and no test below would ever fire.
+        // Measured on the pump-cover views 1 -> 2: from the 6th iteration the
+        // sampled pass alternated between two pair sets (14,534 and 14,537
+        // pairs, poses 0.00014° / 0.0013 mm apart) up to the 60-iteration cap.
+        if repeated {
+            cycled = true;
+            break;
         }
         if (prev_e.is_finite() && (prev_e - e).abs() <= p.tolerance * prev_e) || e == 0.0 || negligible {
             break;
@@ -436,9 +460,27 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         false => f64::NAN,
     };
     if super::timing_level() >= 2 {
-        eprintln!("[icp] {} points, {} iterations ({jumps} accelerated), {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
+        let cycle = if cycled { ", stopped on a repeated pair set" } else { "" };
+        eprintln!("[icp] {} points, {} iterations ({jumps} accelerated{cycle}), {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
     }
     Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap, flattest, flat_count, covariance })
+}
+
+/// How many past pair sets a pair set is compared with: cycles of up to
+/// this period stop the iteration (1: a fixed point).
+const CYCLE: usize = 4;
+
+/// An order-independent 64-bit hash of the kept (scene, model) index pairs,
+/// with their count: two iterations that keep the same pairs hash alike.
+fn pair_set_hash(pairs: &[(u32, u32, f64, f64)]) -> u64 {
+    // SplitMix64's finaliser: a bijection that spreads every input bit.
+    let mix = |mut z: u64| {
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let sum = pairs.par_iter().map(|&(i, j, _, _)| mix((u64::from(i) << 32) | u64::from(j))).reduce(|| 0, u64::wrapping_add);
+    sum ^ mix(pairs.len() as u64)
 }
 
 /// The flattest direction of a 6×6 point-to-plane normal matrix, its
