@@ -483,7 +483,8 @@ fn issue_4_a_mesh_model_is_sampled_on_its_surface() {
 /// mesh's samples, with the sides of the surfaces ignored (`--toward-sensor
 /// none`), lands on a wrong pose (measured 90.09° off, 74 % of the scan
 /// within 3 × rmse; 179.99° off, 82 %, before the one-leaf search stopped
-/// pairing with point 0 from empty leaves), and the output must say so.
+/// pairing with point 0 from empty leaves; 89.98°, 74 %, since the trees
+/// are built in Morton order), and the output must say so.
 /// If a better coarse step gets it right, the result must be within
 /// 0.02° / 0.1 mm instead.
 #[test]

@@ -13,12 +13,23 @@
 //! point (a scan onto itself is at 0). The one-leaf search
 //! (`nearest_approx`), whose answer depends on the leaves, keeps a tree in
 //! the input frame (see there).
+//!
+//! Both trees are built over the points in Morton order and map kiddo's
+//! items back to input indices (`item`): kiddo's build partitions an index
+//! array by coordinates read through it, one cache miss a read for points
+//! in random order (measured on a million area-uniform samples of the pump
+//! cover, in the random order they are drawn in: 0.64–0.68 s a tree in that
+//! order, 0.23 s in Morton order). The splits are medians, so the exact
+//! searches answer as before but for points at equal distances; where
+//! coordinates tie at a split (samples of a CAD mesh's axis-aligned faces)
+//! the leaves, and so the one-leaf search's answers, may differ.
 
 use std::num::NonZero;
 use std::sync::OnceLock;
 
 use kiddo::SquaredEuclidean;
 
+use super::morton_order::morton_order;
 use super::vec3::V3;
 
 /// A k-d tree over `#P` points (indices into the slice it was built from).
@@ -27,10 +38,13 @@ pub struct KdTree {
     tree: kiddo::ImmutableKdTree<f64, 3>,
     /// Over the points as given, built on the first one-leaf search.
     input_frame: OnceLock<kiddo::ImmutableKdTree<f64, 3>>,
-    /// The points as given (`#P`), for `input_frame`. (Not for distances:
-    /// reading them at every answer, in input order, cost a cache miss a
-    /// point and made a million-point registration 20 % slower.)
+    /// The points in Morton order (`#P`), for `input_frame`. (Not for
+    /// distances: reading them at every answer, in input order, cost a
+    /// cache miss a point and made a million-point registration 20 %
+    /// slower.)
     points: Vec<V3>,
+    /// `#P`: the input index of the trees' `k`-th point.
+    item: Vec<u32>,
 }
 
 /// A rotation by about 51.6° about (0.3, −0.5, 0.7): no input axis or
@@ -60,8 +74,16 @@ impl KdTree {
     /// Builds the tree; the points must be finite (a `PointCloud` or a
     /// `Mesh` guarantees it).
     pub fn build(points: &[V3]) -> Self {
+        let item = morton_order(points);
+        let points: Vec<V3> = item.iter().map(|&i| points[i as usize]).collect();
         let turned: Vec<V3> = points.iter().map(turn).collect();
-        KdTree { tree: kiddo::ImmutableKdTree::new_from_slice(&turned), input_frame: OnceLock::new(), points: points.to_vec() }
+        KdTree { tree: kiddo::ImmutableKdTree::new_from_slice(&turned), input_frame: OnceLock::new(), points, item }
+    }
+
+    /// The input index of a tree item.
+    #[inline]
+    fn input(&self, item: u64) -> u32 {
+        self.item[item as usize]
     }
 
     pub fn len(&self) -> usize {
@@ -76,7 +98,7 @@ impl KdTree {
     #[inline]
     pub fn nearest(&self, q: &V3) -> (u32, f64) {
         let n = self.tree.nearest_one::<SquaredEuclidean>(&turn(q));
-        (n.item as u32, n.distance)
+        (self.input(n.item), n.distance)
     }
 
     /// A near point to `q`, not always the nearest: the best of the one
@@ -99,7 +121,7 @@ impl KdTree {
         if n.distance == f64::MAX {
             return self.nearest(q);
         }
-        (n.item as u32, n.distance)
+        (self.input(n.item), n.distance)
     }
 
     /// The nearest point within squared distance `r2` of `q`, if any. Much
@@ -121,9 +143,9 @@ impl KdTree {
         let t = &turn(q);
         if self.tree.approx_nearest_one::<SquaredEuclidean>(t).distance <= r2 {
             let n = self.tree.nearest_one::<SquaredEuclidean>(t);
-            return Some((n.item as u32, n.distance));
+            return Some((self.input(n.item), n.distance));
         }
-        self.tree.nearest_n_within::<SquaredEuclidean>(t, r2, ONE, false).first().map(|n| (n.item as u32, n.distance))
+        self.tree.nearest_n_within::<SquaredEuclidean>(t, r2, ONE, false).first().map(|n| (self.input(n.item), n.distance))
     }
 
     /// [`nearest_within`](Self::nearest_within), the same answer, for a
@@ -147,7 +169,7 @@ impl KdTree {
     pub fn nearest_k(&self, q: &V3, k: usize, out: &mut Vec<(u32, f64)>) {
         out.clear();
         let Some(k) = NonZero::new(k.min(self.len())) else { return };
-        out.extend(self.tree.nearest_n::<SquaredEuclidean>(&turn(q), k).into_iter().map(|n| (n.item as u32, n.distance)));
+        out.extend(self.tree.nearest_n::<SquaredEuclidean>(&turn(q), k).into_iter().map(|n| (self.input(n.item), n.distance)));
     }
 
     /// The `k` nearest points within squared distance `r2` of `q`, nearest
@@ -155,13 +177,13 @@ impl KdTree {
     pub fn nearest_k_within(&self, q: &V3, k: usize, r2: f64, out: &mut Vec<(u32, f64)>) {
         out.clear();
         let Some(k) = NonZero::new(k.min(self.len())) else { return };
-        out.extend(self.tree.nearest_n_within::<SquaredEuclidean>(&turn(q), r2, k, true).into_iter().map(|n| (n.item as u32, n.distance)));
+        out.extend(self.tree.nearest_n_within::<SquaredEuclidean>(&turn(q), r2, k, true).into_iter().map(|n| (self.input(n.item), n.distance)));
     }
 
     /// Every point within squared distance `r2` of `q`, into `out` (unsorted).
     pub fn within(&self, q: &V3, r2: f64, out: &mut Vec<(u32, f64)>) {
         out.clear();
-        out.extend(self.tree.within_unsorted::<SquaredEuclidean>(&turn(q), r2).into_iter().map(|n| (n.item as u32, n.distance)));
+        out.extend(self.tree.within_unsorted::<SquaredEuclidean>(&turn(q), r2).into_iter().map(|n| (self.input(n.item), n.distance)));
     }
 }
 
