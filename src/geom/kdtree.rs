@@ -80,6 +80,14 @@ impl KdTree {
         KdTree { tree: kiddo::ImmutableKdTree::new_from_slice(&turned), input_frame: OnceLock::new(), points, item }
     }
 
+    /// [`build`](Self::build) for points already in a spatially coherent
+    /// order (Morton order, or any rigid motion of a set in it): built in
+    /// the order given.
+    pub fn build_ordered(points: &[V3]) -> Self {
+        let turned: Vec<V3> = points.iter().map(turn).collect();
+        KdTree { tree: kiddo::ImmutableKdTree::new_from_slice(&turned), input_frame: OnceLock::new(), points: points.to_vec(), item: (0..points.len() as u32).collect() }
+    }
+
     /// The input index of a tree item.
     #[inline]
     fn input(&self, item: u64) -> u32 {

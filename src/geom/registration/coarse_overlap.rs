@@ -80,7 +80,7 @@ impl Features {
 pub fn plane_level(a: &Prepared, b: &Prepared) -> f64 {
     let median = |p: &Prepared| {
         let step = (p.points.len() / 2000).max(1);
-        let idx: Vec<usize> = (0..p.points.len()).step_by(step).collect();
+        let idx: Vec<usize> = p.input_strided(step).collect();
         let mut v: Vec<f64> = idx.par_iter().map(|&i| p.shape_at(i).curvedness()).filter(|c| c.is_finite()).collect();
         if v.is_empty() {
             return 0.0;
@@ -152,7 +152,7 @@ pub fn overlap_alignment(scene: &Prepared, fs: &Features, model: &Prepared, fm: 
     let mut bound2: Option<f64> = None;
     for _ in 0..p.iterations.max(1) {
         let mut pairs: Vec<(V3, V3, f64)> = Vec::new();
-        for i in (0..scene.points.len()).step_by(step.max(1)) {
+        for i in scene.input_strided(step) {
             let q = t.apply(scene.points[i]);
             if let Some((j, d2)) = feature_match(&q, fs.at(scene, i), model, fm, p.threshold, bound2, &mut buf) {
                 pairs.push((q, model.points[j as usize], d2));
@@ -177,7 +177,7 @@ pub fn overlap_alignment(scene: &Prepared, fs: &Features, model: &Prepared, fm: 
     // N_C: scene points whose feature match lies within 3 model spacings.
     let reach2 = (3.0 * model.spacing).powi(2);
     let (mut nc, mut ns) = (0usize, 0usize);
-    for i in (0..scene.points.len()).step_by(step.max(1)) {
+    for i in scene.input_strided(step) {
         ns += 1;
         let q = t.apply(scene.points[i]);
         if feature_match(&q, fs.at(scene, i), model, fm, p.threshold, Some(reach2), &mut buf).is_some() {

@@ -152,7 +152,7 @@ fn uniform_rotations(n: usize, seed: u64) -> Vec<Rigid> {
 /// κ_max above `CURVED` × the median) whose nearest model point after `t`
 /// lies within `reach` and has κ_max within 30 %.
 fn curvature_agreement(scene: &Prepared, model: &Prepared, t: &Rigid, step: usize, reach: f64) -> f64 {
-    let mut ks: Vec<f64> = (0..scene.points.len()).step_by(step).map(|i| scene.shape_at(i).kappa_max).filter(|k| k.is_finite()).collect();
+    let mut ks: Vec<f64> = scene.input_strided(step).map(|i| scene.shape_at(i).kappa_max).filter(|k| k.is_finite()).collect();
     if ks.is_empty() {
         return 0.0;
     }
@@ -160,7 +160,7 @@ fn curvature_agreement(scene: &Prepared, model: &Prepared, t: &Rigid, step: usiz
     let median = *ks.select_nth_unstable_by(mid, f64::total_cmp).1;
     let curved = (CURVED * median).max(1.0 / scene.size.max(1e-300));
     let (mut n, mut agree) = (0usize, 0usize);
-    for i in (0..scene.points.len()).step_by(step) {
+    for i in scene.input_strided(step) {
         let k = scene.shape_at(i).kappa_max;
         if !(k > curved) {
             continue;
@@ -180,7 +180,7 @@ fn curvature_agreement(scene: &Prepared, model: &Prepared, t: &Rigid, step: usiz
 /// flange plate's normal on a plate-like part, the axis of its near-symmetry.
 fn dominant_normal(model: &Prepared) -> V3 {
     let step = (model.points.len() / 500).max(1);
-    let ns: Vec<V3> = (0..model.points.len()).step_by(step).map(|i| model.shape_at(i).normal).collect();
+    let ns: Vec<V3> = model.input_strided(step).map(|i| model.shape_at(i).normal).collect();
     let cos5 = 5f64.to_radians().cos();
     let mut best = (0usize, [0.0, 0.0, 1.0]);
     for a in &ns {
@@ -318,7 +318,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // its oriented normals (when both sides are known, see `Facing`) by the
     // same step, so the two stay index for index.
     let step_of = |n: usize| (scene.points.len() / n).max(1);
-    let sample_of = |n: usize| -> Vec<V3> { scene.points.iter().step_by(step_of(n)).copied().collect() };
+    let sample_of = |n: usize| -> Vec<V3> { scene.points_strided(step_of(n)) };
     let facing_of = |n: usize| scene.oriented_normals_strided(step_of(n), model);
     let (small, large) = (sample_of(SAMPLE), sample_of(8 * SAMPLE));
     let (small_step, large_step) = (step_of(SAMPLE), step_of(8 * SAMPLE));

@@ -33,6 +33,7 @@ use std::sync::OnceLock;
 use rayon::prelude::*;
 
 use crate::geom::kdtree::KdTree;
+use crate::geom::morton_order::morton_order;
 use crate::geom::point_cloud::{point_shape, LocalShape, PointCloud, PointShape, ShapeScratch};
 use crate::geom::vec3::*;
 
@@ -59,8 +60,20 @@ pub enum RegistrationError {
 /// computing it for every point of both sets up front was most of the
 /// preparation and much of it unused. The shape is a pure function of the
 /// point set, so when it is computed changes nothing.
+///
+/// Invariant: `points` (and every per-point array: local shape, outward
+/// normals) are stored in Morton order, not in the input's, so that the
+/// model points a run of nearby queries reads, and the neighbours a local
+/// shape reads, sit together in memory whatever order the input came in
+/// (a scan's lines, or a random draw). Anything that walks a set's points
+/// walks them in input order through [`input_strided`](Self::input_strided),
+/// so samples, sums and results are those of the input order.
 pub struct Prepared {
+    /// `#P`, in Morton order (see above); index with a tree answer or
+    /// through [`input_strided`](Self::input_strided).
     pub points: Vec<V3>,
+    /// `#P`: position in `points` of the input's `i`-th point.
+    rank: Vec<u32>,
     pub tree: KdTree,
     shape: Vec<OnceLock<PointShape>>,
     /// Largest side of the axis-aligned bounding box (l_S, l_M of eq. 4-16).
@@ -112,9 +125,11 @@ impl Prepared {
     /// prepared set's), no local shape computed yet.
     fn from_points(points: Vec<V3>, what: &'static str) -> Result<Self, RegistrationError> {
         Self::check(&points, what)?;
-        let tree = KdTree::build(&points);
+        let order = morton_order(&points);
+        let stored: Vec<V3> = order.iter().map(|&i| points[i as usize]).collect();
+        let tree = KdTree::build_ordered(&stored);
         let shape = (0..points.len()).map(|_| OnceLock::new()).collect();
-        Ok(Self::assemble(points, tree, shape))
+        Ok(Self::assemble(&points, stored, inverse(&order), tree, shape))
     }
 
     /// From points and their (already computed) local shape, e.g. a union
@@ -122,9 +137,23 @@ impl Prepared {
     pub fn with_shape(points: Vec<V3>, shape: LocalShape, what: &'static str) -> Result<Self, RegistrationError> {
         Self::check(&points, what)?;
         debug_assert_eq!(shape.len(), points.len());
-        let tree = KdTree::build(&points);
-        let shape = (0..points.len()).map(|i| OnceLock::from(shape.get(i))).collect();
-        Ok(Self::assemble(points, tree, shape))
+        let order = morton_order(&points);
+        let stored: Vec<V3> = order.iter().map(|&i| points[i as usize]).collect();
+        let tree = KdTree::build_ordered(&stored);
+        let shape = order.iter().map(|&i| OnceLock::from(shape.get(i as usize))).collect();
+        Ok(Self::assemble(&points, stored, inverse(&order), tree, shape))
+    }
+
+    /// The positions in [`points`](Self::points) of every `step`-th point
+    /// of the input (all of them for 1), in input order.
+    #[inline]
+    pub fn input_strided(&self, step: usize) -> impl Iterator<Item = usize> + '_ {
+        self.rank.iter().step_by(step.max(1)).map(|&k| k as usize)
+    }
+
+    /// Every `step`-th point of the input, in input order.
+    pub fn points_strided(&self, step: usize) -> Vec<V3> {
+        self.input_strided(step).map(|k| self.points[k]).collect()
     }
 
     /// The same set with its side known. An `Outward` list must have one
@@ -139,7 +168,17 @@ impl Prepared {
         if !ok {
             return Err(RegistrationError::BadFacing);
         }
-        self.facing = facing;
+        // Outward normals come in input order; stored in `points`' order.
+        self.facing = match facing {
+            Facing::Outward(n) => {
+                let mut stored = vec![[0.0; 3]; n.len()];
+                for (i, &k) in self.rank.iter().enumerate() {
+                    stored[k as usize] = n[i];
+                }
+                Facing::Outward(stored)
+            }
+            f => f,
+        };
         Ok(self)
     }
 
@@ -163,7 +202,16 @@ impl Prepared {
         if matches!(self.facing, Facing::Unknown) || matches!(other.facing, Facing::Unknown) {
             return None;
         }
-        let idx: Vec<usize> = (0..self.points.len()).step_by(step.max(1)).collect();
+        let idx: Vec<usize> = self.input_strided(step).collect();
+        self.oriented_normals_at(&idx, other)
+    }
+
+    /// [`oriented_normals_strided`](Self::oriented_normals_strided) of the
+    /// stored points `idx`, in that order.
+    pub fn oriented_normals_at(&self, idx: &[usize], other: &Prepared) -> Option<Vec<V3>> {
+        if matches!(self.facing, Facing::Unknown) || matches!(other.facing, Facing::Unknown) {
+            return None;
+        }
         idx.par_iter().map(|&i| self.oriented_normal(i)).collect()
     }
 
@@ -178,10 +226,10 @@ impl Prepared {
     pub fn thinned(&self, step: usize) -> Result<Prepared, RegistrationError> {
         let step = step.max(1);
         let facing = match &self.facing {
-            Facing::Outward(n) => Facing::Outward(n.iter().step_by(step).copied().collect()),
+            Facing::Outward(n) => Facing::Outward(self.input_strided(step).map(|k| n[k]).collect()),
             f => f.clone(),
         };
-        Self::from_points(self.points.iter().step_by(step).copied().collect(), "thinned model")?.with_facing(facing)
+        Self::from_points(self.points_strided(step), "thinned model")?.with_facing(facing)
     }
 
     /// How many points have had their local shape computed so far.
@@ -189,9 +237,15 @@ impl Prepared {
         self.shape.iter().filter(|c| c.get().is_some()).count()
     }
 
-    /// The local shape of every `step`-th point (all of them for 1).
+    /// The local shape of every `step`-th point of the input (all of them
+    /// for 1), in input order.
     pub fn local_shape_strided(&self, step: usize) -> LocalShape {
-        let idx: Vec<usize> = (0..self.points.len()).step_by(step.max(1)).collect();
+        let idx: Vec<usize> = self.input_strided(step).collect();
+        self.local_shape_at(&idx)
+    }
+
+    /// The local shape of the stored points `idx`, in that order.
+    pub fn local_shape_at(&self, idx: &[usize]) -> LocalShape {
         let per: Vec<PointShape> = idx.par_iter().map(|&i| *self.shape_at(i)).collect();
         per.into_iter().collect()
     }
@@ -207,10 +261,13 @@ impl Prepared {
         Ok(())
     }
 
-    fn assemble(points: Vec<V3>, tree: KdTree, shape: Vec<OnceLock<PointShape>>) -> Self {
-        let (centroid, axes, variances) = coarse_pca::principal_frame(&points);
+    /// `input`: the points in input order (for the principal frame and the
+    /// spacing's sample, whose sums and picks follow it); `points`, `rank`,
+    /// `tree`, `shape`: stored as [`Prepared`] keeps them.
+    fn assemble(input: &[V3], points: Vec<V3>, rank: Vec<u32>, tree: KdTree, shape: Vec<OnceLock<PointShape>>) -> Self {
+        let (centroid, axes, variances) = coarse_pca::principal_frame(input);
         let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for p in &points {
+        for p in input {
             for k in 0..3 {
                 lo[k] = lo[k].min(p[k]);
                 hi[k] = hi[k].max(p[k]);
@@ -219,7 +276,7 @@ impl Prepared {
         let size = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
         let step = (points.len() / 1000).max(1);
         let mut buf = Vec::new();
-        let mut nn: Vec<f64> = points
+        let mut nn: Vec<f64> = input
             .iter()
             .step_by(step)
             .filter_map(|p| {
@@ -229,7 +286,7 @@ impl Prepared {
             .collect();
         nn.sort_by(f64::total_cmp);
         let spacing = nn.get(nn.len() / 2).copied().unwrap_or(0.0);
-        Prepared { points, tree, shape, size, centroid, axes, variances, spacing, facing: Facing::Unknown }
+        Prepared { points, rank, tree, shape, size, centroid, axes, variances, spacing, facing: Facing::Unknown }
     }
 
     /// This set moved by `t` (points and normals), re-indexed.
@@ -243,8 +300,10 @@ impl Prepared {
                 OnceLock::from(s)
             })
             .collect();
-        let tree = KdTree::build(&points);
-        let mut out = Self::assemble(points, tree, shape);
+        // (Still in Morton order of the unmoved set: as coherent.)
+        let tree = KdTree::build_ordered(&points);
+        let input: Vec<V3> = self.input_strided(1).map(|k| points[k]).collect();
+        let mut out = Self::assemble(&input, points, self.rank.clone(), tree, shape);
         out.facing = match &self.facing {
             Facing::Unknown => Facing::Unknown,
             Facing::Outward(n) => Facing::Outward(n.iter().map(|v| t.rotate(*v)).collect()),
@@ -362,6 +421,15 @@ fn coarse_ambiguity(finals: &[coarse_pca::Candidate], centroid: V3, size: f64) -
     })
 }
 
+/// The inverse of a permutation of `0..n`.
+fn inverse(order: &[u32]) -> Vec<u32> {
+    let mut rank = vec![0u32; order.len()];
+    for (k, &i) in order.iter().enumerate() {
+        rank[i as usize] = k as u32;
+    }
+    rank
+}
+
 /// Registers `scene` onto `model`.
 pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<Registration, RegistrationError> {
     let t0 = std::time::Instant::now();
@@ -380,17 +448,27 @@ pub const SPARSE_SCENE: usize = 1000;
 /// The fine step on a strided sample of `s` (`Options::sample` points), then
 /// a last pass on every point.
 fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(icp::Outcome, usize), RegistrationError> {
+    // The sample is every `step`-th input point, as everywhere, but handed
+    // to the ICP in stored (Morton) order: its queries then read the scene
+    // in order and its pairs come back nearly sorted.
+    let at = |step: usize| -> Vec<usize> {
+        let mut idx: Vec<usize> = s.input_strided(step).collect();
+        idx.sort_unstable();
+        idx
+    };
     // Only CFR reads the scene's curvature.
-    let shape = |step: usize| matches!(o.fine, icp::Fine::Cfr { .. }).then(|| s.local_shape_strided(step));
+    let shape = |idx: &[usize]| matches!(o.fine, icp::Fine::Cfr { .. }).then(|| s.local_shape_at(idx));
+    let facing = |idx: &[usize]| s.oriented_normals_at(idx, m);
+    let points = |idx: &[usize]| -> Vec<V3> { idx.iter().map(|&k| s.points[k]).collect() };
     let step = (s.points.len() / o.sample.max(1)).max(1);
-    let facing = |step: usize| s.oriented_normals_strided(step, m);
+    let all: Vec<usize> = (0..s.points.len()).collect();
     if step == 1 {
-        let out = icp::icp(&s.points, shape(1).as_ref(), facing(1).as_deref(), m, init, o.fine, &o.icp)?;
+        let out = icp::icp(&s.points, shape(&all).as_ref(), facing(&all).as_deref(), m, init, o.fine, &o.icp)?;
         let iterations = out.iterations;
         return Ok((out, iterations));
     }
-    let sample: Vec<V3> = s.points.iter().step_by(step).copied().collect();
-    let first = icp::icp_unmeasured(&sample, shape(step).as_ref(), facing(step).as_deref(), m, init, o.fine, &o.icp)?;
+    let idx = at(step);
+    let first = icp::icp_unmeasured(&points(&idx), shape(&idx).as_ref(), facing(&idx).as_deref(), m, init, o.fine, &o.icp)?;
     // A last pass on every scene point. (A 3σ cut on the point-to-plane
     // residual here made the pump-cover views worse: 0.025 mm against
     // 0.011 mm; `IcpParams::residual_cut` stays off by default.)
@@ -400,7 +478,7 @@ fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(
     if timing_level() >= 2 {
         eprintln!("[shape] before the last pass: model {} of {} points", m.shapes_computed(), m.points.len());
     }
-    let out = icp::icp(&s.points, shape(1).as_ref(), facing(1).as_deref(), m, first.transform, o.fine, &last)?;
+    let out = icp::icp(&s.points, shape(&all).as_ref(), facing(&all).as_deref(), m, first.transform, o.fine, &last)?;
     let iterations = first.iterations + out.iterations;
     Ok((out, iterations))
 }
@@ -569,6 +647,35 @@ mod tests {
     fn check(finals: &[(Rigid, f64)], expected: Option<&str>) {
         let finals: Vec<Candidate> = finals.iter().map(|&(t, r)| candidate(t, r)).collect();
         assert_eq!(coarse_ambiguity(&finals, [10.0, 0.0, 0.0], 100.0).as_deref(), expected);
+    }
+
+    /// The stored (Morton) order is invisible: strided samples, outward
+    /// normals and local shape come back in input order, for the input's
+    /// points, and the tree answers index the stored points.
+    #[test]
+    fn prepared_set_reads_in_input_order() {
+        let mut rng = crate::geom::mesh::generate::SplitMix(9);
+        // A sphere's points in random order, each with its outward normal.
+        let input: Vec<V3> = (0..3000).map(|_| normalize([rng.symmetric(), rng.symmetric(), rng.symmetric()])).map(|u| scale(u, 10.0)).collect();
+        let outward: Vec<V3> = input.iter().map(|p| normalize(*p)).collect();
+        let cloud = PointCloud::new(input.clone()).unwrap();
+        let p = Prepared::new(&cloud, "scene").unwrap().with_facing(Facing::Outward(outward.clone())).unwrap();
+        assert_ne!(p.points, input, "stored in Morton order, not as given");
+        assert_eq!(p.points_strided(1), input);
+        assert_eq!(p.points_strided(7), input.iter().step_by(7).copied().collect::<Vec<_>>());
+        for (i, k) in p.input_strided(13).enumerate() {
+            assert_eq!(p.points[k], input[13 * i]);
+            let n = p.oriented_normal(k).unwrap();
+            assert!(dot(n, outward[13 * i]) > 0.99, "point {}: normal {n:?}", 13 * i);
+        }
+        let tree = KdTree::build(&input);
+        let shape = p.local_shape_strided(1);
+        for i in (0..input.len()).step_by(101) {
+            let direct = point_shape(&input, &tree, SHAPE_NEIGHBOURS, i, &mut ShapeScratch::default());
+            assert_eq!(shape.get(i), direct, "point {i}");
+            let (j, _) = p.tree.nearest(&input[i]);
+            assert_eq!(p.points[j as usize], input[i]);
+        }
     }
 
     #[test]

@@ -65,7 +65,7 @@ fn union(parts: &[Prepared], poses: &[Rigid], skip: Option<usize>) -> Result<Pre
         if Some(k) == skip {
             continue;
         }
-        points.extend(p.points.iter().map(|q| t.apply(*q)));
+        points.extend(p.points_strided(1).iter().map(|q| t.apply(*q)));
         shape.append_rotated(&p.local_shape_strided(1), |n| t.rotate(n));
     }
     Prepared::with_shape(points, shape, "union of the other views")
