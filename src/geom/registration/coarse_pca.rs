@@ -402,7 +402,11 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         .filter_map(|(pose, axis)| half_turn(pose, *axis, model).ok())
         .map(|out| Candidate { transform: out.transform, rmse: out.rmse, common: 0.0, score: 0.0, share: 0.0 })
         .collect();
-    picked.extend(twins);
+    // Twins that stayed far off after their 30 iterations (10 × the best
+    // twin's rmse and 10 model spacings, the first tier's own cut) go now:
+    // the first tier would spend its first round on them and then drop them.
+    let best_twin = twins.iter().map(|c| c.rmse).fold(f64::INFINITY, f64::min);
+    picked.extend(twins.into_iter().filter(|c| c.rmse <= 10.0 * best_twin || c.rmse <= 10.0 * model.spacing));
     // Two tiers: every candidate refined on 2,000 points, those converging
     // to one pose merged, the `TIER2` best distinct ones refined on 8,000.
     // (Ranking on 4,000 points and 20 iterations alone picked the twin on
