@@ -75,9 +75,8 @@ impl KdTree {
     /// `Mesh` guarantees it).
     pub fn build(points: &[V3]) -> Self {
         let item = morton_order(points);
-        let points: Vec<V3> = item.iter().map(|&i| points[i as usize]).collect();
-        let turned: Vec<V3> = points.iter().map(turn).collect();
-        KdTree { tree: kiddo::ImmutableKdTree::new_from_slice(&turned), input_frame: OnceLock::new(), points, item }
+        let sorted: Vec<V3> = item.iter().map(|&i| points[i as usize]).collect();
+        KdTree { item, ..Self::build_ordered(&sorted) }
     }
 
     /// [`build`](Self::build) for points already in a spatially coherent

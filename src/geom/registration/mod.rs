@@ -125,11 +125,18 @@ impl Prepared {
     /// prepared set's), no local shape computed yet.
     fn from_points(points: Vec<V3>, what: &'static str) -> Result<Self, RegistrationError> {
         Self::check(&points, what)?;
-        let order = morton_order(&points);
-        let stored: Vec<V3> = order.iter().map(|&i| points[i as usize]).collect();
-        let tree = KdTree::build_ordered(&stored);
+        let (order, stored, tree) = Self::store(&points);
         let shape = (0..points.len()).map(|_| OnceLock::new()).collect();
         Ok(Self::assemble(&points, stored, inverse(&order), tree, shape))
+    }
+
+    /// The Morton order of `points` (stored position → input index), the
+    /// points in it, and their tree.
+    fn store(points: &[V3]) -> (Vec<u32>, Vec<V3>, KdTree) {
+        let order = morton_order(points);
+        let stored: Vec<V3> = order.iter().map(|&i| points[i as usize]).collect();
+        let tree = KdTree::build_ordered(&stored);
+        (order, stored, tree)
     }
 
     /// From points and their (already computed) local shape, e.g. a union
@@ -137,9 +144,7 @@ impl Prepared {
     pub fn with_shape(points: Vec<V3>, shape: LocalShape, what: &'static str) -> Result<Self, RegistrationError> {
         Self::check(&points, what)?;
         debug_assert_eq!(shape.len(), points.len());
-        let order = morton_order(&points);
-        let stored: Vec<V3> = order.iter().map(|&i| points[i as usize]).collect();
-        let tree = KdTree::build_ordered(&stored);
+        let (order, stored, tree) = Self::store(&points);
         let shape = order.iter().map(|&i| OnceLock::from(shape.get(i as usize))).collect();
         Ok(Self::assemble(&points, stored, inverse(&order), tree, shape))
     }
@@ -199,9 +204,6 @@ impl Prepared {
     /// [`oriented_normal`](Self::oriented_normal)), when this set's side is
     /// known and `other`'s too (otherwise no pairing can use them).
     pub fn oriented_normals_strided(&self, step: usize, other: &Prepared) -> Option<Vec<V3>> {
-        if matches!(self.facing, Facing::Unknown) || matches!(other.facing, Facing::Unknown) {
-            return None;
-        }
         let idx: Vec<usize> = self.input_strided(step).collect();
         self.oriented_normals_at(&idx, other)
     }
