@@ -19,5 +19,6 @@ pub mod segmentation;
 pub mod triangle_bvh;
 pub mod triangulate_scan;
 pub(crate) mod small_lsq;
+pub mod smallest_eigenvector_symmetric3;
 pub mod vec3;
 pub mod voronoi_area;

@@ -4,13 +4,13 @@
 //! cloud have no consistent orientation, so users of the curvature take
 //! magnitudes.
 
-use nalgebra::{Matrix3, SymmetricEigen};
 use rayon::prelude::*;
 
 use super::curvature::local_fit::{curvature_at_origin, local_coordinates, monomials};
 use super::curvature::tangent_frame;
 use super::kdtree::KdTree;
 use super::small_lsq::NormalEquations;
+use super::smallest_eigenvector_symmetric3::smallest_eigenvector_symmetric3;
 use super::vec3::*;
 
 /// A validated point cloud: every coordinate finite.
@@ -141,7 +141,8 @@ pub struct ShapeScratch {
     knn: Vec<(u32, f64)>,
     nb: Vec<u32>,
     xyz: Vec<[f64; 3]>,
-    angles: Vec<f64>,
+    /// Each neighbour's direction in the tangent plane: (pseudo-angle, unit x, unit y).
+    plane: Vec<(f64, f64, f64)>,
 }
 
 /// Local shape of point `i` of `points` (indexed by `tree`) from its `k`
@@ -150,7 +151,7 @@ pub struct ShapeScratch {
 pub fn point_shape(points: &[V3], tree: &KdTree, k: usize, i: usize, scratch: &mut ShapeScratch) -> PointShape {
     let k = k.max(6);
     let p = &points[i];
-    let ShapeScratch { knn, nb, xyz, angles } = scratch;
+    let ShapeScratch { knn, nb, xyz, plane } = scratch;
     tree.nearest_k(p, k + 1, knn);
     nb.clear();
     nb.extend(knn.iter().map(|&(i, _)| i).filter(|&i| points[i as usize] != *p));
@@ -158,28 +159,27 @@ pub fn point_shape(points: &[V3], tree: &KdTree, k: usize, i: usize, scratch: &m
         return PointShape { normal: [0.0, 0.0, 1.0], kappa_max: f64::NAN, kappa_min: f64::NAN, boundary: true, abs_shape_index: f64::NAN };
     }
     let c = scale(nb.iter().fold([0.0; 3], |a, &i| add(a, points[i as usize])), 1.0 / nb.len() as f64);
-    let mut cov = Matrix3::zeros();
+    let mut cov = [[0.0; 3]; 3];
     for &i in nb.iter() {
         let d = sub(points[i as usize], c);
         for a in 0..3 {
-            for b in 0..3 {
-                cov[(a, b)] += d[a] * d[b];
+            for b in a..3 {
+                cov[a][b] += d[a] * d[b];
             }
         }
     }
-    let eig: SymmetricEigen<f64, nalgebra::U3> = SymmetricEigen::new(cov);
-    let imin = (0..3usize).min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b])).unwrap_or(2);
-    let n = normalize([eig.eigenvectors[(0, imin)], eig.eigenvectors[(1, imin)], eig.eigenvectors[(2, imin)]]);
+    let (n, _) = smallest_eigenvector_symmetric3(&cov);
     let (t1, t2) = tangent_frame(n);
-    angles.clear();
-    angles.extend(nb.iter().map(|&i| {
+    plane.clear();
+    plane.extend(nb.iter().map(|&i| {
         let d = sub(points[i as usize], *p);
-        dot(d, t2).atan2(dot(d, t1))
+        let (x, y) = (dot(d, t1), dot(d, t2));
+        // (atan2(0, 0) is 0: a neighbour above the point lies at angle 0.)
+        let r = (x * x + y * y).sqrt();
+        if r > 0.0 { (pseudo_angle(x, y), x / r, y / r) } else { (0.0, 1.0, 0.0) }
     }));
-    angles.sort_by(f64::total_cmp);
-    let wrap = angles[0] + 2.0 * std::f64::consts::PI - angles[angles.len() - 1];
-    let gap = angles.windows(2).map(|w| w[1] - w[0]).fold(wrap, f64::max);
-    let boundary = gap > BORDER_GAP;
+    plane.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let boundary = widest_gap_exceeds(plane, BORDER_GAP);
     let s = local_coordinates(points, *p, nb, t1, t2, n, xyz);
     let mut ne = NormalEquations::<5>::new();
     for &[x, y, z] in xyz.iter() {
@@ -195,6 +195,35 @@ pub fn point_shape(points: &[V3], tree: &KdTree, k: usize, i: usize, scratch: &m
         None => (f64::NAN, f64::NAN, f64::NAN),
     };
     PointShape { normal: n, kappa_max, kappa_min, boundary, abs_shape_index }
+}
+
+/// A number that increases with the angle of (x, y) from the x axis
+/// counter-clockwise over [0, 2π), in [0, 4): sorting by it sorts by angle,
+/// without an `atan2` (which took 8 % of a point's local shape). (x, y)
+/// must not be (0, 0).
+#[inline]
+fn pseudo_angle(x: f64, y: f64) -> f64 {
+    match (x >= 0.0, y >= 0.0) {
+        (true, true) => y / (x + y),
+        (false, true) => 1.0 + -x / (y - x),
+        (false, false) => 2.0 + -y / (-x - y),
+        (true, false) => 3.0 + x / (x - y),
+    }
+}
+
+/// Whether the widest angular gap between consecutive directions of
+/// `sorted` ((pseudo-angle, unit x, unit y), sorted by pseudo-angle) exceeds `limit`
+/// (in (0, π)), the wrap-around gap included; true for no directions.
+/// A gap past π is one whose pseudo-angles differ by more than 2 (the
+/// pseudo-angle of the opposite direction is 2 more, and it increases with
+/// the angle); one of at most π is past `limit` when the cosine of its
+/// directions is below `cos(limit)`. Nearly equal directions, whose cross
+/// product can round either way, are told apart from a full turn so.
+fn widest_gap_exceeds(sorted: &[(f64, f64, f64)], limit: f64) -> bool {
+    let (Some(first), Some(last)) = (sorted.first(), sorted.last()) else { return true };
+    let cos_limit = limit.cos();
+    let wider = |a: &(f64, f64, f64), b: &(f64, f64, f64), turn: f64| turn > 2.0 || a.1 * b.1 + a.2 * b.2 < cos_limit;
+    sorted.windows(2).any(|w| wider(&w[0], &w[1], w[1].0 - w[0].0)) || wider(last, first, 4.0 - (last.0 - first.0))
 }
 
 /// Local shape of every point from its `k` nearest neighbours (k ≥ 6).
@@ -237,6 +266,58 @@ mod tests {
                 assert!((k - 0.1).abs() < 0.02, "point {i}: κ {k}, expected 0.1");
             }
             assert!(!s.boundary, "point {i} of a closed sphere is not on a border");
+        }
+    }
+
+    /// The border test as it was written first: atan2 angles, sorted, the
+    /// widest gap (wrap-around included) against the limit.
+    fn widest_gap_by_atan2(dirs: &[(f64, f64)], limit: f64) -> bool {
+        let mut a: Vec<f64> = dirs.iter().map(|&(x, y)| y.atan2(x)).collect();
+        a.sort_by(f64::total_cmp);
+        let wrap = a[0] + 2.0 * std::f64::consts::PI - a[a.len() - 1];
+        a.windows(2).map(|w| w[1] - w[0]).fold(wrap, f64::max) > limit
+    }
+
+    /// `check(directions, expected)`: the pseudo-angle border test against
+    /// the expected flag (and so against the atan2 one, checked too).
+    fn check(dirs: &[(f64, f64)], expected: bool) {
+        let mut plane: Vec<(f64, f64, f64)> = dirs
+            .iter()
+            .map(|&(x, y)| {
+                let r = (x * x + y * y).sqrt();
+                if r > 0.0 { (pseudo_angle(x, y), x / r, y / r) } else { (0.0, 1.0, 0.0) }
+            })
+            .collect();
+        plane.sort_by(|a, b| a.0.total_cmp(&b.0));
+        assert_eq!(widest_gap_by_atan2(dirs, BORDER_GAP), expected, "{dirs:?}: the reference");
+        assert_eq!(widest_gap_exceeds(&plane, BORDER_GAP), expected, "{dirs:?}");
+    }
+
+    #[test]
+    fn widest_gap_exceeds_as_atan2_angles_say() {
+        let at = |deg: f64| (deg.to_radians().cos(), deg.to_radians().sin());
+        // Inner: every 60°; every 120° (gaps of 120°, under 135°).
+        check(&[0.0, 60.0, 120.0, 180.0, 240.0, 300.0].map(at), false);
+        check(&[10.0, 130.0, 250.0].map(at), false);
+        // Border: a half plane (gap 180°), a quarter (270°), gaps of 140°
+        // across the wrap and inside.
+        check(&[0.0, 45.0, 90.0, 135.0, 180.0].map(at), true);
+        check(&[0.0, 30.0, 90.0].map(at), true);
+        check(&[-70.0, 0.0, 70.0, 110.0].map(at), true);
+        check(&[0.0, 100.0, 110.0, 250.0].map(at), true);
+        // One direction (repeated, and scaled): a full turn; two opposite
+        // ones: 180°; a neighbour straight above the point counts at 0°.
+        check(&[(1.0, 1.0), (2.0, 2.0), (0.5, 0.5)], true);
+        check(&[(1.0, 0.0), (-1.0, 0.0)], true);
+        check(&[(0.0, 0.0), (-0.5, 0.87), (-0.5, -0.87)], false);
+        // Random sets, against the reference.
+        let mut rng = crate::geom::mesh::generate::SplitMix(21);
+        for n in [5usize, 8, 16] {
+            for _ in 0..3000 {
+                let dirs: Vec<(f64, f64)> = (0..n).map(|_| (rng.symmetric(), rng.symmetric().abs() * rng.symmetric())).collect();
+                let expected = widest_gap_by_atan2(&dirs, BORDER_GAP);
+                check(&dirs, expected);
+            }
         }
     }
 }
