@@ -50,6 +50,8 @@ pub enum RegistrationError {
     Degenerate,
     #[error("the facing given does not fit the points: one unit outward normal per point, or one unit sensor direction")]
     BadFacing,
+    #[error("{what}: {shapes} local shapes given for {points} points")]
+    ShapeCount { what: &'static str, points: usize, shapes: usize },
 }
 
 /// A point set prepared for registration: k-d tree, local shape, size.
@@ -140,10 +142,12 @@ impl Prepared {
     }
 
     /// From points and their (already computed) local shape, e.g. a union
-    /// of views each shaped on its own. `shape` has one entry per point.
+    /// of views each shaped on its own. `shape` must have one entry per point.
     pub fn with_shape(points: Vec<V3>, shape: LocalShape, what: &'static str) -> Result<Self, RegistrationError> {
+        if shape.len() != points.len() {
+            return Err(RegistrationError::ShapeCount { what, points: points.len(), shapes: shape.len() });
+        }
         Self::check(&points, what)?;
-        debug_assert_eq!(shape.len(), points.len());
         let (order, stored, tree) = Self::store(&points);
         let shape = order.iter().map(|&i| OnceLock::from(shape.get(i as usize))).collect();
         Ok(Self::assemble(&points, stored, inverse(&order), tree, shape))
@@ -463,9 +467,18 @@ fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(
     let facing = |idx: &[usize]| s.oriented_normals_at(idx, m);
     let points = |idx: &[usize]| -> Vec<V3> { idx.iter().map(|&k| s.points[k]).collect() };
     let step = (s.points.len() / o.sample.max(1)).max(1);
-    let all: Vec<usize> = (0..s.points.len()).collect();
+    // Every stored point, only for a pairing that reads the scene's shape
+    // or side (8 bytes a point).
+    let all = || -> Vec<usize> {
+        match matches!(o.fine, icp::Fine::Cfr { .. }) || !matches!(s.facing, Facing::Unknown) {
+            true => (0..s.points.len()).collect(),
+            false => Vec::new(),
+        }
+    };
+    let whole = |all: &[usize]| (shape(all), facing(all));
     if step == 1 {
-        let out = icp::icp(&s.points, shape(&all).as_ref(), facing(&all).as_deref(), m, init, o.fine, &o.icp)?;
+        let (sh, fa) = whole(&all());
+        let out = icp::icp(&s.points, sh.as_ref(), fa.as_deref(), m, init, o.fine, &o.icp)?;
         let iterations = out.iterations;
         return Ok((out, iterations));
     }
@@ -480,7 +493,8 @@ fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(
     if timing_level() >= 2 {
         eprintln!("[shape] before the last pass: model {} of {} points", m.shapes_computed(), m.points.len());
     }
-    let out = icp::icp(&s.points, shape(&all).as_ref(), facing(&all).as_deref(), m, first.transform, o.fine, &last)?;
+    let (sh, fa) = whole(&all());
+    let out = icp::icp(&s.points, sh.as_ref(), fa.as_deref(), m, first.transform, o.fine, &last)?;
     let iterations = first.iterations + out.iterations;
     Ok((out, iterations))
 }
@@ -678,6 +692,24 @@ mod tests {
             let (j, _) = p.tree.nearest(&input[i]);
             assert_eq!(p.points[j as usize], input[i]);
         }
+    }
+
+    /// A union of views whose shapes do not match its points is refused,
+    /// not indexed past its end.
+    #[test]
+    fn prepared_with_a_shape_per_point_or_an_error() {
+        let points: Vec<V3> = (0..50).map(|i| [i as f64, (i * i % 7) as f64, (i % 3) as f64]).collect();
+        let cloud = PointCloud::new(points.clone()).unwrap();
+        let shape = Prepared::new(&cloud, "views").unwrap().local_shape_strided(1);
+        let mut short = shape.clone();
+        short.normals.pop();
+        short.kappa_max.pop();
+        short.kappa_min.pop();
+        short.boundary.pop();
+        short.abs_shape_index.pop();
+        assert_eq!(Prepared::with_shape(points.clone(), short, "views").err(), Some(RegistrationError::ShapeCount { what: "views", points: 50, shapes: 49 }));
+        let p = Prepared::with_shape(points.clone(), shape.clone(), "views").unwrap();
+        assert_eq!(p.local_shape_strided(1).normals, shape.normals);
     }
 
     #[test]
