@@ -11,8 +11,9 @@
 //! directions are those of the simulated scans 1 and 2 (azimuth 0°/120°,
 //! elevation 58°/55°).
 //!
-//! Run: `cargo run --release --example registration_scale [N] [RUNS] [--write DIR] [--imls]`
-//! (defaults 100000 and 3; `--imls` runs the fine step as `Fine::Imls`). Prints, per run, the registration's wall time
+//! Run: `cargo run --release --example registration_scale [N] [RUNS] [--write DIR] [--imls] [--symmetric]`
+//! (defaults 100000 and 3; `--imls` runs the fine step as `Fine::Imls`,
+//! `--symmetric` sets `Options::symmetric`). Prints, per run, the registration's wall time
 //! (coarse + fine, from the two point arrays: trees and local shape
 //! included) and the baseline measured in the same run: building a k-d tree
 //! of the model and finding every scene point's exact nearest model point
@@ -56,6 +57,7 @@ fn main() -> Result<(), String> {
         true => Options { fine: metrograph::geom::registration::icp::Fine::Imls { width: 0.6 }, ..Options::default() },
         false => Options::default(),
     };
+    let options = Options { symmetric: args.iter().any(|a| a == "--symmetric"), ..options };
 
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
     let bytes = std::fs::read(&path).map_err(|e| format!("{}: {e}", path.display()))?;

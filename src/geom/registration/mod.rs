@@ -610,8 +610,11 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
         // 0.0112 mm forward, 0.0093 mm for the inverse of 2 → 1, 0.0010 mm
         // for their mean). So the model is also registered onto the scene,
         // from the inverse of the forward result, and the two are averaged.
-        // Off by default: it measured 0.0010 / 0.0181 / 0.0914 mm on the
-        // three pairs against 0.0112 / 0.0700 / 0.0485 mm without it.
+        // Off by default: it measures 0.0038 / 0.0187 / 0.0188 mm on the
+        // three pairs against 0.0112 / 0.0700 / 0.0486 mm without it
+        // (session 16; in the mean over re-noised trials 0.015 / 0.024 /
+        // 0.042 against 0.020 / 0.076 / 0.042 mm), but its reverse run
+        // costs the scene's local shape and a second last pass.
         // (Never for sparse scenes: probe points carry no surface.)
         if let Ok((back, it)) = fine(m, s, out.transform.inverse(), o) {
             out.transform = rigid::Rigid::mean(&out.transform, &back.transform.inverse());
