@@ -486,7 +486,8 @@ fn issue_4_a_mesh_model_is_sampled_on_its_surface() {
 /// pairing with point 0 from empty leaves; 89.98°, 74 %, since the trees
 /// are built in Morton order), and the output must say so.
 /// If a better coarse step gets it right, the result must be within
-/// 0.02° / 0.1 mm instead.
+/// 0.02° / 0.1 mm instead: since the starts match by surface class
+/// (session 16) it does, at 0.0012° / 0.0077 mm.
 #[test]
 fn issue_4_a_scan_off_a_cad_mesh_is_reported() {
     let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");

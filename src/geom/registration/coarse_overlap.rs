@@ -15,14 +15,21 @@
 //!   uncertain by ~0.02 /mm. Plane points (curvedness below the clouds'
 //!   noise level) match plane points.
 //!
-//! Ψ(p), the model points within the feature threshold, is searched among
-//! the `CANDIDATES` Euclidean nearest model points of the moved scene point
-//! (k-d tree), nearest first, instead of over all N_M points: the thesis'
-//! rule takes the Euclidean nearest of Ψ(p), so a match farther than the
-//! 32nd neighbour only matters far from the basin, where the pose is wrong
-//! anyway. Pairs are solved by Horn's quaternion (section 4.5.4).
+//! The thesis takes the Euclidean nearest of Ψ(p), the model points within
+//! the feature threshold, by a scan of all N_M points. Here the starts
+//! search a [`ClassIndex`]: one k-d tree per surface class, so a plane
+//! point's match is the nearest plane point of the model, and a curved
+//! point's the nearest of the `CANDIDATES` nearest points of its class
+//! whose curvedness is within the threshold. (Before, Ψ(p) was searched
+//! among the `CANDIDATES` nearest model points of any class: from a
+//! far-off start that k-nearest search walked most of the tree, and a
+//! point with no same-class point among them went unmatched; the one pass
+//! that measures ξ0 and ξ1 at the chosen pose, within 3 model spacings,
+//! still matches so.) Pairs are solved by Horn's quaternion (section
+//! 4.5.4).
 
 use super::rigid::{fit_rigid_quaternion, Rigid};
+use crate::geom::kdtree::KdTree;
 use super::Prepared;
 use rayon::prelude::*;
 
@@ -72,6 +79,55 @@ impl Features {
             ((s * 4.0 + 0.5).floor() as i64).clamp(0, 4) as u8
         };
         (k, c as f32)
+    }
+}
+
+/// A model's points split by surface class ([`Features::at`]), a k-d tree
+/// for each class: a scene point's feature match is then searched among
+/// the model points of its own class only, nearest first, as the thesis
+/// defines it (the Euclidean nearest of Ψ(p)), instead of among the
+/// `CANDIDATES` nearest model points of any class. From a far-off start
+/// those candidates came from a k-nearest search that walked most of the
+/// tree: the 24 starts of the pump-cover views 1 → 2 took 2.4–2.7 s, 0.75 s
+/// by class.
+///
+/// Over every `step`-th model point (input order), at most
+/// `CLASS_INDEX_POINTS`: the index needs every indexed point's local
+/// shape, and the starts only propose poses, which the tiers after them
+/// refine on the whole model.
+pub struct ClassIndex {
+    /// Per class 0–5: the tree over that class's indexed points and their
+    /// positions in the model's stored points; None for a class none has.
+    classes: Vec<Option<(KdTree, Vec<u32>)>>,
+    /// Per model point (stored order), its curvedness (read for indexed
+    /// points only).
+    curvedness: Vec<f32>,
+}
+
+/// Largest number of model points a [`ClassIndex`] holds.
+pub const CLASS_INDEX_POINTS: usize = 65_536;
+
+impl ClassIndex {
+    pub fn new(model: &Prepared, fm: &Features) -> Self {
+        let step = model.points.len().div_ceil(CLASS_INDEX_POINTS).max(1);
+        let idx: Vec<usize> = model.input_strided(step).collect();
+        let feats: Vec<(u8, f32)> = idx.par_iter().map(|&j| fm.at(model, j)).collect();
+        let mut curvedness = vec![f32::NAN; model.points.len()];
+        for (&j, f) in idx.iter().zip(&feats) {
+            curvedness[j] = f.1;
+        }
+        let classes = (0..6u8)
+            .into_par_iter()
+            .map(|c| {
+                let ids: Vec<u32> = idx.iter().zip(&feats).filter(|(_, f)| f.0 == c).map(|(&j, _)| j as u32).collect();
+                if ids.is_empty() {
+                    return None;
+                }
+                let pts: Vec<V3> = ids.iter().map(|&j| model.points[j as usize]).collect();
+                Some((KdTree::build(&pts), ids))
+            })
+            .collect();
+        ClassIndex { classes, curvedness }
     }
 }
 
@@ -134,15 +190,59 @@ fn feature_match(q: &V3, fs: (u8, f32), model: &Prepared, fm: &Features, th: f64
     None
 }
 
+/// [`feature_match`] by class: the nearest model point of the scene
+/// point's class (plane points), or the nearest of the `CANDIDATES`
+/// nearest of its class whose curvedness is within the threshold.
+fn feature_match_by_class(q: &V3, fs: (u8, f32), index: &ClassIndex, th: f64, bound2: Option<f64>, buf: &mut Vec<(u32, f64)>) -> Option<(u32, f64)> {
+    let (tree, ids) = index.classes.get(fs.0 as usize)?.as_ref()?;
+    if fs.0 == 5 {
+        let (k, d2) = match bound2 {
+            Some(r2) => tree.nearest_within(q, r2)?,
+            None => tree.nearest(q),
+        };
+        return Some((ids[k as usize], d2));
+    }
+    let matches = |&(k, _): &(u32, f64)| {
+        let c = index.curvedness[ids[k as usize] as usize];
+        ((fs.1 - c).abs() as f64) <= th * fs.1.max(c) as f64
+    };
+    for k in [FIRST_CANDIDATES, CANDIDATES] {
+        match bound2 {
+            Some(r2) => tree.nearest_k_within(q, k, r2, buf),
+            None => tree.nearest_k(q, k, buf),
+        }
+        if let Some(&(k, d2)) = buf.iter().find(|x| matches(x)) {
+            return Some((ids[k as usize], d2));
+        }
+        if buf.len() < k {
+            return None;
+        }
+    }
+    None
+}
+
 /// Nearest candidates tried before all `CANDIDATES`.
 const FIRST_CANDIDATES: usize = 4;
 
 /// Refines `init` on the feature-matched pairs of every `step`-th scene
-/// point. Pairs farther than 3 × their median distance are left out of the
-/// solve, and the next pass searches only within that distance. (Not in the
-/// thesis: a partial view's points outside the overlap still find a
-/// same-type point somewhere, and would drag the pose.)
+/// point, each scene point's match searched among the `CANDIDATES` nearest
+/// model points of any class (see [`overlap_alignment_indexed`]). Pairs
+/// farther than 3 × their median distance are left out of the solve, and
+/// the next pass searches only within that distance. (Not in the thesis: a
+/// partial view's points outside the overlap still find a same-type point
+/// somewhere, and would drag the pose.)
 pub fn overlap_alignment(scene: &Prepared, fs: &Features, model: &Prepared, fm: &Features, init: Rigid, step: usize, p: &OverlapParams) -> Option<OverlapOutcome> {
+    overlap_alignment_indexed(scene, fs, model, fm, None, init, step, p)
+}
+
+/// [`overlap_alignment`], matching by class through `index` (a
+/// [`ClassIndex`] of `model`) when given.
+#[allow(clippy::too_many_arguments)]
+pub fn overlap_alignment_indexed(scene: &Prepared, fs: &Features, model: &Prepared, fm: &Features, index: Option<&ClassIndex>, init: Rigid, step: usize, p: &OverlapParams) -> Option<OverlapOutcome> {
+    let find = |q: &V3, f: (u8, f32), bound2: Option<f64>, buf: &mut Vec<(u32, f64)>| match index {
+        Some(ix) => feature_match_by_class(q, f, ix, p.threshold, bound2, buf),
+        None => feature_match(q, f, model, fm, p.threshold, bound2, buf),
+    };
     let mut t = init;
     let mut buf = Vec::new();
     let mut rmse = f64::NAN;
@@ -154,7 +254,7 @@ pub fn overlap_alignment(scene: &Prepared, fs: &Features, model: &Prepared, fm: 
         let mut pairs: Vec<(V3, V3, f64)> = Vec::new();
         for i in scene.input_strided(step) {
             let q = t.apply(scene.points[i]);
-            if let Some((j, d2)) = feature_match(&q, fs.at(scene, i), model, fm, p.threshold, bound2, &mut buf) {
+            if let Some((j, d2)) = find(&q, fs.at(scene, i), bound2, &mut buf) {
                 pairs.push((q, model.points[j as usize], d2));
             }
         }
@@ -180,11 +280,72 @@ pub fn overlap_alignment(scene: &Prepared, fs: &Features, model: &Prepared, fm: 
     for i in scene.input_strided(step) {
         ns += 1;
         let q = t.apply(scene.points[i]);
-        if feature_match(&q, fs.at(scene, i), model, fm, p.threshold, Some(reach2), &mut buf).is_some() {
+        if find(&q, fs.at(scene, i), Some(reach2), &mut buf).is_some() {
             nc += 1;
         }
     }
     let xi0 = nc as f64 / ns.max(1) as f64;
     let xi1 = (xi0 * scene.points.len() as f64 / model.points.len().max(1) as f64).min(1.0);
     Some(OverlapOutcome { transform: t, xi0, xi1, rmse })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::mesh::generate::SplitMix;
+    use crate::geom::point_cloud::PointCloud;
+
+    /// A plane patch (z = 0, 60 × 60 mm) and a cylinder of radius 5 mm
+    /// standing on it, jittered samples: two surface classes.
+    fn plane_and_cylinder() -> Prepared {
+        let mut rng = SplitMix(17);
+        let mut pts: Vec<V3> = (0..6000).map(|_| [30.0 * rng.symmetric(), 30.0 * rng.symmetric(), 0.002 * rng.symmetric()]).collect();
+        pts.retain(|p| p[0].hypot(p[1]) > 5.0);
+        for _ in 0..4000 {
+            let a = std::f64::consts::PI * rng.symmetric();
+            pts.push([5.0 * a.cos(), 5.0 * a.sin(), 10.0 * (0.5 * rng.symmetric() + 0.5)]);
+        }
+        Prepared::new(&PointCloud::new(pts).unwrap(), "model").unwrap()
+    }
+
+    /// The match by class is the nearest model point of the query's class
+    /// (and, off the plane, of a curvedness within the threshold), as a
+    /// scan over every model point finds it.
+    #[test]
+    fn feature_match_by_class_is_the_nearest_point_of_the_class() {
+        let model = plane_and_cylinder();
+        let fm = Features { plane: plane_level(&model, &model) };
+        let index = ClassIndex::new(&model, &fm);
+        let th = OverlapParams::default().threshold;
+        let feats: Vec<(u8, f32)> = (0..model.points.len()).map(|j| fm.at(&model, j)).collect();
+        let brute = |q: &V3, f: (u8, f32), r2: f64| -> Option<(u32, f64)> {
+            let ok = |g: &(u8, f32)| g.0 == f.0 && (f.0 == 5 || ((f.1 - g.1).abs() as f64) <= th * f.1.max(g.1) as f64);
+            (0..model.points.len())
+                .filter(|&j| ok(&feats[j]))
+                .map(|j| (j as u32, { let d = sub(*q, model.points[j]); dot(d, d) }))
+                .filter(|&(_, d2)| d2 <= r2)
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+        };
+        let mut rng = SplitMix(4);
+        let mut buf = Vec::new();
+        let (mut plane, mut curved) = (0, 0);
+        for _ in 0..400 {
+            // A model point's own features, asked from near it (and, for a
+            // quarter of the queries, within a ball that may hold none).
+            let j = (0.5 * (rng.symmetric() + 1.0) * (model.points.len() - 1) as f64) as usize;
+            let f = feats[j];
+            if f.0 == u8::MAX {
+                continue;
+            }
+            let q = add(model.points[j], [rng.symmetric(), rng.symmetric(), rng.symmetric()]);
+            let r2 = if rng.symmetric() > 0.5 { 0.3 } else { f64::INFINITY };
+            let bound = r2.is_finite().then_some(r2);
+            let got = feature_match_by_class(&q, f, &index, th, bound, &mut buf);
+            assert_eq!(got.map(|g| g.0), brute(&q, f, r2).map(|b| b.0), "query near point {j}, features {f:?}");
+            if f.0 == 5 { plane += 1 } else { curved += 1 }
+        }
+        assert!(plane > 50 && curved > 50, "both classes asked: {plane} plane, {curved} curved");
+        // A failed local fit (class u8::MAX) matches nothing.
+        assert_eq!(feature_match_by_class(&[0.0; 3], (u8::MAX, 1.0), &index, th, None, &mut buf), None);
+    }
 }

@@ -17,7 +17,7 @@
 use nalgebra::{Matrix3, SymmetricEigen};
 use rayon::prelude::*;
 
-use super::coarse_overlap::{overlap_alignment, Features, OverlapParams};
+use super::coarse_overlap::{overlap_alignment_indexed, ClassIndex, Features, OverlapParams};
 use super::icp::{icp_unmeasured, Fine, IcpParams};
 use super::rigid::Rigid;
 use super::{Prepared, RegistrationError};
@@ -334,10 +334,10 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // the same candidates, poses and times, 4.8–5.6 s either way).
     let short = IcpParams { max_iterations: if sparse { 30 } else { 12 }, approximate_iterations: usize::MAX, accelerate: false, ..IcpParams::default() };
     let first_fine = if sparse { Fine::PointToPlane } else { Fine::PointToPoint };
-    let refine = |t: Rigid, params: &IcpParams| -> Option<Candidate> {
+    let refine = |t: Rigid, params: &IcpParams, index: Option<&ClassIndex>| -> Option<Candidate> {
         let (transform, rmse) = match overlap {
             Some((fs, fm, op)) => {
-                let out = overlap_alignment(scene, fs, model, fm, t, small_step, op)?;
+                let out = overlap_alignment_indexed(scene, fs, model, fm, index, t, small_step, op)?;
                 (out.transform, out.rmse)
             }
             None => {
@@ -352,7 +352,11 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         Some(Candidate { transform, rmse, common: agree * cover.sqrt(), score: 0.0, share: 0.0 })
     };
     let clock = std::time::Instant::now();
-    let run = || -> Vec<Candidate> { starts.par_iter().filter_map(|t| refine(*t, &short)).collect() };
+    let run = || -> Vec<Candidate> {
+        // (Built here: a run that takes shared starts needs none.)
+        let index = overlap.map(|(_, fm, _)| ClassIndex::new(model, fm));
+        starts.par_iter().filter_map(|t| refine(*t, &short, index.as_ref())).collect()
+    };
     let mut cands: Vec<Candidate> = match shared {
         Some(cache) => cache.0.get_or_init(run).clone(),
         None => run(),
