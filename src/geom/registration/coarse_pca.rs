@@ -221,7 +221,7 @@ const CHALLENGE: f64 = 3.0;
 const KNOWN: f64 = 1.1;
 
 /// A share of the scene this close to the model means the scene lies inside it.
-const FULL_OVERLAP: f64 = 0.9;
+pub(crate) const FULL_OVERLAP: f64 = 0.9;
 
 /// Curved points: κ_max above this multiple of the median κ_max.
 const CURVED: f64 = 4.0;

@@ -405,6 +405,13 @@ const AMBIGUOUS: f64 = 1.02;
 /// the best by a turn is named by its angle and axis; one that differs only
 /// by a shift (under 1°, the scene's centroid `centroid` moved more than 1 %
 /// of the model's `size`), by the shift's length and direction.
+///
+/// "Equally well" is what ranked them: the rmse, or, when some pose puts
+/// (nearly) the whole scene on the model (`coarse_pca::FULL_OVERLAP`), the
+/// share and the plane residual. (Judged by rmse there, the half turn of
+/// scan view 1 on its CAD mesh, sensor side given, was reported as fitting
+/// as well, rmse 0.2229 against 0.2237, while it left 2.8 % more of the
+/// scan off the mesh and had a 31 % larger plane residual.)
 fn coarse_ambiguity(finals: &[coarse_pca::Candidate], centroid: V3, size: f64) -> Option<String> {
     let best = finals.first()?;
     let at = best.transform.apply(centroid);
@@ -412,11 +419,19 @@ fn coarse_ambiguity(finals: &[coarse_pca::Candidate], centroid: V3, size: f64) -
         let d = k.transform.after(&best.transform.inverse());
         d.angle_deg() > 1.0 || norm(sub(d.apply(at), at)) > 0.01 * size
     })?;
-    if !(second.rmse <= AMBIGUOUS * best.rmse) {
+    let full = finals.iter().map(|f| f.share).fold(0.0, f64::max);
+    let (equal, fit) = match full >= coarse_pca::FULL_OVERLAP {
+        true => (
+            second.share >= full - 0.02 && second.score <= AMBIGUOUS * best.score,
+            format!("fit equally well (plane residual {:.4} vs {:.4}, {:.1} % and {:.1} % of the scene on the model)", best.score, second.score, 100.0 * best.share, 100.0 * second.share),
+        ),
+        false => (second.rmse <= AMBIGUOUS * best.rmse, format!("fit equally well (rmse {:.4} vs {:.4})", best.rmse, second.rmse)),
+    };
+    if !equal {
         return None;
     }
     let d = second.transform.after(&best.transform.inverse());
-    let (fit, a) = (format!("fit equally well (rmse {:.4} vs {:.4})", best.rmse, second.rmse), d.axis());
+    let a = d.axis();
     Some(match d.angle_deg() > 1.0 {
         true => format!("coarse: poses {:.1}° apart about the axis [{:.4}, {:.4}, {:.4}] (model frame) {fit}; the shape may be symmetric", d.angle_deg(), a[0], a[1], a[2]),
         false => {
@@ -659,6 +674,23 @@ mod tests {
 
     fn candidate(transform: Rigid, rmse: f64) -> Candidate {
         Candidate { transform, rmse, common: 0.0, score: 0.0, share: 0.0 }
+    }
+
+    /// A scene inside the model (shares near 1): poses are equal by share
+    /// and plane residual, not by rmse.
+    #[test]
+    fn coarse_ambiguity_inside_the_model_compares_share_and_plane_residual() {
+        let half_turn = Rigid::rotation([0.0, 0.0, 1.0], std::f64::consts::PI);
+        let inside = |t: Rigid, rmse: f64, score: f64, share: f64| Candidate { transform: t, rmse, common: 0.0, score, share };
+        let run = |finals: &[Candidate]| coarse_ambiguity(finals, [10.0, 0.0, 0.0], 100.0);
+        // Scan view 1 on its CAD mesh: a lower rmse, but less on the mesh
+        // and a worse plane residual.
+        assert_eq!(run(&[inside(Rigid::IDENTITY, 0.2237, 0.016216, 0.938), inside(half_turn, 0.2229, 0.021276, 0.910)]), None);
+        // As much on the mesh but a worse plane residual: none either.
+        assert_eq!(run(&[inside(Rigid::IDENTITY, 0.2237, 0.016, 0.938), inside(half_turn, 0.2229, 0.021, 0.935)]), None);
+        // As much on the mesh, the plane residual within 2 %: the turn.
+        let a = run(&[inside(Rigid::IDENTITY, 0.2237, 0.016, 0.938), inside(half_turn, 0.2400, 0.0162, 0.935)]);
+        assert_eq!(a.as_deref(), Some("coarse: poses 180.0° apart about the axis [0.0000, 0.0000, 1.0000] (model frame) fit equally well (plane residual 0.0160 vs 0.0162, 93.8 % and 93.5 % of the scene on the model); the shape may be symmetric"));
     }
 
     /// `coarse_ambiguity(finals, centroid, size)` against the expected text
