@@ -239,54 +239,106 @@ pub fn overlap_alignment(scene: &Prepared, fs: &Features, model: &Prepared, fm: 
 /// [`ClassIndex`] of `model`) when given.
 #[allow(clippy::too_many_arguments)]
 pub fn overlap_alignment_indexed(scene: &Prepared, fs: &Features, model: &Prepared, fm: &Features, index: Option<&ClassIndex>, init: Rigid, step: usize, p: &OverlapParams) -> Option<OverlapOutcome> {
-    let find = |q: &V3, f: (u8, f32), bound2: Option<f64>, buf: &mut Vec<(u32, f64)>| match index {
-        Some(ix) => feature_match_by_class(q, f, ix, p.threshold, bound2, buf),
-        None => feature_match(q, f, model, fm, p.threshold, bound2, buf),
-    };
-    let mut t = init;
-    let mut buf = Vec::new();
-    let mut rmse = f64::NAN;
-    // After the first pass, matches beyond the previous pass's cut would be
-    // left out of the solve anyway: search only that ball (a search from a
-    // far-off pose otherwise walks much of the tree).
-    let mut bound2: Option<f64> = None;
-    for _ in 0..p.iterations.max(1) {
-        let mut pairs: Vec<(V3, V3, f64)> = Vec::new();
-        for i in scene.input_strided(step) {
+    let m = Matcher { scene, fs, model, fm, index, step, p };
+    let run = m.passes(&OverlapState::at(init), p.iterations.max(1))?;
+    let (xi0, xi1) = m.overlap_at(&run.transform);
+    Some(OverlapOutcome { transform: run.transform, xi0, xi1, rmse: run.rmse })
+}
+
+/// Where a run of the overlapping alignment stands after some passes: its
+/// pose and rmse, the squared distance its next pass searches within, and
+/// whether its last step was negligible. Passes from a state continue the
+/// run exactly as if it had not stopped.
+#[derive(Debug, Clone, Copy)]
+pub struct OverlapState {
+    pub transform: Rigid,
+    pub rmse: f64,
+    bound2: Option<f64>,
+    pub converged: bool,
+}
+
+/// The scene sample, the model and how a scene point finds its match.
+pub struct Matcher<'a> {
+    pub scene: &'a Prepared,
+    pub fs: &'a Features,
+    pub model: &'a Prepared,
+    pub fm: &'a Features,
+    pub index: Option<&'a ClassIndex>,
+    /// Every `step`-th scene point (input order) is matched.
+    pub step: usize,
+    pub p: &'a OverlapParams,
+}
+
+impl OverlapState {
+    /// A run about to start from `t`.
+    pub fn at(t: Rigid) -> Self {
+        OverlapState { transform: t, rmse: f64::NAN, bound2: None, converged: false }
+    }
+}
+
+impl Matcher<'_> {
+    fn find(&self, q: &V3, f: (u8, f32), bound2: Option<f64>, buf: &mut Vec<(u32, f64)>) -> Option<(u32, f64)> {
+        match self.index {
+            Some(ix) => feature_match_by_class(q, f, ix, self.p.threshold, bound2, buf),
+            None => feature_match(q, f, self.model, self.fm, self.p.threshold, bound2, buf),
+        }
+    }
+
+    /// Up to `n` more passes from `from` (none if it has converged); None
+    /// when a pass finds fewer than 6 pairs or no rigid motion.
+    pub fn passes(&self, from: &OverlapState, n: usize) -> Option<OverlapState> {
+        let (scene, model) = (self.scene, self.model);
+        let mut s = *from;
+        let mut buf = Vec::new();
+        // After the first pass, matches beyond the previous pass's cut would
+        // be left out of the solve anyway: search only that ball (a search
+        // from a far-off pose otherwise walks much of the tree).
+        for _ in 0..n {
+            if s.converged {
+                break;
+            }
+            let mut pairs: Vec<(V3, V3, f64)> = Vec::new();
+            for i in scene.input_strided(self.step) {
+                let q = s.transform.apply(scene.points[i]);
+                if let Some((j, d2)) = self.find(&q, self.fs.at(scene, i), s.bound2, &mut buf) {
+                    pairs.push((q, model.points[j as usize], d2));
+                }
+            }
+            if pairs.len() < 6 {
+                return None;
+            }
+            let mut d: Vec<f64> = pairs.iter().map(|x| x.2).collect();
+            let mid = d.len() / 2;
+            let cut = 9.0 * *d.select_nth_unstable_by(mid, f64::total_cmp).1;
+            pairs.retain(|x| x.2 <= cut.max(1e-300));
+            s.bound2 = Some(cut.max(1e-300));
+            let (src, dst): (Vec<V3>, Vec<V3>) = pairs.iter().map(|x| (x.0, x.1)).unzip();
+            let step_t = fit_rigid_quaternion(&src, &dst)?;
+            s.transform = step_t.after(&s.transform);
+            s.rmse = (src.iter().zip(&dst).map(|(a, b)| { let r = sub(step_t.apply(*a), *b); dot(r, r) }).sum::<f64>() / src.len() as f64).sqrt();
+            s.converged = step_t.angle_deg() < 1e-3 && norm(step_t.t) < 1e-3 * model.spacing;
+        }
+        Some(s)
+    }
+
+    /// ξ0 (eq. 4-10: the share of the matched scene points whose feature
+    /// match lies within 3 model spacings, N_C / N_S) and ξ1 (eq. 4-11) at `t`.
+    pub fn overlap_at(&self, t: &Rigid) -> (f64, f64) {
+        let (scene, model) = (self.scene, self.model);
+        let reach2 = (3.0 * model.spacing).powi(2);
+        let mut buf = Vec::new();
+        let (mut nc, mut ns) = (0usize, 0usize);
+        for i in scene.input_strided(self.step) {
+            ns += 1;
             let q = t.apply(scene.points[i]);
-            if let Some((j, d2)) = find(&q, fs.at(scene, i), bound2, &mut buf) {
-                pairs.push((q, model.points[j as usize], d2));
+            if self.find(&q, self.fs.at(scene, i), Some(reach2), &mut buf).is_some() {
+                nc += 1;
             }
         }
-        if pairs.len() < 6 {
-            return None;
-        }
-        let mut d: Vec<f64> = pairs.iter().map(|x| x.2).collect();
-        let mid = d.len() / 2;
-        let cut = 9.0 * *d.select_nth_unstable_by(mid, f64::total_cmp).1;
-        pairs.retain(|x| x.2 <= cut.max(1e-300));
-        bound2 = Some(cut.max(1e-300));
-        let (src, dst): (Vec<V3>, Vec<V3>) = pairs.iter().map(|x| (x.0, x.1)).unzip();
-        let step_t = fit_rigid_quaternion(&src, &dst)?;
-        t = step_t.after(&t);
-        rmse = (src.iter().zip(&dst).map(|(s, d)| { let r = sub(step_t.apply(*s), *d); dot(r, r) }).sum::<f64>() / src.len() as f64).sqrt();
-        if step_t.angle_deg() < 1e-3 && norm(step_t.t) < 1e-3 * model.spacing {
-            break;
-        }
+        let xi0 = nc as f64 / ns.max(1) as f64;
+        let xi1 = (xi0 * scene.points.len() as f64 / model.points.len().max(1) as f64).min(1.0);
+        (xi0, xi1)
     }
-    // N_C: scene points whose feature match lies within 3 model spacings.
-    let reach2 = (3.0 * model.spacing).powi(2);
-    let (mut nc, mut ns) = (0usize, 0usize);
-    for i in scene.input_strided(step) {
-        ns += 1;
-        let q = t.apply(scene.points[i]);
-        if find(&q, fs.at(scene, i), Some(reach2), &mut buf).is_some() {
-            nc += 1;
-        }
-    }
-    let xi0 = nc as f64 / ns.max(1) as f64;
-    let xi1 = (xi0 * scene.points.len() as f64 / model.points.len().max(1) as f64).min(1.0);
-    Some(OverlapOutcome { transform: t, xi0, xi1, rmse })
 }
 
 #[cfg(test)]
@@ -306,6 +358,29 @@ mod tests {
             pts.push([5.0 * a.cos(), 5.0 * a.sin(), 10.0 * (0.5 * rng.symmetric() + 0.5)]);
         }
         Prepared::new(&PointCloud::new(pts).unwrap(), "model").unwrap()
+    }
+
+    /// A run stopped after some passes and continued from its state ends
+    /// where the uninterrupted run ends (what the starts' rounds rely on).
+    #[test]
+    fn overlap_passes_continue_exactly() {
+        let model = plane_and_cylinder();
+        let scene = Prepared::new(&PointCloud::new(model.points_strided(3)).unwrap(), "scene").unwrap();
+        let fm = Features { plane: plane_level(&scene, &model) };
+        let index = ClassIndex::new(&model, &fm);
+        let p = OverlapParams::default();
+        let m = Matcher { scene: &scene, fs: &fm, model: &model, fm: &fm, index: Some(&index), step: 5, p: &p };
+        // (About an axis in the plane: the part turns freely about z.)
+        let mut start = Rigid::rotation([1.0, 0.3, 0.1], 5f64.to_radians());
+        start.t = [0.5, -0.4, 0.8];
+        let whole = m.passes(&OverlapState::at(start), 10).unwrap();
+        let parts = m.passes(&m.passes(&OverlapState::at(start), 4).unwrap(), 6).unwrap();
+        assert_eq!((whole.transform.r, whole.transform.t, whole.rmse), (parts.transform.r, parts.transform.t, parts.rmse));
+        // And it got somewhere: the scene is a subset of the model, so the
+        // tilt goes (a turn about z is free).
+        let first = m.passes(&OverlapState::at(start), 1).unwrap();
+        let tilt = whole.transform.rotate([0.0, 0.0, 1.0]);
+        assert!(whole.rmse < 0.5 * first.rmse && tilt[2] > 0.9999, "rmse {} after one pass, {} after ten; z turned to {tilt:?}", first.rmse, whole.rmse);
     }
 
     /// The match by class is the nearest model point of the query's class

@@ -17,7 +17,7 @@
 use nalgebra::{Matrix3, SymmetricEigen};
 use rayon::prelude::*;
 
-use super::coarse_overlap::{overlap_alignment_indexed, ClassIndex, Features, OverlapParams};
+use super::coarse_overlap::{ClassIndex, Features, Matcher, OverlapParams, OverlapState};
 use super::icp::{icp_unmeasured, Fine, IcpParams};
 use super::rigid::Rigid;
 use super::{Prepared, RegistrationError};
@@ -104,6 +104,35 @@ fn refine_in_rounds(starts: &[(Rigid, f64)], pts: &[V3], facing: Option<&[V3]>, 
             let more = IcpParams { max_iterations: rest, start_rmse: o.rmse, ..*p };
             icp_unmeasured(pts, None, facing, model, o.transform, Fine::PointToPlane, &more).ok().map(|m| (m.transform, m.rmse))
         })
+        .collect()
+}
+
+/// Passes of the overlapping alignment after which the starts are compared
+/// and the hopeless ones stop (see [`overlap_in_rounds`]).
+const OVERLAP_ROUND: usize = 5;
+
+/// Every start refined by up to `iterations` passes of the overlapping
+/// alignment (`m`), in two rounds: `OVERLAP_ROUND` passes for all; then a
+/// start whose rmse exceeds both 10 × the round's best and `floor` is
+/// dropped, and the others go on from where they stood, so their results
+/// are those of an uninterrupted run. Measured on the pump-cover views
+/// 1 → 2 (one thread): of the 24 starts, the 16 that stay 7–20 mm off
+/// took 0.15–0.28 s each over their 10 passes, the 8 that converge
+/// 0.015–0.10 s; after 5 passes the converging ones were at 0.26–0.86 mm,
+/// the others at 7–21 mm (two of them would have come down to 0.29 and
+/// 0.49 mm by the 10th pass, as late as a start can: they go).
+/// Deterministic: the cut depends on the round's results only. Returns
+/// (pose, rmse) per kept start, in the starts' order.
+fn overlap_in_rounds(starts: &[Rigid], m: &Matcher, iterations: usize, floor: f64) -> Vec<(Rigid, f64)> {
+    let round = OVERLAP_ROUND.min(iterations);
+    let first: Vec<Option<OverlapState>> = starts.par_iter().map(|t| m.passes(&OverlapState::at(*t), round)).collect();
+    let best = first.iter().flatten().map(|s| s.rmse).fold(f64::INFINITY, f64::min);
+    first
+        .into_par_iter()
+        .flatten()
+        .filter(|s| s.rmse <= 10.0 * best || s.rmse <= floor)
+        .filter_map(|s| m.passes(&s, iterations - round))
+        .map(|s| (s.transform, s.rmse))
         .collect()
 }
 
@@ -334,28 +363,26 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // the same candidates, poses and times, 4.8–5.6 s either way).
     let short = IcpParams { max_iterations: if sparse { 30 } else { 12 }, approximate_iterations: usize::MAX, accelerate: false, ..IcpParams::default() };
     let first_fine = if sparse { Fine::PointToPlane } else { Fine::PointToPoint };
-    let refine = |t: Rigid, params: &IcpParams, index: Option<&ClassIndex>| -> Option<Candidate> {
-        let (transform, rmse) = match overlap {
-            Some((fs, fm, op)) => {
-                let out = overlap_alignment_indexed(scene, fs, model, fm, index, t, small_step, op)?;
-                (out.transform, out.rmse)
-            }
-            None => {
-                let out = icp_unmeasured(&small, None, small_facing.as_deref(), model, t, first_fine, params).ok()?;
-                (out.transform, out.rmse)
-            }
-        };
+    // A refined start scored for the ranking below.
+    let scored = |(transform, rmse): (Rigid, f64)| -> Candidate {
         let agree = curvature_agreement(scene, model, &transform, small_step, reach);
         let cover = common_share(&small, model, &transform, reach);
         // Coverage picks poses that put the scene on the model at all;
         // curvature agreement separates a near-symmetric twin from the truth.
-        Some(Candidate { transform, rmse, common: agree * cover.sqrt(), score: 0.0, share: 0.0 })
+        Candidate { transform, rmse, common: agree * cover.sqrt(), score: 0.0, share: 0.0 }
     };
     let clock = std::time::Instant::now();
     let run = || -> Vec<Candidate> {
-        // (Built here: a run that takes shared starts needs none.)
-        let index = overlap.map(|(_, fm, _)| ClassIndex::new(model, fm));
-        starts.par_iter().filter_map(|t| refine(*t, &short, index.as_ref())).collect()
+        let refined: Vec<(Rigid, f64)> = match overlap {
+            Some((fs, fm, op)) => {
+                // (Built here: a run that takes shared starts needs none.)
+                let index = ClassIndex::new(model, fm);
+                let m = Matcher { scene, fs, model, fm, index: Some(&index), step: small_step, p: op };
+                overlap_in_rounds(&starts, &m, op.iterations.max(1), 10.0 * model.spacing)
+            }
+            None => starts.par_iter().filter_map(|t| icp_unmeasured(&small, None, small_facing.as_deref(), model, *t, first_fine, &short).ok()).map(|o| (o.transform, o.rmse)).collect(),
+        };
+        refined.into_par_iter().map(scored).collect()
     };
     let mut cands: Vec<Candidate> = match shared {
         Some(cache) => cache.0.get_or_init(run).clone(),
