@@ -172,6 +172,11 @@ fn geom_segment_matches_the_block_to_its_nominal_faces() {
     let hash = |p: &std::path::Path| metrograph::store::sha256_hex(&std::fs::read(p).unwrap());
     assert_eq!(v["run"]["inputs"][0]["sha256"], hash(&common::repo().join("tests/data/cad/block_20k.ply")));
     assert_eq!(v["run"]["outputs"][0]["sha256"], hash(&out));
+    // ... and the build: the checkout's commit (the binary was built from
+    // this checkout), or "unknown" where git cannot say.
+    let head = std::process::Command::new("git").args(["rev-parse", "HEAD"]).current_dir(common::repo()).output().ok().filter(|o| o.status.success());
+    let expected = head.map_or("unknown".to_string(), |o| String::from_utf8_lossy(&o.stdout).trim().to_string());
+    assert_eq!(v["run"]["build"], expected.as_str());
     assert!(v["seconds"].as_f64().unwrap() > 0.0);
     // Every B-rep face of the block is realised by a region, and every region realises one.
     assert_eq!(v["unmatched_nominals"], serde_json::json!([]), "{json}");

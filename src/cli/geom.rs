@@ -56,7 +56,8 @@ fn read_mesh_or_scan(path: &Path) -> Result<(Mesh, RepairReport, Option<serde_js
 }
 
 /// What a `geom` run read and wrote, by content hash, and which software
-/// did it: the run's provenance record in its JSON output (`run`).
+/// did it (name, version, and `build`: the git commit it was built from, or
+/// "unknown"): the run's provenance record in its JSON output (`run`).
 fn run_record(command: &str, inputs: &[&Path], outputs: &[&Path]) -> serde_json::Value {
     let files = |paths: &[&Path]| -> Vec<serde_json::Value> {
         paths
@@ -68,7 +69,7 @@ fn run_record(command: &str, inputs: &[&Path], outputs: &[&Path]) -> serde_json:
             .collect()
     };
     serde_json::json!({
-        "software": "metrograph", "version": env!("CARGO_PKG_VERSION"), "command": command,
+        "software": "metrograph", "version": env!("CARGO_PKG_VERSION"), "build": env!("METROGRAPH_BUILD"), "command": command,
         "inputs": files(inputs), "outputs": files(outputs),
     })
 }
