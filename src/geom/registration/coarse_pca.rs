@@ -116,11 +116,11 @@ const OVERLAP_ROUND: usize = 5;
 /// start whose rmse exceeds both 10 × the round's best and `floor` is
 /// dropped, and the others go on from where they stood, so their results
 /// are those of an uninterrupted run. Measured on the pump-cover views
-/// 1 → 2 (one thread): of the 24 starts, the 16 that stay 7–20 mm off
-/// took 0.15–0.28 s each over their 10 passes, the 8 that converge
-/// 0.015–0.10 s; after 5 passes the converging ones were at 0.26–0.86 mm,
-/// the others at 7–21 mm (two of them would have come down to 0.29 and
-/// 0.49 mm by the 10th pass, as late as a start can: they go).
+/// 1 → 2 (one thread, ten passes each): of the 24 starts, 7 converged in
+/// 0.015–0.10 s, 15 ended 7–14 mm off after 0.16–0.28 s each, and 2 came
+/// down late (0.29 and 0.49 mm at the 10th pass, 0.15 and 0.23 s). After 5
+/// passes the 7 were at 0.24–0.86 mm, the other 17 at 9–20 mm: those stop,
+/// the 2 late ones with them.
 /// Deterministic: the cut depends on the round's results only. Returns
 /// (pose, rmse) per kept start, in the starts' order.
 fn overlap_in_rounds(starts: &[Rigid], m: &Matcher, iterations: usize, floor: f64) -> Vec<(Rigid, f64)> {
