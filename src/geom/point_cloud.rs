@@ -173,10 +173,7 @@ pub fn point_shape(points: &[V3], tree: &KdTree, k: usize, i: usize, scratch: &m
     plane.clear();
     plane.extend(nb.iter().map(|&i| {
         let d = sub(points[i as usize], *p);
-        let (x, y) = (dot(d, t1), dot(d, t2));
-        // (atan2(0, 0) is 0: a neighbour above the point lies at angle 0.)
-        let r = (x * x + y * y).sqrt();
-        if r > 0.0 { (pseudo_angle(x, y), x / r, y / r) } else { (0.0, 1.0, 0.0) }
+        tangent_direction(dot(d, t1), dot(d, t2))
     }));
     plane.sort_by(|a, b| a.0.total_cmp(&b.0));
     let boundary = widest_gap_exceeds(plane, BORDER_GAP);
@@ -209,6 +206,15 @@ fn pseudo_angle(x: f64, y: f64) -> f64 {
         (false, false) => 2.0 + -y / (-x - y),
         (true, false) => 3.0 + x / (x - y),
     }
+}
+
+/// The direction of (x, y) in the tangent plane as the border test sorts
+/// and compares it: (pseudo-angle, unit x, unit y). (0, 0) counts as
+/// angle 0, as `atan2(0, 0)` does: a neighbour straight above the point.
+#[inline]
+fn tangent_direction(x: f64, y: f64) -> (f64, f64, f64) {
+    let r = (x * x + y * y).sqrt();
+    if r > 0.0 { (pseudo_angle(x, y), x / r, y / r) } else { (0.0, 1.0, 0.0) }
 }
 
 /// Whether the widest angular gap between consecutive directions of
@@ -281,13 +287,7 @@ mod tests {
     /// `check(directions, expected)`: the pseudo-angle border test against
     /// the expected flag (and so against the atan2 one, checked too).
     fn check(dirs: &[(f64, f64)], expected: bool) {
-        let mut plane: Vec<(f64, f64, f64)> = dirs
-            .iter()
-            .map(|&(x, y)| {
-                let r = (x * x + y * y).sqrt();
-                if r > 0.0 { (pseudo_angle(x, y), x / r, y / r) } else { (0.0, 1.0, 0.0) }
-            })
-            .collect();
+        let mut plane: Vec<(f64, f64, f64)> = dirs.iter().map(|&(x, y)| tangent_direction(x, y)).collect();
         plane.sort_by(|a, b| a.0.total_cmp(&b.0));
         assert_eq!(widest_gap_by_atan2(dirs, BORDER_GAP), expected, "{dirs:?}: the reference");
         assert_eq!(widest_gap_exceeds(&plane, BORDER_GAP), expected, "{dirs:?}");

@@ -96,11 +96,15 @@ impl Features {
 /// shape, and the starts only propose poses, which the tiers after them
 /// refine on the whole model.
 pub struct ClassIndex {
-    /// Per class 0–5: the tree over that class's indexed points and their
-    /// positions in the model's stored points; None for a class none has.
-    classes: Vec<Option<(KdTree, Vec<u32>)>>,
-    /// Per model point (stored order), its curvedness (read for indexed
-    /// points only).
+    /// Per class 0–5; None for a class no indexed point has.
+    classes: Vec<Option<ClassTree>>,
+}
+
+/// The indexed model points of one class: their tree, and per tree item
+/// its position in the model's stored points and its curvedness.
+struct ClassTree {
+    tree: KdTree,
+    ids: Vec<u32>,
     curvedness: Vec<f32>,
 }
 
@@ -112,22 +116,18 @@ impl ClassIndex {
         let step = model.points.len().div_ceil(CLASS_INDEX_POINTS).max(1);
         let idx: Vec<usize> = model.input_strided(step).collect();
         let feats: Vec<(u8, f32)> = idx.par_iter().map(|&j| fm.at(model, j)).collect();
-        let mut curvedness = vec![f32::NAN; model.points.len()];
-        for (&j, f) in idx.iter().zip(&feats) {
-            curvedness[j] = f.1;
-        }
         let classes = (0..6u8)
             .into_par_iter()
             .map(|c| {
-                let ids: Vec<u32> = idx.iter().zip(&feats).filter(|(_, f)| f.0 == c).map(|(&j, _)| j as u32).collect();
+                let (ids, curvedness): (Vec<u32>, Vec<f32>) = idx.iter().zip(&feats).filter(|(_, f)| f.0 == c).map(|(&j, f)| (j as u32, f.1)).unzip();
                 if ids.is_empty() {
                     return None;
                 }
                 let pts: Vec<V3> = ids.iter().map(|&j| model.points[j as usize]).collect();
-                Some((KdTree::build(&pts), ids))
+                Some(ClassTree { tree: KdTree::build(&pts), ids, curvedness })
             })
             .collect();
-        ClassIndex { classes, curvedness }
+        ClassIndex { classes }
     }
 }
 
@@ -194,7 +194,7 @@ fn feature_match(q: &V3, fs: (u8, f32), model: &Prepared, fm: &Features, th: f64
 /// point's class (plane points), or the nearest of the `CANDIDATES`
 /// nearest of its class whose curvedness is within the threshold.
 fn feature_match_by_class(q: &V3, fs: (u8, f32), index: &ClassIndex, th: f64, bound2: Option<f64>, buf: &mut Vec<(u32, f64)>) -> Option<(u32, f64)> {
-    let (tree, ids) = index.classes.get(fs.0 as usize)?.as_ref()?;
+    let ClassTree { tree, ids, curvedness } = index.classes.get(fs.0 as usize)?.as_ref()?;
     if fs.0 == 5 {
         let (k, d2) = match bound2 {
             Some(r2) => tree.nearest_within(q, r2)?,
@@ -203,7 +203,7 @@ fn feature_match_by_class(q: &V3, fs: (u8, f32), index: &ClassIndex, th: f64, bo
         return Some((ids[k as usize], d2));
     }
     let matches = |&(k, _): &(u32, f64)| {
-        let c = index.curvedness[ids[k as usize] as usize];
+        let c = curvedness[k as usize];
         ((fs.1 - c).abs() as f64) <= th * fs.1.max(c) as f64
     };
     for k in [FIRST_CANDIDATES, CANDIDATES] {
@@ -226,20 +226,13 @@ const FIRST_CANDIDATES: usize = 4;
 
 /// Refines `init` on the feature-matched pairs of every `step`-th scene
 /// point, each scene point's match searched among the `CANDIDATES` nearest
-/// model points of any class (see [`overlap_alignment_indexed`]). Pairs
-/// farther than 3 × their median distance are left out of the solve, and
-/// the next pass searches only within that distance. (Not in the thesis: a
-/// partial view's points outside the overlap still find a same-type point
-/// somewhere, and would drag the pose.)
+/// model points of any class (a [`Matcher`] without a [`ClassIndex`]).
+/// Pairs farther than 3 × their median distance are left out of the solve,
+/// and the next pass searches only within that distance. (Not in the
+/// thesis: a partial view's points outside the overlap still find a
+/// same-type point somewhere, and would drag the pose.)
 pub fn overlap_alignment(scene: &Prepared, fs: &Features, model: &Prepared, fm: &Features, init: Rigid, step: usize, p: &OverlapParams) -> Option<OverlapOutcome> {
-    overlap_alignment_indexed(scene, fs, model, fm, None, init, step, p)
-}
-
-/// [`overlap_alignment`], matching by class through `index` (a
-/// [`ClassIndex`] of `model`) when given.
-#[allow(clippy::too_many_arguments)]
-pub fn overlap_alignment_indexed(scene: &Prepared, fs: &Features, model: &Prepared, fm: &Features, index: Option<&ClassIndex>, init: Rigid, step: usize, p: &OverlapParams) -> Option<OverlapOutcome> {
-    let m = Matcher { scene, fs, model, fm, index, step, p };
+    let m = Matcher { scene, fs, model, fm, index: None, step, p };
     let run = m.passes(&OverlapState::at(init), p.iterations.max(1))?;
     let (xi0, xi1) = m.overlap_at(&run.transform);
     Some(OverlapOutcome { transform: run.transform, xi0, xi1, rmse: run.rmse })

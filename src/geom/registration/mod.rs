@@ -209,16 +209,20 @@ impl Prepared {
     /// known and `other`'s too (otherwise no pairing can use them).
     pub fn oriented_normals_strided(&self, step: usize, other: &Prepared) -> Option<Vec<V3>> {
         let idx: Vec<usize> = self.input_strided(step).collect();
-        self.oriented_normals_at(&idx, other)
+        self.oriented_normals_at(idx, other)
     }
 
     /// [`oriented_normals_strided`](Self::oriented_normals_strided) of the
-    /// stored points `idx`, in that order.
-    pub fn oriented_normals_at(&self, idx: &[usize], other: &Prepared) -> Option<Vec<V3>> {
+    /// stored points `idx` (e.g. a list, or `0..n` for all), in that order.
+    pub fn oriented_normals_at<I>(&self, idx: I, other: &Prepared) -> Option<Vec<V3>>
+    where
+        I: IntoParallelIterator<Item = usize>,
+        I::Iter: IndexedParallelIterator,
+    {
         if matches!(self.facing, Facing::Unknown) || matches!(other.facing, Facing::Unknown) {
             return None;
         }
-        idx.par_iter().map(|&i| self.oriented_normal(i)).collect()
+        idx.into_par_iter().map(|i| self.oriented_normal(i)).collect()
     }
 
     /// The local shape of point `i` (computed on first use).
@@ -247,12 +251,17 @@ impl Prepared {
     /// for 1), in input order.
     pub fn local_shape_strided(&self, step: usize) -> LocalShape {
         let idx: Vec<usize> = self.input_strided(step).collect();
-        self.local_shape_at(&idx)
+        self.local_shape_at(idx)
     }
 
-    /// The local shape of the stored points `idx`, in that order.
-    pub fn local_shape_at(&self, idx: &[usize]) -> LocalShape {
-        let per: Vec<PointShape> = idx.par_iter().map(|&i| *self.shape_at(i)).collect();
+    /// The local shape of the stored points `idx` (e.g. a list, or `0..n`
+    /// for all), in that order.
+    pub fn local_shape_at<I>(&self, idx: I) -> LocalShape
+    where
+        I: IntoParallelIterator<Item = usize>,
+        I::Iter: IndexedParallelIterator,
+    {
+        let per: Vec<PointShape> = idx.into_par_iter().map(|i| *self.shape_at(i)).collect();
         per.into_iter().collect()
     }
 
@@ -478,21 +487,16 @@ fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(
         idx
     };
     // Only CFR reads the scene's curvature.
-    let shape = |idx: &[usize]| matches!(o.fine, icp::Fine::Cfr { .. }).then(|| s.local_shape_at(idx));
-    let facing = |idx: &[usize]| s.oriented_normals_at(idx, m);
+    let cfr = matches!(o.fine, icp::Fine::Cfr { .. });
+    let shape = |idx: &[usize]| cfr.then(|| s.local_shape_at(idx.par_iter().copied()));
+    let facing = |idx: &[usize]| s.oriented_normals_at(idx.par_iter().copied(), m);
     let points = |idx: &[usize]| -> Vec<V3> { idx.iter().map(|&k| s.points[k]).collect() };
     let step = (s.points.len() / o.sample.max(1)).max(1);
-    // Every stored point, only for a pairing that reads the scene's shape
-    // or side (8 bytes a point).
-    let all = || -> Vec<usize> {
-        match matches!(o.fine, icp::Fine::Cfr { .. }) || !matches!(s.facing, Facing::Unknown) {
-            true => (0..s.points.len()).collect(),
-            false => Vec::new(),
-        }
-    };
-    let whole = |all: &[usize]| (shape(all), facing(all));
+    // The same for every stored point, in stored order (no index list).
+    let n = s.points.len();
+    let whole = || (cfr.then(|| s.local_shape_at(0..n)), s.oriented_normals_at(0..n, m));
     if step == 1 {
-        let (sh, fa) = whole(&all());
+        let (sh, fa) = whole();
         let out = icp::icp(&s.points, sh.as_ref(), fa.as_deref(), m, init, o.fine, &o.icp)?;
         let iterations = out.iterations;
         return Ok((out, iterations));
@@ -508,7 +512,7 @@ fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(
     if timing_level() >= 2 {
         eprintln!("[shape] before the last pass: model {} of {} points", m.shapes_computed(), m.points.len());
     }
-    let (sh, fa) = whole(&all());
+    let (sh, fa) = whole();
     let out = icp::icp(&s.points, sh.as_ref(), fa.as_deref(), m, first.transform, o.fine, &last)?;
     let iterations = first.iterations + out.iterations;
     Ok((out, iterations))
