@@ -1,6 +1,7 @@
 //! Records which source a build came from, for the provenance of every run
-//! (`run.build` in the JSON of the `geom` commands): the git commit of the
-//! checkout, or "unknown" outside one. Uncommitted changes are not
+//! (`run.build` in the JSON of the `geom` commands, `mg:softwareBuild` of
+//! the software node in every plan graph): the git commit of the checkout,
+//! or "unknown" outside one. Uncommitted changes are not
 //! detected (that would mean re-running on every edit).
 
 use std::path::Path;

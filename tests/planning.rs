@@ -216,3 +216,35 @@ fn issue_6_validate_refuses_collisions_then_approve_and_export_dmis() {
     assert!(prog.text.contains("$$ MG-SCAN S(KZ25) F(BOSS_FILLET) PASS 1"));
     assert!(prog.text.contains("$$ approved by A. Metrologist"));
 }
+
+/// Traceability: the plan graph's software node names the build it came
+/// from (`mg:softwareBuild`, the checkout's git commit), beside the crate
+/// version, and the store still conforms to its shapes.
+#[test]
+fn plan_graph_software_names_its_build() {
+    let store = common::example_store();
+    let p = plan(&store, None, None);
+    let q = format!(
+        "SELECT ?sw ?version ?build WHERE {{ GRAPH <{}/graph> {{ ?a <http://www.w3.org/ns/prov#wasAssociatedWith> ?sw . ?sw a <https://w3id.org/metrograph#Software> ; <https://w3id.org/metrograph#softwareVersion> ?version . OPTIONAL {{ ?sw <https://w3id.org/metrograph#softwareBuild> ?build }} }} }}",
+        p.iri
+    );
+    let QueryOutcome::Solutions { rows, .. } = store.query(&q).unwrap() else { panic!() };
+    assert_eq!(rows.len(), 1, "one software node: {rows:?}");
+    let text = |k: usize| match &rows[0][k] {
+        Some(oxigraph::model::Term::Literal(l)) => Some(l.value().to_string()),
+        Some(oxigraph::model::Term::NamedNode(n)) => Some(n.as_str().to_string()),
+        _ => None,
+    };
+    assert_eq!(text(1).as_deref(), Some(env!("CARGO_PKG_VERSION")));
+    // The test binary and the library were built from this checkout.
+    let head = std::process::Command::new("git").args(["rev-parse", "HEAD"]).current_dir(common::repo()).output().ok().filter(|o| o.status.success());
+    match head.map(|o| String::from_utf8_lossy(&o.stdout).trim().to_string()) {
+        Some(commit) => {
+            assert_eq!(text(2), Some(commit.clone()));
+            assert!(text(0).unwrap().ends_with(&format!("metrograph-{}+{commit}", env!("CARGO_PKG_VERSION"))), "{:?}", text(0));
+        }
+        None => assert_eq!(text(2), None, "no build recorded outside a checkout"),
+    }
+    let report = store.validate().unwrap();
+    assert!(report.conforms(), "{report:?}");
+}

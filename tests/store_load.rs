@@ -76,6 +76,15 @@ fn a_plan_step_naming_an_unknown_feature_is_refused() {
 }
 
 #[test]
+fn software_with_two_builds_is_refused() {
+    check_refused(
+        &format!("{PREFIXES}<https://ex.org/plan> a mg:MeasurementPlan ; mg:planStatus mg:Draft ; mg:planFor <https://w3id.org/metrograph/example/pump-cover> .
+<https://ex.org/sw> a mg:Software ; rdfs:label \"metrograph\" ; mg:softwareVersion \"0.1.0\" ; mg:softwareBuild \"1111111111111111111111111111111111111111\", \"2222222222222222222222222222222222222222\" ."),
+        &["<https://ex.org/sw>", "at most one mg:softwareBuild"],
+    );
+}
+
+#[test]
 fn a_file_without_a_model_root_needs_an_explicit_graph() {
     check_refused(&format!("{PREFIXES}<https://ex.org/x> rdfs:label \"x\" ."), &["input.ttl", "--graph"]);
 }

@@ -62,6 +62,9 @@ pub struct Plan {
     pub rule_set: String,
     pub status: Status,
     pub created: String,
+    /// The source revision of the software that made the plan (the git
+    /// commit `build.rs` recorded), None when it is not known.
+    pub software_build: Option<String>,
     pub duration_s: f64,
     pub sensor_changes: usize,
     pub setup_changes: usize,
@@ -213,6 +216,7 @@ pub fn create(store: &Store, workpiece: &str, ruleset: Option<&str>, mesh: Optio
         rule_set,
         status: Status::Draft,
         created,
+        software_build: Some(env!("METROGRAPH_BUILD").to_owned()).filter(|b| b != "unknown"),
         duration_s,
         sensor_changes,
         setup_changes,

@@ -121,10 +121,21 @@ pub fn plan_document(p: &Plan) -> RdfDocument {
     e.t(plan.clone(), prov("wasGeneratedBy"), sub("planning"));
 
     let version = env!("CARGO_PKG_VERSION");
-    let sw = nn(format!("https://w3id.org/metrograph/software/metrograph-{version}"));
+    // The crate version alone stayed 0.1.0 while the algorithms changed, so
+    // the software node names the build too (`Plan::software_build`). One
+    // node per build: two builds' plans in one store never give one node two
+    // builds.
+    let build = p.software_build.as_deref();
+    let sw = match build {
+        Some(b) => nn(format!("https://w3id.org/metrograph/software/metrograph-{version}+{b}")),
+        None => nn(format!("https://w3id.org/metrograph/software/metrograph-{version}")),
+    };
     e.a(sw.clone(), mg("Software"));
     e.t(sw.clone(), label.clone(), string("metrograph"));
     e.t(sw.clone(), mg("softwareVersion"), string(version));
+    if let Some(b) = build {
+        e.t(sw.clone(), mg("softwareBuild"), string(b));
+    }
     e.t(sw.clone(), mg("implements"), mg("algorithm-measurement-planning"));
 
     let activity = sub("planning");

@@ -34,6 +34,8 @@ pub fn example_store_with_fixture() -> Store {
 pub fn add_example_plan(store: &Store) {
     let mut plan = metrograph::planning::lifecycle::create(store, "https://w3id.org/metrograph/example/pump-cover", None, None).expect("plan");
     plan.created = "2026-12-01T00:00:00Z".into();
+    // The checked-in query answers must not change with every commit.
+    plan.software_build = None;
     metrograph::planning::lifecycle::write(store, &plan).expect("write plan");
 }
 
