@@ -219,3 +219,34 @@ fn geom_segment_meshes_a_point_cloud_as_one_scanner_view() {
     std::fs::write(&xyz, "0 0 0\n1 0 0\n").unwrap();
     check(&store, &["geom", "segment", xyz.to_str().unwrap()], 3, &[], &["cannot triangulate the scan: 2 points"]);
 }
+
+/// `geom register --nominal` refuses what cannot name the surfaces: a model
+/// that is not a PLY, a PLY without `face_id`, surface ids that are not
+/// face ids, and surfaces no triangle carries. Nothing runs.
+#[test]
+fn geom_register_nominal_refuses_what_cannot_name_the_surfaces() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("store");
+    let scan = "tests/data/multisensor/pump_cover/probe.ply";
+    let faces = "tests/data/cad/pump_cover.faces.json";
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_str().unwrap().to_owned()
+    };
+    let stl = write("part.stl", "solid x\nendsolid x\n");
+    let no_label = write("plain.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+    let named = write("named.json", r#"[{"id": "top", "type": "plane", "point": [0, 0, 0], "normal": [0, 0, 1]}]"#);
+    let elsewhere = write("elsewhere.json", r#"[{"id": 999, "type": "plane", "point": [0, 0, 0], "normal": [0, 0, 1]}]"#);
+    let cad = "tests/data/cad/pump_cover_20k.ply";
+    let cases: &[(&str, &str, i32, &str)] = &[
+        (&stl, faces, 2, "is not a PLY file"),
+        (&no_label, faces, 3, "no `face_id`"),
+        (cad, &named, 3, "surface `top`: its id must be an integer"),
+        (cad, &elsewhere, 3, "no triangle of the mesh carries the label of a nominal surface"),
+        (cad, "tests/data/cad/no-such.json", 3, "no-such.json"),
+    ];
+    for (model, nominal, code, message) in cases {
+        check(&store, &["geom", "register", "--scene", scan, "--model", model, "--nominal", nominal], *code, &[], &[message]);
+    }
+}

@@ -188,6 +188,14 @@ pub enum GeomCommand {
         /// more of the scan on the model is kept (twice the time). none: off.
         #[arg(long, value_name = "auto|none|X,Y,Z", default_value = "auto", value_parser = parse_toward_sensor, allow_hyphen_values = true)]
         toward_sensor: TowardSensor,
+        /// The model's nominal surfaces (JSON: a list, or `faces`/`features`,
+        /// of planes, spheres, cylinders, cones and tori, each with an `id`;
+        /// as `geom segment --nominal`), the model being a PLY mesh whose
+        /// faces carry a `face_id` naming them. After the registration, the
+        /// scene is fitted onto these exact surfaces (best fit to nominal):
+        /// each point's signed distance to the surface it lies on.
+        #[arg(long, value_name = "FACES.json")]
+        nominal: Option<PathBuf>,
         #[command(flatten)]
         method: RegisterMethod,
         /// Write the scene moved into the model frame (PLY, points only).

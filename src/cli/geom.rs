@@ -218,6 +218,30 @@ fn read_model_points(path: &Path, samples: usize) -> Result<ModelPoints, Error> 
     Ok(ModelPoints { cloud, record, is_mesh: true, facing })
 }
 
+/// Surface samples that say which nominal surface a point of the model
+/// lies on (`geom register --nominal`): dense enough that a point within a
+/// few tenths of a mm of an edge finds both faces among its nearest.
+const NOMINAL_SAMPLES: usize = 200_000;
+
+/// `--nominal`: the model PLY's `face_id` per triangle and FACES.json's
+/// surfaces, keyed by their ids (the caller has checked the model is a
+/// PLY). Returns the surfaces and their record.
+fn read_nominal_surfaces(model: &Path, faces_json: &Path) -> Result<(crate::geom::registration::refine_onto_nominal::NominalSurfaces, serde_json::Value), Error> {
+    use crate::geom::registration::refine_onto_nominal::NominalSurfaces;
+    let bytes = std::fs::read(model).map_err(|e| Error::Input(format!("{}: cannot read: {e}", model.display())))?;
+    let ((positions, faces), labels) = crate::geom::io::ply::read_ply_with_face_label(&bytes, Some("face_id")).map_err(|e| Error::Input(format!("{}: {e}", model.display())))?;
+    let labels = labels.ok_or_else(|| Error::Input(format!("{}: the faces carry no `face_id` property: --nominal needs to know which nominal surface each triangle lies on", model.display())))?;
+    let nominals = read_nominals(faces_json)?;
+    let surfaces = nominals
+        .iter()
+        .map(|n| n.id.parse::<i64>().map(|k| (k, n.primitive)).map_err(|_| Error::Input(format!("{}: surface `{}`: its id must be an integer, the `face_id` of its triangles in {}", faces_json.display(), n.id, model.display()))))
+        .collect::<Result<Vec<_>, _>>()?;
+    let (ns, without) = NominalSurfaces::from_labelled_mesh(&positions, &faces, &labels, &surfaces, NOMINAL_SAMPLES, MODEL_SAMPLE_SEED)
+        .map_err(|e| Error::Input(format!("{} with {}: {e}", model.display(), faces_json.display())))?;
+    let record = serde_json::json!({ "file": faces_json.display().to_string(), "surfaces": surfaces.len(), "samples": ns.len(), "samples_without_surface": without, "seed": MODEL_SAMPLE_SEED });
+    Ok((ns, record))
+}
+
 /// Validated registration options from the command line.
 fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Options, Error> {
     use crate::geom::registration::{coarse_overlap::OverlapParams, icp::Fine, Coarse, Options};
@@ -259,10 +283,15 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
     })
 }
 
-pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor: super::args::TowardSensor, method: &RegisterMethod, out: Option<&Path>, json: bool) -> Result<u8, Error> {
+#[allow(clippy::too_many_arguments)]
+pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor: super::args::TowardSensor, nominal: Option<&Path>, method: &RegisterMethod, out: Option<&Path>, json: bool) -> Result<u8, Error> {
     use super::args::TowardSensor;
     use crate::geom::registration::{register_either_side, register_prepared, Facing, Prepared};
     let options = register_options(method)?;
+    let ply = model.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("ply"));
+    if nominal.is_some() && !ply {
+        return Err(Error::Usage(format!("--nominal needs the model as a PLY mesh whose faces carry a `face_id`; {} is not a PLY file", model.display())));
+    }
     if model_samples > MAX_MODEL_SAMPLES {
         return Err(Error::Usage(format!("--model-samples must be at most {MAX_MODEL_SAMPLES}, not {model_samples}")));
     }
@@ -272,6 +301,8 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
     if matches!(toward_sensor, TowardSensor::Given(_)) && model_facing == Facing::Unknown {
         return Err(Error::Usage(format!("--toward-sensor needs a closed mesh model sampled on its surface (--model-samples above its vertex count); {} is not one", model.display())));
     }
+    // Bad nominal input is refused before the registration runs.
+    let nominal = nominal.map(|f| read_nominal_surfaces(model, f).map(|n| (f, n))).transpose()?;
     progress.phase(format!("registering {} onto {} points", s.len(), m.len()));
     let t0 = Instant::now();
     let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}", scene.display(), model.display()));
@@ -286,6 +317,39 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
         }
         TowardSensor::Auto => register_either_side(sp, &mp, &options).map_err(failed)?,
         TowardSensor::Off => (register_prepared(&sp, &mp, &options).map_err(failed)?, None),
+    };
+    let nominal_record = match &nominal {
+        None => serde_json::Value::Null,
+        Some((file, (surfaces, record))) => {
+            use crate::geom::registration::refine_onto_nominal::{refine_onto_nominal, NominalParams};
+            progress.phase(format!("fitting onto the nominal surfaces of {}", file.display()));
+            let fit = refine_onto_nominal(s.positions(), surfaces, r.transform, &NominalParams::default())
+                .map_err(|e| Error::Input(format!("{} onto the nominal surfaces of {}: {e}", scene.display(), file.display())))?;
+            // How far the nominal fit moved the registration's pose, at the
+            // scene's centroid.
+            let n = s.len() as f64;
+            let c = s.positions().iter().fold([0.0; 3], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]);
+            let (a, b) = (fit.transform.apply(c), r.transform.apply(c));
+            let shift = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+            let turn = fit.transform.after(&r.transform.inverse()).angle_deg();
+            let before = serde_json::json!({ "rmse": r.rmse, "pairs": r.pairs, "iterations": r.iterations });
+            if let Some(note) = crate::geom::registration::flat_note(fit.flat_count, fit.flattest) {
+                crate::geom::registration::add_note(&mut r.ambiguity, format!("nominal fit: {note}"));
+            }
+            r.transform = fit.transform;
+            r.rmse = fit.rmse;
+            r.pairs = fit.pairs;
+            r.uncertainty = fit.covariance;
+            let mut record = record.clone();
+            if let Some(o) = record.as_object_mut() {
+                o.insert("surfaces_paired".into(), fit.surfaces.into());
+                o.insert("iterations".into(), fit.iterations.into());
+                o.insert("change".into(), serde_json::json!({ "rotation_deg": turn, "translation": shift }));
+                o.insert("before".into(), before);
+                o.insert("params".into(), serde_json::to_value(NominalParams::default()).unwrap_or_default());
+            }
+            record
+        }
     };
     let toward_sensor_record = serde_json::json!({
         "mode": match toward_sensor { TowardSensor::Auto => "auto", TowardSensor::Off => "none", TowardSensor::Given(_) => "given" },
@@ -312,13 +376,20 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
     }
     progress.finish();
     let outputs: Vec<&Path> = out.into_iter().collect();
+    let mut inputs = vec![scene, model];
+    inputs.extend(nominal.as_ref().map(|(f, _)| *f));
+    let basis = match nominal {
+        Some(_) => "least squares on the final signed distances to the nominal surfaces, independent residuals assumed; bias excluded",
+        None => POINT_TO_PLANE_BASIS,
+    };
     let summary = serde_json::json!({
-        "run": run_record("geom register", &[scene, model], &outputs),
+        "run": run_record("geom register", &inputs, &outputs),
         "scene": scene.display().to_string(), "model": model.display().to_string(), "model_points": model_points,
         "matrix": r.transform.matrix(), "iterations": r.iterations, "rmse": r.rmse, "overlap": r.overlap,
         "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "options": options, "toward_sensor": toward_sensor_record,
         "coarse_overlap": r.coarse_overlap.map(|(xi0, xi1)| serde_json::json!({"xi0": xi0, "xi1": xi1})),
-        "uncertainty": r.uncertainty.as_ref().map(uncertainty_record),
+        "uncertainty": r.uncertainty.as_ref().map(|u| uncertainty_record(u, basis)),
+        "nominal": nominal_record,
     });
     if json {
         super::print_json(&summary)?;
@@ -330,7 +401,8 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
         println!("rmse {:.6}, overlap {:.3}, {} pairs, {} iterations, {:.3} s", r.rmse, r.overlap, r.pairs, r.iterations, seconds);
         if let Some(u) = &r.uncertainty {
             let ((rs, _), (ts, _)) = (u.rotation_std_deg(), u.translation_std());
-            println!("uncertainty (1σ, from the residuals; a lower bound for translation on partial scans): rotation {rs:.5}°, translation {ts:.5}");
+            let note = if nominal.is_some() { "" } else { "; a lower bound for translation on partial scans" };
+            println!("uncertainty (1σ, from the residuals{note}): rotation {rs:.5}°, translation {ts:.5}");
         }
         if let Some(a) = &r.ambiguity {
             println!("ambiguity: {a}");
@@ -339,16 +411,19 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
     Ok(exit::OK)
 }
 
+/// What a sample-based registration's uncertainty rests on.
+const POINT_TO_PLANE_BASIS: &str = "least squares on the final point-to-plane pairs, independent residuals assumed; bias excluded; on partial scans the translation's real scatter measured 1.6-3.4 times this (docs/registration.md)";
+
 /// A pose's standard uncertainty as `--json` prints it (docs/registration.md,
 /// *The pose's uncertainty*).
-fn uncertainty_record(u: &crate::geom::registration::pose_covariance::PoseCovariance) -> serde_json::Value {
+fn uncertainty_record(u: &crate::geom::registration::pose_covariance::PoseCovariance, basis: &str) -> serde_json::Value {
     let ((rs, axis), (ts, dir)) = (u.rotation_std_deg(), u.translation_std());
     serde_json::json!({
         "rotation_std_deg": rs, "rotation_axis": axis,
         "translation_std": ts, "translation_direction": dir, "at": u.about,
         "residual_sigma": u.sigma, "pairs": u.pairs,
         "covariance": u.covariance,
-        "basis": "least squares on the final point-to-plane pairs, independent residuals assumed; bias excluded; on partial scans the translation's real scatter measured 1.6-3.4 times this (docs/registration.md)",
+        "basis": basis,
     })
 }
 
@@ -387,7 +462,7 @@ pub fn register_views(views: &[std::path::PathBuf], method: &RegisterMethod, rou
             serde_json::json!({
                 "file": path.display().to_string(), "matrix": v.transform.matrix(), "sequential_matrix": seq.matrix(),
                 "rmse": v.rmse, "pairs": v.pairs, "overlap": v.overlap, "ambiguity": v.ambiguity,
-                "uncertainty": v.uncertainty.as_ref().map(uncertainty_record),
+                "uncertainty": v.uncertainty.as_ref().map(|u| uncertainty_record(u, POINT_TO_PLANE_BASIS)),
             })
         })
         .collect();

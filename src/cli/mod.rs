@@ -180,8 +180,8 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
             }
             Ok(exit::OK)
         }
-        Command::Geom(args::GeomCommand::Register { scene, model, model_samples, toward_sensor, method, out }) => {
-            geom::register(&scene, &model, model_samples, toward_sensor, &method, out.as_deref(), json)
+        Command::Geom(args::GeomCommand::Register { scene, model, model_samples, toward_sensor, nominal, method, out }) => {
+            geom::register(&scene, &model, model_samples, toward_sensor, nominal.as_deref(), &method, out.as_deref(), json)
         }
         Command::Geom(args::GeomCommand::RegisterViews { views, method, rounds, out }) => {
             geom::register_views(&views, &method, rounds, out.as_deref(), json)

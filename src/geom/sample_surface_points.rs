@@ -13,6 +13,8 @@ use crate::geom::vec3::*;
 /// areas, to draw area-uniform points from.
 pub(crate) struct AreaTable {
     tris: Vec<(V3, V3, V3)>,
+    /// Index in `faces` of each kept triangle.
+    source: Vec<usize>,
     /// Unit normal of each triangle, by its winding.
     normals: Vec<V3>,
     cum: Vec<f64>,
@@ -24,8 +26,8 @@ impl AreaTable {
     /// skipped) with a positive area for which `keep(doubled normal,
     /// doubled area)` holds.
     pub(crate) fn new(positions: &[V3], faces: &[[u64; 3]], keep: impl Fn(V3, f64) -> bool) -> Self {
-        let (mut tris, mut normals, mut cum, mut total) = (Vec::new(), Vec::new(), Vec::new(), 0.0);
-        for f in faces {
+        let (mut tris, mut source, mut normals, mut cum, mut total) = (Vec::new(), Vec::new(), Vec::new(), Vec::new(), 0.0);
+        for (index, f) in faces.iter().enumerate() {
             let corner = |k: usize| usize::try_from(f[k]).ok().and_then(|i| positions.get(i)).copied();
             let (Some(a), Some(b), Some(c)) = (corner(0), corner(1), corner(2)) else { continue };
             let nrm = cross(sub(b, a), sub(c, a));
@@ -36,9 +38,10 @@ impl AreaTable {
             total += area2;
             cum.push(total);
             tris.push((a, b, c));
+            source.push(index);
             normals.push(normalize(nrm));
         }
-        AreaTable { tris, normals, cum, total }
+        AreaTable { tris, source, normals, cum, total }
     }
 
     pub(crate) fn is_empty(&self) -> bool {
@@ -55,14 +58,21 @@ impl AreaTable {
     /// point lies on (by its winding: the corners run counter-clockwise seen
     /// from where it points).
     pub(crate) fn pick_on(&self, u: &mut impl FnMut() -> f64) -> (V3, V3) {
+        let (p, k) = self.pick_triangle(u);
+        (p, self.normals[k])
+    }
+
+    /// As [`pick`](Self::pick), with the position of the point's triangle
+    /// among the kept ones.
+    fn pick_triangle(&self, u: &mut impl FnMut() -> f64) -> (V3, usize) {
         let x = u() * self.total;
         let k = self.cum.partition_point(|&c| c < x).min(self.tris.len() - 1);
-        let ((a, b, c), normal) = (self.tris[k], self.normals[k]);
+        let (a, b, c) = self.tris[k];
         let (mut r1, mut r2) = (u(), u());
         if r1 + r2 > 1.0 {
             (r1, r2) = (1.0 - r1, 1.0 - r2);
         }
-        (add(a, add(scale(sub(b, a), r1), scale(sub(c, a), r2))), normal)
+        (add(a, add(scale(sub(b, a), r1), scale(sub(c, a), r2))), k)
     }
 }
 
@@ -85,6 +95,24 @@ pub fn sample_surface_points_with_normals(positions: &[V3], faces: &[[u64; 3]], 
     let mut rng = SplitMix(seed);
     let mut u = move || 0.5 * (rng.symmetric() + 1.0);
     (0..n).map(|_| table.pick_on(&mut u)).unzip()
+}
+
+/// As [`sample_surface_points`] (the same points for the same seed), with
+/// the index in `faces` of each point's triangle (#P), e.g. to carry a
+/// per-triangle label such as a CAD mesh's `face_id` to its samples.
+pub fn sample_surface_points_with_triangles(positions: &[V3], faces: &[[u64; 3]], n: usize, seed: u64) -> (Vec<V3>, Vec<usize>) {
+    let table = AreaTable::new(positions, faces, |_, _| true);
+    if table.is_empty() {
+        return (Vec::new(), Vec::new());
+    }
+    let mut rng = SplitMix(seed);
+    let mut u = move || 0.5 * (rng.symmetric() + 1.0);
+    (0..n)
+        .map(|_| {
+            let (p, k) = table.pick_triangle(&mut u);
+            (p, table.source[k])
+        })
+        .unzip()
 }
 
 #[cfg(test)]
@@ -129,6 +157,23 @@ mod tests {
             assert!((n[axis].abs() - 1.0).abs() < 1e-12, "{n:?}");
             assert!(n[axis] * (q[axis] - 0.5) > 0.0, "{q:?} {n:?}");
         }
+    }
+
+    /// Each sample names the input triangle it lies on (skipped degenerate
+    /// triangles shift no index), and the points are those of
+    /// `sample_surface_points`.
+    #[test]
+    fn sample_surface_points_with_triangles_on_two_squares() {
+        let p = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [2.0, 0.0, 0.0]];
+        // Triangle 1 has no area; 0 covers x + y < 1 of the square, 2 the rest.
+        let f = [[0, 1, 3], [0, 1, 4], [1, 2, 3]];
+        let (pts, tri) = sample_surface_points_with_triangles(&p, &f, 2000, 9);
+        assert_eq!(pts, sample_surface_points(&p, &f, 2000, 9));
+        for (q, &k) in pts.iter().zip(&tri) {
+            let expected = if q[0] + q[1] < 1.0 { 0 } else { 2 };
+            assert!(k == expected || (q[0] + q[1] - 1.0).abs() < 1e-12, "{q:?} on {k}");
+        }
+        assert!(tri.iter().filter(|&&k| k == 0).count() > 900 && tri.iter().filter(|&&k| k == 2).count() > 900);
     }
 
     /// Degenerate and out-of-range triangles are skipped, never indexed.

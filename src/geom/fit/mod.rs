@@ -19,7 +19,7 @@ use nalgebra::{Matrix3, SymmetricEigen};
 use crate::geom::vec3::*;
 
 /// A fitted primitive. Directions are unit vectors.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 #[serde(tag = "primitive", rename_all = "snake_case")]
 pub enum Primitive {
     /// `normal` points out of the material (along the points' normals).
@@ -110,6 +110,56 @@ impl Primitive {
                 ((rho - major_radius).powi(2) + h * h).sqrt() - minor_radius
             }
         }
+    }
+}
+
+impl Primitive {
+    /// [`distance`](Self::distance) and its gradient at `q` (a unit vector:
+    /// the surface normal at the foot of `q`, on the side where the distance
+    /// grows). None where the gradient is not defined: on a sphere's centre,
+    /// a cylinder's or cone's axis, a torus' core circle or axis.
+    pub fn distance_and_gradient(&self, q: V3) -> Option<(f64, V3)> {
+        // The unit radial direction of `v` away from the axis `u`, and its length.
+        let radial = |v: V3, u: V3| -> Option<(V3, f64)> {
+            let r = sub(v, scale(u, dot(v, u)));
+            let l = norm(r);
+            (l > 1e-12).then(|| (scale(r, 1.0 / l), l))
+        };
+        let out = match *self {
+            Primitive::Plane { point, normal } => (dot(sub(q, point), normal), normal),
+            Primitive::Sphere { center, radius } => {
+                let v = sub(q, center);
+                let l = norm(v);
+                if !(l > 1e-12) {
+                    return None;
+                }
+                (l - radius, scale(v, 1.0 / l))
+            }
+            Primitive::Cylinder { axis_point, axis_direction, radius } => {
+                let (e, rho) = radial(sub(q, axis_point), axis_direction)?;
+                (rho - radius, e)
+            }
+            Primitive::Cone { apex, axis_direction, half_angle_deg } => {
+                let t = half_angle_deg.to_radians();
+                let v = sub(q, apex);
+                let h = dot(v, axis_direction);
+                let (e, rho) = radial(v, axis_direction)?;
+                (rho * t.cos() - h * t.sin(), sub(scale(e, t.cos()), scale(axis_direction, t.sin())))
+            }
+            Primitive::Torus { center, axis_direction, major_radius, minor_radius } => {
+                let v = sub(q, center);
+                let h = dot(v, axis_direction);
+                let (e, rho) = radial(v, axis_direction)?;
+                // From the nearest point of the core circle to q.
+                let w = add(scale(e, rho - major_radius), scale(axis_direction, h));
+                let l = norm(w);
+                if !(l > 1e-12) {
+                    return None;
+                }
+                (l - minor_radius, scale(w, 1.0 / l))
+            }
+        };
+        (out.0.is_finite() && out.1.iter().all(|c| c.is_finite())).then_some(out)
     }
 }
 
@@ -257,4 +307,43 @@ pub(crate) fn circle_2d(pts: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
     let s = lsq.solve(1e-12)?;
     let r2 = s[2] + s[0] * s[0] + s[1] * s[1];
     (r2 > 0.0).then(|| ([s[0], s[1]], r2.sqrt()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The gradient is the distance's own (central differences) and a unit
+    /// vector, for every kind at points around it; None on the axis.
+    #[test]
+    fn distance_and_gradient_agree_with_the_distance() {
+        let u = normalize([0.2, -0.3, 0.9]);
+        let shapes = [
+            Primitive::Plane { point: [1.0, 2.0, 3.0], normal: u },
+            Primitive::Sphere { center: [1.0, 2.0, 3.0], radius: 2.0 },
+            Primitive::Cylinder { axis_point: [1.0, 2.0, 3.0], axis_direction: u, radius: 2.0 },
+            Primitive::Cone { apex: [1.0, 2.0, 3.0], axis_direction: u, half_angle_deg: 30.0 },
+            Primitive::Torus { center: [1.0, 2.0, 3.0], axis_direction: u, major_radius: 5.0, minor_radius: 1.5 },
+        ];
+        let mut rng = crate::geom::mesh::generate::SplitMix(7);
+        for s in &shapes {
+            for _ in 0..200 {
+                let q = [1.0 + 6.0 * rng.symmetric(), 2.0 + 6.0 * rng.symmetric(), 3.0 + 6.0 * rng.symmetric()];
+                let (d, g) = s.distance_and_gradient(q).unwrap();
+                assert!((d - s.distance(q)).abs() < 1e-12);
+                assert!((norm(g) - 1.0).abs() < 1e-12);
+                let h = 1e-6;
+                for k in 0..3 {
+                    let (mut a, mut b) = (q, q);
+                    a[k] += h;
+                    b[k] -= h;
+                    let fd = (s.distance(a) - s.distance(b)) / (2.0 * h);
+                    assert!((fd - g[k]).abs() < 1e-6, "{s:?} at {q:?}: d/dx{k} {fd} against {}", g[k]);
+                }
+            }
+        }
+        let on_axis = add([1.0, 2.0, 3.0], scale(u, 0.7));
+        assert_eq!(shapes[2].distance_and_gradient(on_axis), None);
+        assert_eq!(shapes[1].distance_and_gradient([1.0, 2.0, 3.0]), None);
+    }
 }

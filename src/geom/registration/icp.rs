@@ -486,7 +486,7 @@ fn pair_set_hash(pairs: &[(u32, u32, f64, f64)]) -> u64 {
 /// The flattest direction of a 6×6 point-to-plane normal matrix, its
 /// eigenvalue relative to the largest, and how many eigenvalues are below
 /// `FLAT_SHARE` of the largest.
-fn flattest_direction(m: &[[f64; 6]; 6]) -> ([f64; 6], f64, usize) {
+pub(crate) fn flattest_direction(m: &[[f64; 6]; 6]) -> ([f64; 6], f64, usize) {
     let eig = SymmetricEigen::new(Matrix6::from_fn(|i, j| m[i][j]));
     let (mut lo, mut hi) = (0usize, 0usize);
     for i in 0..6 {

@@ -25,6 +25,7 @@ pub mod coarse_pca;
 pub mod icp;
 pub mod multi_view;
 pub mod pose_covariance;
+pub mod refine_onto_nominal;
 pub mod rigid;
 pub mod scan_view_axis;
 
@@ -518,6 +519,27 @@ fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(
     Ok((out, iterations))
 }
 
+/// What a fit's normal matrix leaves undetermined, in words: `flat_count`
+/// flat directions, or the flattest one (unit (ω·L, t), its eigenvalue over
+/// the largest) when below `icp::FLAT_SHARE`; None when every motion is
+/// determined.
+pub fn flat_note(flat_count: usize, flattest: Option<([f64; 6], f64)>) -> Option<String> {
+    if flat_count >= 2 {
+        return Some(format!("{flat_count} motions are not determined by the data (the shape maps onto itself under more than one motion: a plane, a sphere, or too little of it)"));
+    }
+    let (v, rel) = flattest?;
+    if rel >= FLAT {
+        return None;
+    }
+    Some(if norm([v[0], v[1], v[2]]) >= norm([v[3], v[4], v[5]]) {
+        let a = normalize([v[0], v[1], v[2]]);
+        format!("rotation about the axis [{:.4}, {:.4}, {:.4}] (model frame) is not determined by the data", a[0], a[1], a[2])
+    } else {
+        let a = normalize([v[3], v[4], v[5]]);
+        format!("translation along [{:.4}, {:.4}, {:.4}] (model frame) is not determined by the data", a[0], a[1], a[2])
+    })
+}
+
 /// Appends `what` to an ambiguity report ("; "-separated).
 pub(crate) fn add_note(ambiguity: &mut Option<String>, what: String) {
     *ambiguity = Some(match ambiguity.take() {
@@ -644,21 +666,8 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
     if timing_level() >= 2 {
         eprintln!("[shape] computed for scene {} of {} points, model {} of {}", s.shapes_computed(), s.points.len(), m.shapes_computed(), m.points.len());
     }
-    if out.flat_count >= 2 {
-        let what = format!("{} motions are not determined by the data (the shape maps onto itself under more than one motion: a plane, a sphere, or too little of it)", out.flat_count);
+    if let Some(what) = flat_note(out.flat_count, out.flattest) {
         add_note(&mut ambiguity, what);
-    } else if let Some((v, rel)) = out.flattest {
-        if rel < FLAT {
-            let rot = norm([v[0], v[1], v[2]]);
-            let what = if rot >= norm([v[3], v[4], v[5]]) {
-                let a = normalize([v[0], v[1], v[2]]);
-                format!("rotation about the axis [{:.4}, {:.4}, {:.4}] (model frame) is not determined by the data", a[0], a[1], a[2])
-            } else {
-                let a = normalize([v[3], v[4], v[5]]);
-                format!("translation along [{:.4}, {:.4}, {:.4}] (model frame) is not determined by the data", a[0], a[1], a[2])
-            };
-            add_note(&mut ambiguity, what);
-        }
     }
     // A converged fit has its point-to-point rmse near half the sampling
     // (0.5–0.6 spacings on the pump cover, the bunny and probe-to-CAD);
