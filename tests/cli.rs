@@ -248,5 +248,12 @@ fn geom_register_nominal_refuses_what_cannot_name_the_surfaces() {
     ];
     for (model, nominal, code, message) in cases {
         check(&store, &["geom", "register", "--scene", scan, "--model", model, "--nominal", nominal], *code, &[], &[message]);
+        check(&store, &["geom", "register-views", scan, scan, "--model", model, "--nominal", nominal], *code, &[], &[message]);
+    }
+    // register-views' model options without a model say so.
+    for option in [&["--nominal", faces][..], &["--model-samples", "5"], &["--toward-sensor", "none"]] {
+        let mut args = vec!["geom", "register-views", scan, scan];
+        args.extend(option);
+        check(&store, &args, 2, &[], &["they need --model"]);
     }
 }

@@ -897,44 +897,61 @@ fn imls_fine_step_recovers_a_motion_of_a_sampled_cube() {
 
 /// Issue 4's accuracy goal in the part's frame: every scan view and the
 /// probe points, each from its own frame, registered onto the CAD mesh and
-/// then fitted onto its nominal surfaces (`--nominal`, the analytic faces
-/// of tests/data/cad/pump_cover.faces.json named by the mesh's `face_id`),
+/// then fitted onto its nominal surfaces (`register-views --model
+/// --nominal`, the analytic faces of tests/data/cad/pump_cover.faces.json
+/// named by the mesh's `face_id`; the scans' own `face_id` is never read),
 /// land within 0.01° / 0.005 mm of the truth (measured 0.0004° / 0.0000 mm,
 /// 0.0007° / 0.0003 mm, 0.0006° / 0.0009 mm for views 1–3 and 0.0003° /
 /// 0.0002 mm for the probe), so all four data sets are in one frame within
-/// the goal.
+/// the goal. `geom register --nominal` on one of them gives the same pose.
 #[test]
 fn issue_4_scans_and_probe_fitted_onto_the_nominal_surfaces_meet_the_goal() {
     let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
     let faces = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover.faces.json");
+    let files = ["scan_view1.ply", "scan_view2.ply", "scan_view3.ply", "probe.ply"];
+    let matrix = |v: &serde_json::Value| -> Rigid {
+        let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v[i][j].as_f64().unwrap())).collect();
+        Rigid::from_matrix(&[m[0], m[1], m[2], m[3]])
+    };
+    let run = |args: &[&std::ffi::OsStr]| -> serde_json::Value {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(args).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        serde_json::from_slice(&out.stdout).unwrap()
+    };
+    let paths: Vec<std::path::PathBuf> = files.iter().map(|f| data(f)).collect();
+    let mut args: Vec<&std::ffi::OsStr> = ["--json", "geom", "register-views"].iter().map(std::ffi::OsStr::new).collect();
+    args.extend(paths.iter().map(|p| p.as_os_str()));
+    args.extend([std::ffi::OsStr::new("--model"), cad.as_os_str(), std::ffi::OsStr::new("--nominal"), faces.as_os_str()]);
+    let all = run(&args);
+    assert_eq!(all["frame"], "model");
+    // The run's inputs: four data sets, the model and the faces file.
+    assert_eq!(all["run"]["inputs"].as_array().unwrap().len(), 6);
     let mut poses = Vec::new();
-    for file in ["scan_view1.ply", "scan_view2.ply", "scan_view3.ply", "probe.ply"] {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-            .args(["--json", "geom", "register", "--scene"]).arg(data(file)).arg("--model").arg(&cad).arg("--nominal").arg(&faces)
-            .output().unwrap();
-        assert!(out.status.success(), "{file}: {}", String::from_utf8_lossy(&out.stderr));
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
-        let est = Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]);
+    for (file, v) in files.iter().zip(all["views"].as_array().unwrap()) {
+        let est = matrix(&v["matrix"]);
         let (de, mm) = errors(&est, &to_part(file), &cloud(file));
         let n = &v["nominal"];
         eprintln!("{file} -> nominal surfaces: {de:.4}° {mm:.4} mm, rmse {:.4}, {} pairs on {} surfaces, moved {}", v["rmse"], v["pairs"], n["surfaces_paired"], n["change"]);
         assert!(de <= 0.01 && mm <= 0.005, "{file}: {de}° {mm} mm");
-        // The record: every surface of the file, every sample on one, the
-        // faces file among the run's inputs, no ambiguity, an uncertainty.
+        // The record: every surface of the file, every sample on one, no
+        // ambiguity, an uncertainty below the goal.
         assert_eq!(n["surfaces"], 25);
         assert_eq!(n["samples_without_surface"], 0);
-        assert_eq!(v["run"]["inputs"].as_array().unwrap().len(), 3);
         assert!(v["ambiguity"].is_null(), "{file}: {}", v["ambiguity"]);
         assert!(v["uncertainty"]["translation_std"].as_f64().unwrap() < 0.005);
         poses.push(est);
     }
     // Views 2 and 3 relative to view 1, through the part frame.
     for k in [1, 2] {
-        let names = ["scan_view1.ply", "scan_view2.ply", "scan_view3.ply"];
-        let truth = to_part(names[0]).inverse().after(&to_part(names[k]));
-        let (de, mm) = errors(&poses[0].inverse().after(&poses[k]), &truth, &cloud(names[k]));
-        eprintln!("{} in view 1's frame through the nominal fits: {de:.4}° {mm:.4} mm", names[k]);
-        assert!(de <= 0.01 && mm <= 0.005, "{}: {de}° {mm} mm", names[k]);
+        let truth = to_part(files[0]).inverse().after(&to_part(files[k]));
+        let (de, mm) = errors(&poses[0].inverse().after(&poses[k]), &truth, &cloud(files[k]));
+        eprintln!("{} in view 1's frame through the nominal fits: {de:.4}° {mm:.4} mm", files[k]);
+        assert!(de <= 0.01 && mm <= 0.005, "{}: {de}° {mm} mm", files[k]);
     }
+    // One data set alone through `geom register`: the same pose.
+    let one = run(&["--json", "geom", "register", "--scene"].map(std::ffi::OsStr::new).into_iter().chain([paths[3].as_os_str(), "--model".as_ref(), cad.as_os_str(), "--nominal".as_ref(), faces.as_os_str()]).collect::<Vec<_>>());
+    let (a, b) = (matrix(&one["matrix"]).matrix(), poses[3].matrix());
+    let most = (0..16).map(|k| (a[k / 4][k % 4] - b[k / 4][k % 4]).abs()).fold(0.0, f64::max);
+    assert!(most < 1e-12, "the matrices differ by {most}");
+    assert_eq!(one["run"]["inputs"].as_array().unwrap().len(), 3);
 }

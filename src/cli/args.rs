@@ -173,29 +173,8 @@ pub enum GeomCommand {
         /// Model, as the scene (for a mesh, see `--model-samples`).
         #[arg(long)]
         model: PathBuf,
-        /// When the model is a mesh: register onto this many area-uniform
-        /// samples of its surface instead of its vertices (a CAD mesh's vertices
-        /// are sparse on its planes); a mesh with at least as many vertices is
-        /// used as it is. 0: always its vertices; at most 20,000,000.
-        #[arg(long, default_value_t = 200_000, value_name = "N")]
-        model_samples: usize,
-        /// Where the scene's sensor was, for a single-view scan onto a closed
-        /// mesh model sampled on its surface: pairs whose surfaces face
-        /// opposite ways are refused, so no pose can lay the scan on the model
-        /// from inside the material. X,Y,Z: the direction from the part to the
-        /// sensor (scene frame; any length). auto: when the scene looks like
-        /// one view, both sides of its view axis are tried and the one putting
-        /// more of the scan on the model is kept (twice the time). none: off.
-        #[arg(long, value_name = "auto|none|X,Y,Z", default_value = "auto", value_parser = parse_toward_sensor, allow_hyphen_values = true)]
-        toward_sensor: TowardSensor,
-        /// The model's nominal surfaces (JSON: a list, or `faces`/`features`,
-        /// of planes, spheres, cylinders, cones and tori, each with an `id`;
-        /// as `geom segment --nominal`), the model being a PLY mesh whose
-        /// faces carry a `face_id` naming them. After the registration, the
-        /// scene is fitted onto these exact surfaces (best fit to nominal):
-        /// each point's signed distance to the surface it lies on.
-        #[arg(long, value_name = "FACES.json")]
-        nominal: Option<PathBuf>,
+        #[command(flatten)]
+        onto: ModelOptions,
         #[command(flatten)]
         method: RegisterMethod,
         /// Write the scene moved into the model frame (PLY, points only).
@@ -205,9 +184,17 @@ pub enum GeomCommand {
     /// Several views into the frame of the first: sequential accumulation,
     /// then a global refinement of every view against all the others.
     RegisterViews {
-        /// Two or more point clouds or meshes; the first fixes the frame.
+        /// Two or more point clouds or meshes; the first fixes the frame,
+        /// unless `--model` is given.
         #[arg(required = true, num_args = 2..)]
         views: Vec<PathBuf>,
+        /// Register every view onto this model instead (each on its own, as
+        /// `geom register` does), so all land in the model's frame: the
+        /// part's CAD frame for a CAD mesh. `--rounds` does not apply.
+        #[arg(long)]
+        model: Option<PathBuf>,
+        #[command(flatten)]
+        onto: ModelOptions,
         #[command(flatten)]
         method: RegisterMethod,
         /// Global refinement rounds after the sequential pass (0 = none).
@@ -274,6 +261,34 @@ pub enum GeomCommand {
         #[arg(long, value_name = "C")]
         plane_curvedness: Option<f64>,
     },
+}
+
+/// How a scene meets a model (`register`, and `register-views --model`).
+#[derive(Debug, Clone, clap::Args)]
+pub struct ModelOptions {
+    /// When the model is a mesh: register onto this many area-uniform
+    /// samples of its surface instead of its vertices (a CAD mesh's vertices
+    /// are sparse on its planes); a mesh with at least as many vertices is
+    /// used as it is. 0: always its vertices; at most 20,000,000.
+    #[arg(long, default_value_t = 200_000, value_name = "N")]
+    pub model_samples: usize,
+    /// Where the scene's sensor was, for a single-view scan onto a closed
+    /// mesh model sampled on its surface: pairs whose surfaces face
+    /// opposite ways are refused, so no pose can lay the scan on the model
+    /// from inside the material. X,Y,Z: the direction from the part to the
+    /// sensor (scene frame; any length). auto: when the scene looks like
+    /// one view, both sides of its view axis are tried and the one putting
+    /// more of the scan on the model is kept (twice the time). none: off.
+    #[arg(long, value_name = "auto|none|X,Y,Z", default_value = "auto", value_parser = parse_toward_sensor, allow_hyphen_values = true)]
+    pub toward_sensor: TowardSensor,
+    /// The model's nominal surfaces (JSON: a list, or `faces`/`features`,
+    /// of planes, spheres, cylinders, cones and tori, each with an `id`;
+    /// as `geom segment --nominal`), the model being a PLY mesh whose
+    /// faces carry a `face_id` naming them. After the registration, the
+    /// scene is fitted onto these exact surfaces (best fit to nominal):
+    /// each point's signed distance to the surface it lies on.
+    #[arg(long, value_name = "FACES.json")]
+    pub nominal: Option<PathBuf>,
 }
 
 /// How a registration runs (shared by `register` and `register-views`).

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use crate::error::{exit, Error};
 use crate::geom::curvature::{estimate_with, shape_index, Method, Params};
-use super::args::{CoarseMethod, FineMethod, RegisterMethod};
+use super::args::{CoarseMethod, FineMethod, ModelOptions, RegisterMethod};
 use crate::geom::io::ply::{read_ply, write_ply, VertexProperty};
 use crate::geom::mesh::{build_mesh, BuildOptions, Mesh, RepairReport};
 
@@ -283,46 +283,78 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
     })
 }
 
-#[allow(clippy::too_many_arguments)]
-pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor: super::args::TowardSensor, nominal: Option<&Path>, method: &RegisterMethod, out: Option<&Path>, json: bool) -> Result<u8, Error> {
-    use super::args::TowardSensor;
-    use crate::geom::registration::{register_either_side, register_prepared, Facing, Prepared};
-    let options = register_options(method)?;
+/// A registration model read and prepared once, for one scene or many
+/// (`geom register`, `geom register-views --model`): its tree and lazily
+/// computed local shapes are shared by every scene registered onto it.
+struct Model<'a> {
+    path: &'a Path,
+    /// What the points are, for the run record.
+    points: serde_json::Value,
+    /// A mesh: the whole surface of a part.
+    is_mesh: bool,
+    prepared: crate::geom::registration::Prepared,
+    /// `--nominal`: the file, its surfaces and their record.
+    nominal: Option<(&'a Path, crate::geom::registration::refine_onto_nominal::NominalSurfaces, serde_json::Value)>,
+}
+
+/// The model options' usage errors, before anything is read.
+fn check_model_options(model: &Path, onto: &ModelOptions) -> Result<(), Error> {
     let ply = model.extension().and_then(|e| e.to_str()).is_some_and(|e| e.eq_ignore_ascii_case("ply"));
-    if nominal.is_some() && !ply {
+    if onto.nominal.is_some() && !ply {
         return Err(Error::Usage(format!("--nominal needs the model as a PLY mesh whose faces carry a `face_id`; {} is not a PLY file", model.display())));
     }
-    if model_samples > MAX_MODEL_SAMPLES {
-        return Err(Error::Usage(format!("--model-samples must be at most {MAX_MODEL_SAMPLES}, not {model_samples}")));
+    if onto.model_samples > MAX_MODEL_SAMPLES {
+        return Err(Error::Usage(format!("--model-samples must be at most {MAX_MODEL_SAMPLES}, not {}", onto.model_samples)));
     }
-    let progress = super::progress::Progress::start(format!("reading {} and {}", scene.display(), model.display()));
-    let s = read_points(scene)?;
-    let ModelPoints { cloud: m, record: model_points, is_mesh: mesh_model, facing: model_facing } = read_model_points(model, model_samples)?;
-    if matches!(toward_sensor, TowardSensor::Given(_)) && model_facing == Facing::Unknown {
+    Ok(())
+}
+
+/// Reads and prepares the model, and its nominal surfaces, refusing bad
+/// nominal input before any registration runs.
+fn read_model<'a>(model: &'a Path, onto: &'a ModelOptions) -> Result<Model<'a>, Error> {
+    use super::args::TowardSensor;
+    use crate::geom::registration::{Facing, Prepared};
+    let ModelPoints { cloud, record, is_mesh, facing } = read_model_points(model, onto.model_samples)?;
+    if matches!(onto.toward_sensor, TowardSensor::Given(_)) && facing == Facing::Unknown {
         return Err(Error::Usage(format!("--toward-sensor needs a closed mesh model sampled on its surface (--model-samples above its vertex count); {} is not one", model.display())));
     }
-    // Bad nominal input is refused before the registration runs.
-    let nominal = nominal.map(|f| read_nominal_surfaces(model, f).map(|n| (f, n))).transpose()?;
-    progress.phase(format!("registering {} onto {} points", s.len(), m.len()));
-    let t0 = Instant::now();
-    let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}", scene.display(), model.display()));
-    // Both trees at once (kiddo builds each on one thread).
-    let (mp, sp) = rayon::join(|| Prepared::new(&m, "model").and_then(|p| p.with_facing(model_facing)), || Prepared::new(&s, "scene"));
-    let (mp, sp) = (mp.map_err(failed)?, sp.map_err(failed)?);
+    let nominal = onto.nominal.as_deref().map(|f| read_nominal_surfaces(model, f).map(|(n, r)| (f, n, r))).transpose()?;
+    let prepared = Prepared::new(&cloud, "model").and_then(|p| p.with_facing(facing)).map_err(|e| Error::Input(format!("{}: {e}", model.display())))?;
+    Ok(Model { path: model, points: record, is_mesh, prepared, nominal })
+}
+
+/// One scene registered onto a model.
+struct Placed {
+    r: crate::geom::registration::Registration,
+    /// The sensor's side used (scene frame), if any.
+    side: Option<[f64; 3]>,
+    /// `--nominal`'s record, or null.
+    nominal: serde_json::Value,
+}
+
+/// Registers `s` (read from `scene`, prepared as `sp`) onto `model`: the
+/// sensor's side as `toward_sensor` says, then the fit onto the nominal
+/// surfaces if the model has them, then the warning when too little of the
+/// scene lies on a mesh model.
+fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: crate::geom::registration::Prepared, model: &Model, toward_sensor: super::args::TowardSensor, options: &crate::geom::registration::Options, progress: &super::progress::Progress) -> Result<Placed, Error> {
+    use super::args::TowardSensor;
+    use crate::geom::registration::{register_either_side, register_prepared, Facing};
+    let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}", scene.display(), model.path.display()));
+    let mp = &model.prepared;
     let (mut r, side) = match toward_sensor {
         TowardSensor::Given(d) => {
             let d = crate::geom::vec3::normalize(d);
             let sp = sp.with_facing(Facing::Toward(d)).map_err(failed)?;
-            (register_prepared(&sp, &mp, &options).map_err(failed)?, Some(d))
+            (register_prepared(&sp, mp, options).map_err(failed)?, Some(d))
         }
-        TowardSensor::Auto => register_either_side(sp, &mp, &options).map_err(failed)?,
-        TowardSensor::Off => (register_prepared(&sp, &mp, &options).map_err(failed)?, None),
+        TowardSensor::Auto => register_either_side(sp, mp, options).map_err(failed)?,
+        TowardSensor::Off => (register_prepared(&sp, mp, options).map_err(failed)?, None),
     };
-    let nominal_record = match &nominal {
+    let nominal = match &model.nominal {
         None => serde_json::Value::Null,
-        Some((file, (surfaces, record))) => {
+        Some((file, surfaces, record)) => {
             use crate::geom::registration::refine_onto_nominal::{refine_onto_nominal, NominalParams};
-            progress.phase(format!("fitting onto the nominal surfaces of {}", file.display()));
+            progress.phase(format!("fitting {} onto the nominal surfaces of {}", scene.display(), file.display()));
             let fit = refine_onto_nominal(s.positions(), surfaces, r.transform, &NominalParams::default())
                 .map_err(|e| Error::Input(format!("{} onto the nominal surfaces of {}: {e}", scene.display(), file.display())))?;
             // How far the nominal fit moved the registration's pose, at the
@@ -351,22 +383,54 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
             record
         }
     };
-    let toward_sensor_record = serde_json::json!({
-        "mode": match toward_sensor { TowardSensor::Auto => "auto", TowardSensor::Off => "none", TowardSensor::Given(_) => "given" },
-        "direction": side,
-    });
-    let seconds = t0.elapsed().as_secs_f64();
     // A mesh model is the whole surface, so a scan of it lies on it entirely
     // at the right pose (measured 100 % within 3 × rmse for the pump-cover
     // views and probe onto its CAD mesh when right, 71 % and 85 % for two
     // views that landed wrong). Say so rather than return a confident pose.
-    if mesh_model && r.overlap < MESH_MODEL_OVERLAP {
+    if model.is_mesh && r.overlap < MESH_MODEL_OVERLAP {
         let note = format!(
             "only {:.0} % of the scene lies on the model mesh (within 3 × rmse); a measurement of this part should lie on it entirely, so the pose is probably wrong",
             100.0 * r.overlap
         );
         crate::geom::registration::add_note(&mut r.ambiguity, note);
     }
+    Ok(Placed { r, side, nominal })
+}
+
+/// `--toward-sensor` as the run record shows it.
+fn toward_sensor_record(toward_sensor: super::args::TowardSensor, side: Option<[f64; 3]>) -> serde_json::Value {
+    use super::args::TowardSensor;
+    serde_json::json!({
+        "mode": match toward_sensor { TowardSensor::Auto => "auto", TowardSensor::Off => "none", TowardSensor::Given(_) => "given" },
+        "direction": side,
+    })
+}
+
+/// What an uncertainty rests on: the nominal fit's pairs or the fine step's.
+fn uncertainty_basis(nominal: bool) -> &'static str {
+    if nominal {
+        "least squares on the final signed distances to the nominal surfaces, independent residuals assumed; bias excluded"
+    } else {
+        POINT_TO_PLANE_BASIS
+    }
+}
+
+pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &RegisterMethod, out: Option<&Path>, json: bool) -> Result<u8, Error> {
+    use crate::geom::registration::Prepared;
+    let options = register_options(method)?;
+    check_model_options(model, onto)?;
+    let progress = super::progress::Progress::start(format!("reading {} and {}", scene.display(), model.display()));
+    // Both read and prepared at once (kiddo builds each tree on one thread).
+    let (read_scene, m) = rayon::join(
+        || read_points(scene).and_then(|s| Prepared::new(&s, "scene").map(|p| (s, p)).map_err(|e| Error::Input(format!("{}: {e}", scene.display())))),
+        || read_model(model, onto),
+    );
+    let (s, sp) = read_scene?;
+    let m = m?;
+    progress.phase(format!("registering {} onto {} points", s.len(), m.prepared.points.len()));
+    let t0 = Instant::now();
+    let Placed { r, side, nominal } = place_onto_model(scene, &s, sp, &m, onto.toward_sensor, &options, &progress)?;
+    let seconds = t0.elapsed().as_secs_f64();
     if let Some(path) = out {
         progress.phase(format!("writing {}", path.display()));
         let moved: Vec<[f64; 3]> = s.positions().iter().map(|p| r.transform.apply(*p)).collect();
@@ -377,19 +441,15 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
     progress.finish();
     let outputs: Vec<&Path> = out.into_iter().collect();
     let mut inputs = vec![scene, model];
-    inputs.extend(nominal.as_ref().map(|(f, _)| *f));
-    let basis = match nominal {
-        Some(_) => "least squares on the final signed distances to the nominal surfaces, independent residuals assumed; bias excluded",
-        None => POINT_TO_PLANE_BASIS,
-    };
+    inputs.extend(onto.nominal.as_deref());
     let summary = serde_json::json!({
         "run": run_record("geom register", &inputs, &outputs),
-        "scene": scene.display().to_string(), "model": model.display().to_string(), "model_points": model_points,
+        "scene": scene.display().to_string(), "model": model.display().to_string(), "model_points": m.points,
         "matrix": r.transform.matrix(), "iterations": r.iterations, "rmse": r.rmse, "overlap": r.overlap,
-        "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "options": options, "toward_sensor": toward_sensor_record,
+        "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "options": options, "toward_sensor": toward_sensor_record(onto.toward_sensor, side),
         "coarse_overlap": r.coarse_overlap.map(|(xi0, xi1)| serde_json::json!({"xi0": xi0, "xi1": xi1})),
-        "uncertainty": r.uncertainty.as_ref().map(|u| uncertainty_record(u, basis)),
-        "nominal": nominal_record,
+        "uncertainty": r.uncertainty.as_ref().map(|u| uncertainty_record(u, uncertainty_basis(m.nominal.is_some()))),
+        "nominal": nominal,
     });
     if json {
         super::print_json(&summary)?;
@@ -401,7 +461,7 @@ pub fn register(scene: &Path, model: &Path, model_samples: usize, toward_sensor:
         println!("rmse {:.6}, overlap {:.3}, {} pairs, {} iterations, {:.3} s", r.rmse, r.overlap, r.pairs, r.iterations, seconds);
         if let Some(u) = &r.uncertainty {
             let ((rs, _), (ts, _)) = (u.rotation_std_deg(), u.translation_std());
-            let note = if nominal.is_some() { "" } else { "; a lower bound for translation on partial scans" };
+            let note = if m.nominal.is_some() { "" } else { "; a lower bound for translation on partial scans" };
             println!("uncertainty (1σ, from the residuals{note}): rotation {rs:.5}°, translation {ts:.5}");
         }
         if let Some(a) = &r.ambiguity {
@@ -428,23 +488,69 @@ fn uncertainty_record(u: &crate::geom::registration::pose_covariance::PoseCovari
 }
 
 /// `geom register-views`: all views into the first one's frame.
-pub fn register_views(views: &[std::path::PathBuf], method: &RegisterMethod, rounds: usize, out: Option<&Path>, json: bool) -> Result<u8, Error> {
+pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: &ModelOptions, method: &RegisterMethod, rounds: usize, out: Option<&Path>, json: bool) -> Result<u8, Error> {
     use crate::geom::registration::multi_view::register_views as run;
     let options = register_options(method)?;
+    match model {
+        Some(m) => check_model_options(m, onto)?,
+        None => {
+            let defaults = ModelOptions { model_samples: 200_000, toward_sensor: super::args::TowardSensor::Auto, nominal: None };
+            if onto.model_samples != defaults.model_samples || onto.toward_sensor != defaults.toward_sensor || onto.nominal.is_some() {
+                return Err(Error::Usage("--model-samples, --toward-sensor and --nominal say how views meet a model: they need --model".into()));
+            }
+        }
+    }
     let progress = super::progress::Progress::start(format!("reading {} views", views.len()));
     let clouds = views.iter().map(|v| read_points(v)).collect::<Result<Vec<_>, _>>()?;
-    progress.phase(format!("registering {} views", views.len()));
     let t0 = Instant::now();
-    let r = run(&clouds, &options, rounds).map_err(|e| {
-        let name = views.get(e.index).map(|p| p.display().to_string()).unwrap_or_else(|| "views".into());
-        Error::Input(format!("{name}: {}", e.source))
-    })?;
+    // Each view's pose into the common frame, its fit, and its record's
+    // model-only parts.
+    struct ViewPose {
+        transform: crate::geom::registration::rigid::Rigid,
+        sequential: Option<crate::geom::registration::rigid::Rigid>,
+        rmse: f64,
+        pairs: usize,
+        overlap: f64,
+        ambiguity: Option<String>,
+        uncertainty: Option<crate::geom::registration::pose_covariance::PoseCovariance>,
+        extra: serde_json::Value,
+    }
+    let (poses, rounds_run, last_change, model_record) = match model {
+        None => {
+            progress.phase(format!("registering {} views", views.len()));
+            let r = run(&clouds, &options, rounds).map_err(|e| {
+                let name = views.get(e.index).map(|p| p.display().to_string()).unwrap_or_else(|| "views".into());
+                Error::Input(format!("{name}: {}", e.source))
+            })?;
+            let poses: Vec<ViewPose> = r
+                .views
+                .iter()
+                .zip(&r.sequential)
+                .map(|(v, seq)| ViewPose { transform: v.transform, sequential: Some(*seq), rmse: v.rmse, pairs: v.pairs, overlap: v.overlap, ambiguity: v.ambiguity.clone(), uncertainty: v.uncertainty.clone(), extra: serde_json::json!({}) })
+                .collect();
+            (poses, r.rounds, Some(r.last_change), serde_json::Value::Null)
+        }
+        Some(model) => {
+            progress.phase(format!("reading {}", model.display()));
+            let m = read_model(model, onto)?;
+            let mut poses = Vec::with_capacity(clouds.len());
+            for (path, s) in views.iter().zip(&clouds) {
+                progress.phase(format!("registering {} onto {}", path.display(), model.display()));
+                let sp = crate::geom::registration::Prepared::new(s, "scene").map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
+                let Placed { r, side, nominal } = place_onto_model(path, s, sp, &m, onto.toward_sensor, &options, &progress)?;
+                let extra = serde_json::json!({ "iterations": r.iterations, "toward_sensor": toward_sensor_record(onto.toward_sensor, side), "nominal": nominal });
+                poses.push(ViewPose { transform: r.transform, sequential: None, rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: r.ambiguity, uncertainty: r.uncertainty, extra });
+            }
+            let record = serde_json::json!({ "file": model.display().to_string(), "points": m.points });
+            (poses, 0, None, record)
+        }
+    };
     let seconds = t0.elapsed().as_secs_f64();
     if let Some(path) = out {
         progress.phase(format!("writing {}", path.display()));
         let mut merged = Vec::new();
         let mut view_id = Vec::new();
-        for (k, (c, v)) in clouds.iter().zip(&r.views).enumerate() {
+        for (k, (c, v)) in clouds.iter().zip(&poses).enumerate() {
             merged.extend(c.positions().iter().map(|p| v.transform.apply(*p)));
             view_id.extend(std::iter::repeat_n(k as i32, c.len()));
         }
@@ -454,29 +560,38 @@ pub fn register_views(views: &[std::path::PathBuf], method: &RegisterMethod, rou
         write_ply(&mut w, &merged, &[], &props).map_err(|e| Error::Output(format!("{}: {e}", path.display())))?;
     }
     progress.finish();
+    let basis = uncertainty_basis(onto.nominal.is_some());
     let per: Vec<serde_json::Value> = views
         .iter()
-        .zip(&r.views)
-        .zip(&r.sequential)
-        .map(|((path, v), seq)| {
-            serde_json::json!({
-                "file": path.display().to_string(), "matrix": v.transform.matrix(), "sequential_matrix": seq.matrix(),
+        .zip(&poses)
+        .map(|(path, v)| {
+            let mut record = serde_json::json!({
+                "file": path.display().to_string(), "matrix": v.transform.matrix(), "sequential_matrix": v.sequential.map(|q| q.matrix()),
                 "rmse": v.rmse, "pairs": v.pairs, "overlap": v.overlap, "ambiguity": v.ambiguity,
-                "uncertainty": v.uncertainty.as_ref().map(|u| uncertainty_record(u, POINT_TO_PLANE_BASIS)),
-            })
+                "uncertainty": v.uncertainty.as_ref().map(|u| uncertainty_record(u, basis)),
+            });
+            if let (Some(o), Some(extra)) = (record.as_object_mut(), v.extra.as_object()) {
+                o.extend(extra.clone());
+            }
+            record
         })
         .collect();
     let outputs: Vec<&Path> = out.into_iter().collect();
-    let inputs: Vec<&Path> = views.iter().map(|p| p.as_path()).collect();
+    let mut inputs: Vec<&Path> = views.iter().map(|p| p.as_path()).collect();
+    inputs.extend(model);
+    inputs.extend(onto.nominal.as_deref());
+    let frame = if model.is_some() { "model" } else { "first view" };
     let summary = serde_json::json!({
         "run": run_record("geom register-views", &inputs, &outputs),
-        "views": per, "rounds": r.rounds, "last_change_deg": r.last_change.0, "last_change_length": r.last_change.1,
+        "frame": frame, "model": model_record,
+        "views": per, "rounds": rounds_run, "last_change_deg": last_change.map(|c| c.0), "last_change_length": last_change.map(|c| c.1),
         "seconds": seconds, "options": options,
     });
     if json {
         super::print_json(&summary)?;
     } else {
-        for (path, v) in views.iter().zip(&r.views) {
+        println!("frame: {}", model.map(|m| format!("the model's, {}", m.display())).unwrap_or_else(|| format!("the first view's, {}", views[0].display())));
+        for (path, v) in views.iter().zip(&poses) {
             println!("{}: rmse {:.6}, overlap {:.3}, {} pairs", path.display(), v.rmse, v.overlap, v.pairs);
             for row in v.transform.matrix() {
                 println!("  {:>14.9} {:>14.9} {:>14.9} {:>14.6}", row[0], row[1], row[2], row[3]);
@@ -485,7 +600,10 @@ pub fn register_views(views: &[std::path::PathBuf], method: &RegisterMethod, rou
                 println!("  ambiguity: {a}");
             }
         }
-        println!("{} refinement rounds, last change {:.2e}° / {:.2e}, {:.3} s", r.rounds, r.last_change.0, r.last_change.1, seconds);
+        match last_change {
+            Some(c) => println!("{rounds_run} refinement rounds, last change {:.2e}° / {:.2e}, {seconds:.3} s", c.0, c.1),
+            None => println!("each view registered onto the model, {seconds:.3} s"),
+        }
     }
     Ok(exit::OK)
 }

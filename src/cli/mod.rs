@@ -180,11 +180,9 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
             }
             Ok(exit::OK)
         }
-        Command::Geom(args::GeomCommand::Register { scene, model, model_samples, toward_sensor, nominal, method, out }) => {
-            geom::register(&scene, &model, model_samples, toward_sensor, nominal.as_deref(), &method, out.as_deref(), json)
-        }
-        Command::Geom(args::GeomCommand::RegisterViews { views, method, rounds, out }) => {
-            geom::register_views(&views, &method, rounds, out.as_deref(), json)
+        Command::Geom(args::GeomCommand::Register { scene, model, onto, method, out }) => geom::register(&scene, &model, &onto, &method, out.as_deref(), json),
+        Command::Geom(args::GeomCommand::RegisterViews { views, model, onto, method, rounds, out }) => {
+            geom::register_views(&views, model.as_deref(), &onto, &method, rounds, out.as_deref(), json)
         }
         Command::Geom(args::GeomCommand::Segment { input, out, regions, threshold, nominal, fit_tolerance, no_fit_guard, no_refine, crease_angle, edge_delta }) => {
             let options = geom::SegmentOptions { regions, threshold, fit_tolerance, fit_guard: !no_fit_guard, refine: !no_refine, crease_angle, edge_delta };
