@@ -238,8 +238,12 @@ fn geom_register_nominal_refuses_what_cannot_name_the_surfaces() {
     let no_label = write("plain.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
     let named = write("named.json", r#"[{"id": "top", "type": "plane", "point": [0, 0, 0], "normal": [0, 0, 1]}]"#);
     let elsewhere = write("elsewhere.json", r#"[{"id": 999, "type": "plane", "point": [0, 0, 0], "normal": [0, 0, 1]}]"#);
+    let flat = write("flat.json", r#"[{"id": 1, "type": "plane", "point": [0, 0, 0], "normal": [0, 0, 0]}]"#);
+    let open_cone = write("cone.json", r#"[{"id": 1, "type": "cone", "apex": [0, 0, 0], "axis_direction": [0, 0, 1], "half_angle_deg": 95}]"#);
     let cad = "tests/data/cad/pump_cover_20k.ply";
     let cases: &[(&str, &str, i32, &str)] = &[
+        (cad, &flat, 3, "feature `1` (plane): `normal` has zero length"),
+        (cad, &open_cone, 3, "`half_angle_deg` is 95; a cone's is below 90"),
         (&stl, faces, 2, "is not a PLY file"),
         (&no_label, faces, 3, "no `face_id`"),
         (cad, &named, 3, "surface `top`: its id must be an integer"),

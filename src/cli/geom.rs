@@ -650,12 +650,24 @@ pub fn read_nominals(path: &Path) -> Result<Vec<crate::geom::recognition::Nomina
         let num = |k: &[&str]| {
             k.iter().find_map(|k| f.get(*k).and_then(|v| v.as_f64())).filter(|x| x.is_finite() && *x > 0.0).ok_or_else(|| bad(format!("feature `{id}` ({ty}): `{}` is missing or not a positive number", k[0])))
         };
+        // A direction of zero length names no plane or axis (its distance
+        // would be 0 or NaN everywhere).
+        let dir = |k: &str| p3(k).and_then(|d| match normalize(d) {
+            [0.0, 0.0, 0.0] => Err(bad(format!("feature `{id}` ({ty}): `{k}` has zero length; a direction is needed"))),
+            u => Ok(u),
+        });
         let primitive = match ty {
-            "plane" => Primitive::Plane { point: p3("point")?, normal: normalize(p3("normal")?) },
+            "plane" => Primitive::Plane { point: p3("point")?, normal: dir("normal")? },
             "sphere" => Primitive::Sphere { center: p3("center")?, radius: num(&["radius"])? },
-            "cylinder" => Primitive::Cylinder { axis_point: p3("axis_point")?, axis_direction: normalize(p3("axis_direction")?), radius: num(&["radius"])? },
-            "cone" => Primitive::Cone { apex: p3("apex")?, axis_direction: normalize(p3("axis_direction")?), half_angle_deg: num(&["half_angle_deg", "semi_angle_deg"])? },
-            "torus" => Primitive::Torus { center: p3("center")?, axis_direction: normalize(p3("axis_direction")?), major_radius: num(&["major_radius"])?, minor_radius: num(&["minor_radius"])? },
+            "cylinder" => Primitive::Cylinder { axis_point: p3("axis_point")?, axis_direction: dir("axis_direction")?, radius: num(&["radius"])? },
+            "cone" => {
+                let half_angle_deg = num(&["half_angle_deg", "semi_angle_deg"])?;
+                if half_angle_deg >= 90.0 {
+                    return Err(bad(format!("feature `{id}` (cone): `half_angle_deg` is {half_angle_deg}; a cone's is below 90")));
+                }
+                Primitive::Cone { apex: p3("apex")?, axis_direction: dir("axis_direction")?, half_angle_deg }
+            }
+            "torus" => Primitive::Torus { center: p3("center")?, axis_direction: dir("axis_direction")?, major_radius: num(&["major_radius"])?, minor_radius: num(&["minor_radius"])? },
             other => return Err(bad(format!("feature `{id}` has unknown type `{other}` (plane, sphere, cylinder, cone, torus)"))),
         };
         out.push(crate::geom::recognition::Nominal { id, primitive });

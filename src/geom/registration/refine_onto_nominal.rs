@@ -370,6 +370,51 @@ mod tests {
         assert!(fit.covariance.is_some());
     }
 
+    /// Strays do not pull the fit: 5 % of the points 0.05–0.2 length units
+    /// off their faces (reflections, dust), and a fixture block beside the
+    /// part, leave the pose within the noise-only bounds of the test above.
+    #[test]
+    fn refine_onto_nominal_ignores_strays_and_a_fixture() {
+        let dims = [40.0, 30.0, 20.0];
+        let (samples, labels, planes) = box_surfaces(dims, 20_000, 1);
+        let nominal = NominalSurfaces::new(samples, labels, planes).unwrap();
+        let (pts, plabels, _) = box_surfaces(dims, 3000, 2);
+        let mut rng = SplitMix(5);
+        let mut measured = Vec::new();
+        for (k, (p, &l)) in pts.iter().zip(&plabels).enumerate() {
+            if l == Some(4) {
+                continue;
+            }
+            let mut q = *p;
+            let (axis, outward) = (l.unwrap_or(0) / 2, if l.unwrap_or(0) % 2 == 0 { -1.0 } else { 1.0 });
+            let g = (0..12).map(|_| 0.5 * (rng.symmetric() + 1.0)).sum::<f64>() - 6.0;
+            q[axis] += 0.005 * g;
+            if k % 20 == 0 {
+                q[axis] += outward * (0.05 + 0.075 * (rng.symmetric() + 1.0));
+            }
+            measured.push(q);
+        }
+        // The fixture: a block 2 units below the part's bottom face, which
+        // was not measured; more than 3 sample spacings from any sample.
+        measured.extend((0..2000).map(|i| [(i % 50) as f64 * 0.8, (i / 50) as f64 * 0.75, -2.0]));
+        let truth = Rigid { t: [5.0, -3.0, 2.0], ..Rigid::rotation([1.0, 2.0, 0.5], 0.4) };
+        let scene: Vec<V3> = measured.iter().map(|p| truth.inverse().apply(*p)).collect();
+        let mut start = Rigid::rotation([0.3, -0.2, 0.9], 0.3f64.to_radians()).after(&truth);
+        start.t = add(start.t, [0.2, -0.1, 0.15]);
+        let fit = refine_onto_nominal(&scene, &nominal, start, &NominalParams::default()).unwrap();
+        let err = fit.transform.after(&truth.inverse());
+        let on_part = &measured[..measured.len() - 2000];
+        let c = scale(on_part.iter().fold([0.0; 3], |a, p| add(a, *p)), 1.0 / on_part.len() as f64);
+        let shift = norm(sub(err.apply(c), c));
+        assert!(err.angle_deg() < 2e-3 && shift < 1e-3, "{}° {shift}", err.angle_deg());
+        // Neither the fixture nor the far strays are among the kept pairs.
+        assert!(fit.pairs < on_part.len() * 96 / 100, "{} of {}", fit.pairs, on_part.len());
+        assert!(fit.rmse < 0.007, "rmse {}", fit.rmse);
+        // Without the cut the strays stay in and the rmse shows them.
+        let uncut = refine_onto_nominal(&scene, &nominal, start, &NominalParams { cut: f64::INFINITY, ..NominalParams::default() }).unwrap();
+        assert!(uncut.rmse > 3.0 * fit.rmse, "uncut rmse {}", uncut.rmse);
+    }
+
     /// One face alone leaves its in-plane slide and spin undetermined: the
     /// fit says so (three flat directions) and reports no covariance.
     #[test]
