@@ -182,7 +182,8 @@ pub enum GeomCommand {
         out: Option<PathBuf>,
     },
     /// Several views into the frame of the first: sequential accumulation,
-    /// then a global refinement of every view against all the others.
+    /// then a global refinement of every view against all the others; or,
+    /// with `--model`, every view onto the model, into its frame.
     RegisterViews {
         /// Two or more point clouds or meshes; the first fixes the frame,
         /// unless `--model` is given.
