@@ -292,9 +292,20 @@ struct Model<'a> {
     points: serde_json::Value,
     /// A mesh: the whole surface of a part.
     is_mesh: bool,
-    prepared: crate::geom::registration::Prepared,
+    cloud: crate::geom::point_cloud::PointCloud,
+    facing: crate::geom::registration::Facing,
     /// `--nominal`: the file, its surfaces and their record.
     nominal: Option<(&'a Path, crate::geom::registration::refine_onto_nominal::NominalSurfaces, serde_json::Value)>,
+}
+
+impl Model<'_> {
+    /// Its tree and shape cells (timed as part of a registration, as
+    /// `seconds` always was).
+    fn prepare(&self) -> Result<crate::geom::registration::Prepared, Error> {
+        crate::geom::registration::Prepared::new(&self.cloud, "model")
+            .and_then(|p| p.with_facing(self.facing.clone()))
+            .map_err(|e| Error::Input(format!("{}: {e}", self.path.display())))
+    }
 }
 
 /// The model options' usage errors, before anything is read.
@@ -309,18 +320,17 @@ fn check_model_options(model: &Path, onto: &ModelOptions) -> Result<(), Error> {
     Ok(())
 }
 
-/// Reads and prepares the model, and its nominal surfaces, refusing bad
-/// nominal input before any registration runs.
+/// Reads the model and its nominal surfaces, refusing bad nominal input
+/// before any registration runs.
 fn read_model<'a>(model: &'a Path, onto: &'a ModelOptions) -> Result<Model<'a>, Error> {
     use super::args::TowardSensor;
-    use crate::geom::registration::{Facing, Prepared};
+    use crate::geom::registration::Facing;
     let ModelPoints { cloud, record, is_mesh, facing } = read_model_points(model, onto.model_samples)?;
     if matches!(onto.toward_sensor, TowardSensor::Given(_)) && facing == Facing::Unknown {
         return Err(Error::Usage(format!("--toward-sensor needs a closed mesh model sampled on its surface (--model-samples above its vertex count); {} is not one", model.display())));
     }
     let nominal = onto.nominal.as_deref().map(|f| read_nominal_surfaces(model, f).map(|(n, r)| (f, n, r))).transpose()?;
-    let prepared = Prepared::new(&cloud, "model").and_then(|p| p.with_facing(facing)).map_err(|e| Error::Input(format!("{}: {e}", model.display())))?;
-    Ok(Model { path: model, points: record, is_mesh, prepared, nominal })
+    Ok(Model { path: model, points: record, is_mesh, cloud, facing, nominal })
 }
 
 /// One scene registered onto a model.
@@ -336,11 +346,10 @@ struct Placed {
 /// sensor's side as `toward_sensor` says, then the fit onto the nominal
 /// surfaces if the model has them, then the warning when too little of the
 /// scene lies on a mesh model.
-fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: crate::geom::registration::Prepared, model: &Model, toward_sensor: super::args::TowardSensor, options: &crate::geom::registration::Options, progress: &super::progress::Progress) -> Result<Placed, Error> {
+fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: crate::geom::registration::Prepared, model: &Model, mp: &crate::geom::registration::Prepared, toward_sensor: super::args::TowardSensor, options: &crate::geom::registration::Options, progress: &super::progress::Progress) -> Result<Placed, Error> {
     use super::args::TowardSensor;
     use crate::geom::registration::{register_either_side, register_prepared, Facing};
     let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}", scene.display(), model.path.display()));
-    let mp = &model.prepared;
     let (mut r, side) = match toward_sensor {
         TowardSensor::Given(d) => {
             let d = crate::geom::vec3::normalize(d);
@@ -420,16 +429,14 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
     let options = register_options(method)?;
     check_model_options(model, onto)?;
     let progress = super::progress::Progress::start(format!("reading {} and {}", scene.display(), model.display()));
-    // Both read and prepared at once (kiddo builds each tree on one thread).
-    let (read_scene, m) = rayon::join(
-        || read_points(scene).and_then(|s| Prepared::new(&s, "scene").map(|p| (s, p)).map_err(|e| Error::Input(format!("{}: {e}", scene.display())))),
-        || read_model(model, onto),
-    );
-    let (s, sp) = read_scene?;
-    let m = m?;
-    progress.phase(format!("registering {} onto {} points", s.len(), m.prepared.points.len()));
+    let s = read_points(scene)?;
+    let m = read_model(model, onto)?;
+    progress.phase(format!("registering {} onto {} points", s.len(), m.cloud.len()));
     let t0 = Instant::now();
-    let Placed { r, side, nominal } = place_onto_model(scene, &s, sp, &m, onto.toward_sensor, &options, &progress)?;
+    // Both trees at once (kiddo builds each on one thread).
+    let (mp, sp) = rayon::join(|| m.prepare(), || Prepared::new(&s, "scene").map_err(|e| Error::Input(format!("{}: {e}", scene.display()))));
+    let (mp, sp) = (mp?, sp?);
+    let Placed { r, side, nominal } = place_onto_model(scene, &s, sp, &m, &mp, onto.toward_sensor, &options, &progress)?;
     let seconds = t0.elapsed().as_secs_f64();
     if let Some(path) = out {
         progress.phase(format!("writing {}", path.display()));
@@ -502,6 +509,13 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
     }
     let progress = super::progress::Progress::start(format!("reading {} views", views.len()));
     let clouds = views.iter().map(|v| read_points(v)).collect::<Result<Vec<_>, _>>()?;
+    let read = match model {
+        Some(model) => {
+            progress.phase(format!("reading {}", model.display()));
+            Some(read_model(model, onto)?)
+        }
+        None => None,
+    };
     let t0 = Instant::now();
     // Each view's pose into the common frame, its fit, and its record's
     // model-only parts.
@@ -515,7 +529,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
         uncertainty: Option<crate::geom::registration::pose_covariance::PoseCovariance>,
         extra: serde_json::Value,
     }
-    let (poses, rounds_run, last_change, model_record) = match model {
+    let (poses, rounds_run, last_change, model_record) = match &read {
         None => {
             progress.phase(format!("registering {} views", views.len()));
             let r = run(&clouds, &options, rounds).map_err(|e| {
@@ -530,14 +544,14 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                 .collect();
             (poses, r.rounds, Some(r.last_change), serde_json::Value::Null)
         }
-        Some(model) => {
-            progress.phase(format!("reading {}", model.display()));
-            let m = read_model(model, onto)?;
+        Some(m) => {
+            let model = m.path;
+            let mp = m.prepare()?;
             let mut poses = Vec::with_capacity(clouds.len());
             for (path, s) in views.iter().zip(&clouds) {
                 progress.phase(format!("registering {} onto {}", path.display(), model.display()));
                 let sp = crate::geom::registration::Prepared::new(s, "scene").map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
-                let Placed { r, side, nominal } = place_onto_model(path, s, sp, &m, onto.toward_sensor, &options, &progress)?;
+                let Placed { r, side, nominal } = place_onto_model(path, s, sp, m, &mp, onto.toward_sensor, &options, &progress)?;
                 let extra = serde_json::json!({ "iterations": r.iterations, "toward_sensor": toward_sensor_record(onto.toward_sensor, side), "nominal": nominal });
                 poses.push(ViewPose { transform: r.transform, sequential: None, rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: r.ambiguity, uncertainty: r.uncertainty, extra });
             }
