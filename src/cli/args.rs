@@ -264,6 +264,9 @@ pub enum GeomCommand {
     },
 }
 
+/// `--model-samples` when not given.
+pub const DEFAULT_MODEL_SAMPLES: usize = 200_000;
+
 /// How a scene meets a model (`register`, and `register-views --model`).
 #[derive(Debug, Clone, clap::Args)]
 pub struct ModelOptions {
@@ -271,7 +274,7 @@ pub struct ModelOptions {
     /// samples of its surface instead of its vertices (a CAD mesh's vertices
     /// are sparse on its planes); a mesh with at least as many vertices is
     /// used as it is. 0: always its vertices; at most 20,000,000.
-    #[arg(long, default_value_t = 200_000, value_name = "N")]
+    #[arg(long, default_value_t = DEFAULT_MODEL_SAMPLES, value_name = "N")]
     pub model_samples: usize,
     /// Where the scene's sensor was, for a single-view scan onto a closed
     /// mesh model sampled on its surface: pairs whose surfaces face

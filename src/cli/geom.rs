@@ -283,9 +283,9 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
     })
 }
 
-/// A registration model read and prepared once, for one scene or many
-/// (`geom register`, `geom register-views --model`): its tree and lazily
-/// computed local shapes are shared by every scene registered onto it.
+/// A registration model read once, for one scene or many (`geom register`,
+/// `geom register-views --model`); [`Model::prepare`] makes its tree and
+/// lazily computed local shapes, shared by every scene registered onto it.
 struct Model<'a> {
     path: &'a Path,
     /// What the points are, for the run record.
@@ -368,10 +368,9 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
                 .map_err(|e| Error::Input(format!("{} onto the nominal surfaces of {}: {e}", scene.display(), file.display())))?;
             // How far the nominal fit moved the registration's pose, at the
             // scene's centroid.
-            let n = s.len() as f64;
-            let c = s.positions().iter().fold([0.0; 3], |a, p| [a[0] + p[0] / n, a[1] + p[1] / n, a[2] + p[2] / n]);
-            let (a, b) = (fit.transform.apply(c), r.transform.apply(c));
-            let shift = ((a[0] - b[0]).powi(2) + (a[1] - b[1]).powi(2) + (a[2] - b[2]).powi(2)).sqrt();
+            use crate::geom::vec3::{norm, sub};
+            let c = crate::geom::fit::centroid(s.positions());
+            let shift = norm(sub(fit.transform.apply(c), r.transform.apply(c)));
             let turn = fit.transform.after(&r.transform.inverse()).angle_deg();
             let before = serde_json::json!({ "rmse": r.rmse, "pairs": r.pairs, "iterations": r.iterations });
             if let Some(note) = crate::geom::registration::flat_note(fit.flat_count, fit.flattest) {
@@ -501,8 +500,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
     match model {
         Some(m) => check_model_options(m, onto)?,
         None => {
-            let defaults = ModelOptions { model_samples: 200_000, toward_sensor: super::args::TowardSensor::Auto, nominal: None };
-            if onto.model_samples != defaults.model_samples || onto.toward_sensor != defaults.toward_sensor || onto.nominal.is_some() {
+            if onto.model_samples != super::args::DEFAULT_MODEL_SAMPLES || onto.toward_sensor != super::args::TowardSensor::Auto || onto.nominal.is_some() {
                 return Err(Error::Usage("--model-samples, --toward-sensor and --nominal say how views meet a model: they need --model".into()));
             }
         }

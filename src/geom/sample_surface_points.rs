@@ -51,15 +51,7 @@ impl AreaTable {
     /// One area-uniform point; draws three numbers from `u` (uniform on
     /// [0, 1]): the triangle, then the two barycentric coordinates.
     pub(crate) fn pick(&self, u: &mut impl FnMut() -> f64) -> V3 {
-        self.pick_on(u).0
-    }
-
-    /// As [`pick`](Self::pick), with the unit normal of the triangle the
-    /// point lies on (by its winding: the corners run counter-clockwise seen
-    /// from where it points).
-    pub(crate) fn pick_on(&self, u: &mut impl FnMut() -> f64) -> (V3, V3) {
-        let (p, k) = self.pick_triangle(u);
-        (p, self.normals[k])
+        self.pick_triangle(u).0
     }
 
     /// As [`pick`](Self::pick), with the position of the point's triangle
@@ -89,12 +81,7 @@ pub fn sample_surface_points(positions: &[V3], faces: &[[u64; 3]], n: usize, see
 /// outward normal).
 pub fn sample_surface_points_with_normals(positions: &[V3], faces: &[[u64; 3]], n: usize, seed: u64) -> (Vec<V3>, Vec<V3>) {
     let table = AreaTable::new(positions, faces, |_, _| true);
-    if table.is_empty() {
-        return (Vec::new(), Vec::new());
-    }
-    let mut rng = SplitMix(seed);
-    let mut u = move || 0.5 * (rng.symmetric() + 1.0);
-    (0..n).map(|_| table.pick_on(&mut u)).unzip()
+    draw(&table, n, seed).map(|(p, k)| (p, table.normals[k])).unzip()
 }
 
 /// As [`sample_surface_points`] (the same points for the same seed), with
@@ -102,17 +89,17 @@ pub fn sample_surface_points_with_normals(positions: &[V3], faces: &[[u64; 3]], 
 /// per-triangle label such as a CAD mesh's `face_id` to its samples.
 pub fn sample_surface_points_with_triangles(positions: &[V3], faces: &[[u64; 3]], n: usize, seed: u64) -> (Vec<V3>, Vec<usize>) {
     let table = AreaTable::new(positions, faces, |_, _| true);
-    if table.is_empty() {
-        return (Vec::new(), Vec::new());
-    }
+    draw(&table, n, seed).map(|(p, k)| (p, table.source[k])).unzip()
+}
+
+/// The samplers' common draw from `table`: `n` points, each with the
+/// position of its triangle among the kept ones (none when no triangle has
+/// an area).
+fn draw(table: &AreaTable, n: usize, seed: u64) -> impl Iterator<Item = (V3, usize)> + '_ {
     let mut rng = SplitMix(seed);
     let mut u = move || 0.5 * (rng.symmetric() + 1.0);
-    (0..n)
-        .map(|_| {
-            let (p, k) = table.pick_triangle(&mut u);
-            (p, table.source[k])
-        })
-        .unzip()
+    let n = if table.is_empty() { 0 } else { n };
+    (0..n).map(move |_| table.pick_triangle(&mut u))
 }
 
 #[cfg(test)]

@@ -282,26 +282,8 @@ impl Prepared {
     /// `tree`, `shape`: stored as [`Prepared`] keeps them.
     fn assemble(input: &[V3], points: Vec<V3>, rank: Vec<u32>, tree: KdTree, shape: Vec<OnceLock<PointShape>>) -> Self {
         let (centroid, axes, variances) = coarse_pca::principal_frame(input);
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for p in input {
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
-        let size = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
-        let step = (points.len() / 1000).max(1);
-        let mut buf = Vec::new();
-        let mut nn: Vec<f64> = input
-            .iter()
-            .step_by(step)
-            .filter_map(|p| {
-                tree.nearest_k(p, 2, &mut buf);
-                buf.get(1).map(|&(_, d2)| d2.sqrt())
-            })
-            .collect();
-        nn.sort_by(f64::total_cmp);
-        let spacing = nn.get(nn.len() / 2).copied().unwrap_or(0.0);
+        let size = bounding_size(input);
+        let spacing = median_spacing(&tree, input);
         Prepared { points, rank, tree, shape, size, centroid, axes, variances, spacing, facing: Facing::Unknown }
     }
 
@@ -517,6 +499,36 @@ fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(
     let out = icp::icp(&s.points, sh.as_ref(), fa.as_deref(), m, first.transform, o.fine, &last)?;
     let iterations = first.iterations + out.iterations;
     Ok((out, iterations))
+}
+
+/// Largest side of the bounding box of `points` (0 for none).
+pub(crate) fn bounding_size(points: &[V3]) -> f64 {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max)
+}
+
+/// Median distance from a point of `points` to its nearest other point in
+/// `tree` (built on them), over about 1,000 of them picked by a fixed
+/// stride; 0 when there are none.
+pub(crate) fn median_spacing(tree: &KdTree, points: &[V3]) -> f64 {
+    let step = (points.len() / 1000).max(1);
+    let mut buf = Vec::new();
+    let mut nn: Vec<f64> = points
+        .iter()
+        .step_by(step)
+        .filter_map(|p| {
+            tree.nearest_k(p, 2, &mut buf);
+            buf.get(1).map(|&(_, d2)| d2.sqrt())
+        })
+        .collect();
+    nn.sort_by(f64::total_cmp);
+    nn.get(nn.len() / 2).copied().unwrap_or(0.0)
 }
 
 /// What a fit's normal matrix leaves undetermined, in words: `flat_count`

@@ -20,7 +20,7 @@ use rayon::prelude::*;
 use super::icp::flattest_direction;
 use super::pose_covariance::{pose_covariance, PoseCovariance};
 use super::rigid::{fit_point_to_plane, Rigid};
-use super::RegistrationError;
+use super::{bounding_size, median_spacing, RegistrationError};
 use crate::geom::fit::Primitive;
 use crate::geom::kdtree::KdTree;
 use crate::geom::sample_surface_points::sample_surface_points_with_triangles;
@@ -125,26 +125,7 @@ impl NominalSurfaces {
             }
         }
         let tree = KdTree::build(&samples);
-        let step = (samples.len() / 1000).max(1);
-        let mut buf = Vec::new();
-        let mut nn: Vec<f64> = samples
-            .iter()
-            .step_by(step)
-            .filter_map(|p| {
-                tree.nearest_k(p, 2, &mut buf);
-                buf.get(1).map(|&(_, d2)| d2.sqrt())
-            })
-            .collect();
-        nn.sort_by(f64::total_cmp);
-        let spacing = nn.get(nn.len() / 2).copied().unwrap_or(0.0);
-        let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-        for p in &samples {
-            for k in 0..3 {
-                lo[k] = lo[k].min(p[k]);
-                hi[k] = hi[k].max(p[k]);
-            }
-        }
-        let size = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+        let (spacing, size) = (median_spacing(&tree, &samples), bounding_size(&samples));
         Ok(NominalSurfaces { samples, labels: packed, surfaces, tree, spacing, size })
     }
 
@@ -327,6 +308,30 @@ mod tests {
         (samples, labels, planes)
     }
 
+    /// The box's measurement: 3,000 points a face on five faces (not the
+    /// bottom), noise σ 0.005 along each face's normal, and with `strays`
+    /// every 20th point of the box's (the bottom's included in the count)
+    /// pushed 0.05–0.2 further out along its face's normal.
+    fn measured_box(dims: V3, seed: u64, strays: bool) -> Vec<V3> {
+        let (pts, plabels, _) = box_surfaces(dims, 3000, 2);
+        let mut rng = SplitMix(seed);
+        let mut measured = Vec::new();
+        for (k, (p, &l)) in pts.iter().zip(&plabels).enumerate() {
+            if l == Some(4) {
+                continue;
+            }
+            let mut q = *p;
+            let (axis, outward) = (l.unwrap_or(0) / 2, if l.unwrap_or(0) % 2 == 0 { -1.0 } else { 1.0 });
+            let g = (0..12).map(|_| 0.5 * (rng.symmetric() + 1.0)).sum::<f64>() - 6.0;
+            q[axis] += 0.005 * g;
+            if strays && k % 20 == 0 {
+                q[axis] += outward * (0.05 + 0.075 * (rng.symmetric() + 1.0));
+            }
+            measured.push(q);
+        }
+        measured
+    }
+
     /// A box measured on five faces with noise along the normals, moved
     /// off by 0.3° and 0.2 length units, comes back to the truth within its
     /// noise (check: rotation error in degrees, translation error at the
@@ -336,22 +341,7 @@ mod tests {
         let dims = [40.0, 30.0, 20.0];
         let (samples, labels, planes) = box_surfaces(dims, 20_000, 1);
         let nominal = NominalSurfaces::new(samples, labels, planes).unwrap();
-        // The measurement: 3,000 points a face on five faces (not the
-        // bottom), noise σ 0.005 along each face's normal.
-        let (pts, plabels, _) = box_surfaces(dims, 3000, 2);
-        let mut rng = SplitMix(3);
-        let measured: Vec<V3> = pts
-            .iter()
-            .zip(&plabels)
-            .filter(|(_, &l)| l != Some(4))
-            .map(|(p, &l)| {
-                let mut q = *p;
-                let axis = l.unwrap_or(0) / 2;
-                let g = (0..12).map(|_| 0.5 * (rng.symmetric() + 1.0)).sum::<f64>() - 6.0;
-                q[axis] += 0.005 * g;
-                q
-            })
-            .collect();
+        let measured = measured_box(dims, 3, false);
         // The scene is the measurement in a frame of its own.
         let truth = Rigid { t: [5.0, -3.0, 2.0], ..Rigid::rotation([1.0, 2.0, 0.5], 0.4) };
         let scene: Vec<V3> = measured.iter().map(|p| truth.inverse().apply(*p)).collect();
@@ -359,7 +349,7 @@ mod tests {
         start.t = add(start.t, [0.2, -0.1, 0.15]);
         let fit = refine_onto_nominal(&scene, &nominal, start, &NominalParams::default()).unwrap();
         let err = fit.transform.after(&truth.inverse());
-        let c = scale(measured.iter().fold([0.0; 3], |a, p| add(a, *p)), 1.0 / measured.len() as f64);
+        let c = crate::geom::fit::centroid(&measured);
         let shift = norm(sub(err.apply(c), c));
         assert!(err.angle_deg() < 2e-3 && shift < 1e-3, "{}° {shift}", err.angle_deg());
         assert!((fit.rmse - 0.005).abs() < 0.001, "rmse {}", fit.rmse);
@@ -378,22 +368,7 @@ mod tests {
         let dims = [40.0, 30.0, 20.0];
         let (samples, labels, planes) = box_surfaces(dims, 20_000, 1);
         let nominal = NominalSurfaces::new(samples, labels, planes).unwrap();
-        let (pts, plabels, _) = box_surfaces(dims, 3000, 2);
-        let mut rng = SplitMix(5);
-        let mut measured = Vec::new();
-        for (k, (p, &l)) in pts.iter().zip(&plabels).enumerate() {
-            if l == Some(4) {
-                continue;
-            }
-            let mut q = *p;
-            let (axis, outward) = (l.unwrap_or(0) / 2, if l.unwrap_or(0) % 2 == 0 { -1.0 } else { 1.0 });
-            let g = (0..12).map(|_| 0.5 * (rng.symmetric() + 1.0)).sum::<f64>() - 6.0;
-            q[axis] += 0.005 * g;
-            if k % 20 == 0 {
-                q[axis] += outward * (0.05 + 0.075 * (rng.symmetric() + 1.0));
-            }
-            measured.push(q);
-        }
+        let mut measured = measured_box(dims, 5, true);
         // The fixture: a block 2 units below the part's bottom face, which
         // was not measured; more than 3 sample spacings from any sample.
         measured.extend((0..2000).map(|i| [(i % 50) as f64 * 0.8, (i / 50) as f64 * 0.75, -2.0]));
@@ -404,7 +379,7 @@ mod tests {
         let fit = refine_onto_nominal(&scene, &nominal, start, &NominalParams::default()).unwrap();
         let err = fit.transform.after(&truth.inverse());
         let on_part = &measured[..measured.len() - 2000];
-        let c = scale(on_part.iter().fold([0.0; 3], |a, p| add(a, *p)), 1.0 / on_part.len() as f64);
+        let c = crate::geom::fit::centroid(on_part);
         let shift = norm(sub(err.apply(c), c));
         assert!(err.angle_deg() < 2e-3 && shift < 1e-3, "{}° {shift}", err.angle_deg());
         // Neither the fixture nor the far strays are among the kept pairs.
