@@ -413,7 +413,8 @@ fn issue_4_a_turned_part_reports_its_undetermined_axis() {
         // The turned part: a partial copy (the half with x > −5), moved. The
         // pump cover: the whole part, moved (its half x > −5 onto the whole
         // ended 96° off: the coarse step does not handle a half part onto
-        // the full one yet; docs/registration.md).
+        // the full one yet; re-measured in session 19: rmse 1.90, poses 3° apart
+        // reported as equally good; docs/registration.md).
         let keep = |p: &[f64; 3]| expect_axis.is_none() || p[0] > -5.0;
         let scene = PointCloud::new(model.positions().iter().filter(|p| keep(p)).map(|p| motion.apply(*p)).collect()).unwrap();
         let r = register(&scene, &model, &Options::default()).unwrap();
@@ -807,7 +808,7 @@ fn issue_4_a_bounded_first_pairing_keeps_a_good_start() {
 /// face normals. Over the trials, the mean squared translation error at the
 /// reported point and the mean squared rotation error must match the trace
 /// of the reported covariance blocks (a cube has no worst direction). Limits
-/// of the estimate on real scans are in docs/registration.md (*The pose's
+/// of the estimate on real scans are in docs/registration-log.md (*The pose's
 /// uncertainty*).
 #[test]
 fn issue_4_reported_uncertainty_matches_the_spread_of_noisy_trials() {
@@ -856,7 +857,7 @@ fn issue_4_reported_uncertainty_matches_the_spread_of_noisy_trials() {
 }
 
 /// `Fine::Imls` on the view pairs, from the true pose spoiled by 10°/3 mm:
-/// bounds at about 1.5 × the measured level (see docs/registration.md, *The
+/// bounds at about 1.5 × the measured level (see docs/registration-log.md, *The
 /// IMLS surface*, for its bias against point-to-plane over re-noised trials).
 #[test]
 fn issue_4_imls_fine_step_registers_the_pump_cover_views() {

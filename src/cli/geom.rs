@@ -480,7 +480,7 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
 /// What a sample-based registration's uncertainty rests on.
 const POINT_TO_PLANE_BASIS: &str = "least squares on the final point-to-plane pairs, independent residuals assumed; bias excluded; on partial scans the translation's real scatter measured 1.6-3.4 times this (docs/registration.md)";
 
-/// A pose's standard uncertainty as `--json` prints it (docs/registration.md,
+/// A pose's standard uncertainty as `--json` prints it (docs/registration-log.md,
 /// *The pose's uncertainty*).
 fn uncertainty_record(u: &crate::geom::registration::pose_covariance::PoseCovariance, basis: &str) -> serde_json::Value {
     let ((rs, axis), (ts, dir)) = (u.rotation_std_deg(), u.translation_std());

@@ -115,7 +115,7 @@ impl KdTree {
     /// coarse step's choice between a near-symmetric part's two poses
     /// (residuals 1.5 % apart) depends on these answers; on the oblique
     /// tree the pump cover's views 2 → 3 went to the twin
-    /// (docs/registration.md).
+    /// (docs/registration-log.md, *The oblique tree, landed*).
     #[inline]
     pub fn nearest_approx(&self, q: &V3) -> (u32, f64) {
         let tree = self.input_frame.get_or_init(|| kiddo::ImmutableKdTree::new_from_slice(&self.points));

@@ -58,7 +58,7 @@ pub enum Fine {
 }
 
 /// Model points in an IMLS offset (weights beyond the 8th were measured
-/// negligible at the widths used: docs/registration.md).
+/// negligible at the widths used: docs/registration-log.md, *The IMLS surface*).
 pub const IMLS_NEIGHBOURS: usize = 8;
 
 /// Parameters of the fine step (recorded with every run).

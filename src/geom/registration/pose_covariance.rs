@@ -14,7 +14,7 @@
 //! which the linearisation does not see: for the pump-cover views the
 //! rotation came within 30 % of re-noised trials' spread and the
 //! translation 1.6–3.4× under it, so read the translation as a lower bound
-//! (docs/registration.md). Knows nothing of how the pairs were found.
+//! (docs/registration-log.md, *The pose's uncertainty*). Knows nothing of how the pairs were found.
 
 use nalgebra::{Matrix3, Matrix6, SymmetricEigen};
 
