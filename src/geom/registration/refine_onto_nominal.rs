@@ -332,6 +332,24 @@ mod tests {
         measured
     }
 
+    /// `measured` (part frame) as a scene in a frame of its own, the true
+    /// scene → part motion, and a start 0.3° and 0.2–0.25 length units off it.
+    fn in_own_frame_off_by_a_little(measured: &[V3]) -> (Vec<V3>, Rigid, Rigid) {
+        let truth = Rigid { t: [5.0, -3.0, 2.0], ..Rigid::rotation([1.0, 2.0, 0.5], 0.4) };
+        let scene = measured.iter().map(|p| truth.inverse().apply(*p)).collect();
+        let mut start = Rigid::rotation([0.3, -0.2, 0.9], 0.3f64.to_radians()).after(&truth);
+        start.t = add(start.t, [0.2, -0.1, 0.15]);
+        (scene, truth, start)
+    }
+
+    /// How far `found` is from `truth`: degrees, and the translation error
+    /// at the centroid of `on` (part frame).
+    fn pose_error(found: &Rigid, truth: &Rigid, on: &[V3]) -> (f64, f64) {
+        let err = found.after(&truth.inverse());
+        let c = crate::geom::fit::centroid(on);
+        (err.angle_deg(), norm(sub(err.apply(c), c)))
+    }
+
     /// A box measured on five faces with noise along the normals, moved
     /// off by 0.3° and 0.2 length units, comes back to the truth within its
     /// noise (check: rotation error in degrees, translation error at the
@@ -342,16 +360,10 @@ mod tests {
         let (samples, labels, planes) = box_surfaces(dims, 20_000, 1);
         let nominal = NominalSurfaces::new(samples, labels, planes).unwrap();
         let measured = measured_box(dims, 3, false);
-        // The scene is the measurement in a frame of its own.
-        let truth = Rigid { t: [5.0, -3.0, 2.0], ..Rigid::rotation([1.0, 2.0, 0.5], 0.4) };
-        let scene: Vec<V3> = measured.iter().map(|p| truth.inverse().apply(*p)).collect();
-        let mut start = Rigid::rotation([0.3, -0.2, 0.9], 0.3f64.to_radians()).after(&truth);
-        start.t = add(start.t, [0.2, -0.1, 0.15]);
+        let (scene, truth, start) = in_own_frame_off_by_a_little(&measured);
         let fit = refine_onto_nominal(&scene, &nominal, start, &NominalParams::default()).unwrap();
-        let err = fit.transform.after(&truth.inverse());
-        let c = crate::geom::fit::centroid(&measured);
-        let shift = norm(sub(err.apply(c), c));
-        assert!(err.angle_deg() < 2e-3 && shift < 1e-3, "{}° {shift}", err.angle_deg());
+        let (deg, shift) = pose_error(&fit.transform, &truth, &measured);
+        assert!(deg < 2e-3 && shift < 1e-3, "{deg}° {shift}");
         assert!((fit.rmse - 0.005).abs() < 0.001, "rmse {}", fit.rmse);
         // Five faces measured; points within a noise width of the bottom's
         // edges may take the bottom's plane, which passes through them too.
@@ -372,16 +384,11 @@ mod tests {
         // The fixture: a block 2 units below the part's bottom face, which
         // was not measured; more than 3 sample spacings from any sample.
         measured.extend((0..2000).map(|i| [(i % 50) as f64 * 0.8, (i / 50) as f64 * 0.75, -2.0]));
-        let truth = Rigid { t: [5.0, -3.0, 2.0], ..Rigid::rotation([1.0, 2.0, 0.5], 0.4) };
-        let scene: Vec<V3> = measured.iter().map(|p| truth.inverse().apply(*p)).collect();
-        let mut start = Rigid::rotation([0.3, -0.2, 0.9], 0.3f64.to_radians()).after(&truth);
-        start.t = add(start.t, [0.2, -0.1, 0.15]);
+        let (scene, truth, start) = in_own_frame_off_by_a_little(&measured);
         let fit = refine_onto_nominal(&scene, &nominal, start, &NominalParams::default()).unwrap();
-        let err = fit.transform.after(&truth.inverse());
         let on_part = &measured[..measured.len() - 2000];
-        let c = crate::geom::fit::centroid(on_part);
-        let shift = norm(sub(err.apply(c), c));
-        assert!(err.angle_deg() < 2e-3 && shift < 1e-3, "{}° {shift}", err.angle_deg());
+        let (deg, shift) = pose_error(&fit.transform, &truth, on_part);
+        assert!(deg < 2e-3 && shift < 1e-3, "{deg}° {shift}");
         // Neither the fixture nor the far strays are among the kept pairs.
         assert!(fit.pairs < on_part.len() * 96 / 100, "{} of {}", fit.pairs, on_part.len());
         assert!(fit.rmse < 0.007, "rmse {}", fit.rmse);
