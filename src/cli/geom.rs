@@ -21,7 +21,7 @@ pub fn read_mesh(path: &Path) -> Result<(Mesh, RepairReport), Error> {
 /// options its format needs.
 fn read_mesh_arrays(path: &Path) -> Result<(Vec<[f64; 3]>, Vec<[u64; 3]>, BuildOptions), Error> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-    let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
+    let bytes = super::read_input(path)?;
     let named = |e: crate::geom::io::ply::PlyError| Error::Input(format!("{}: {e}", path.display()));
     let text = || std::str::from_utf8(&bytes).map_err(|_| Error::Input(format!("{}: not UTF-8 text", path.display())));
     let mut options = BuildOptions::default();
@@ -150,12 +150,12 @@ fn read_points(path: &Path) -> Result<crate::geom::point_cloud::PointCloud, Erro
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     let points = match ext.as_str() {
         "xyz" | "txt" => {
-            let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
+            let bytes = super::read_input(path)?;
             let text = std::str::from_utf8(&bytes).map_err(|_| Error::Input(format!("{}: not UTF-8 text", path.display())))?;
             crate::geom::io::xyz::read_xyz(text).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?
         }
         "ply" => {
-            let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
+            let bytes = super::read_input(path)?;
             read_ply(&bytes).map_err(|e| Error::Input(format!("{}: {e}", path.display())))?.0
         }
         _ => read_mesh(path)?.0.positions().to_vec(),
@@ -228,7 +228,7 @@ const NOMINAL_SAMPLES: usize = 200_000;
 /// PLY). Returns the surfaces and their record.
 fn read_nominal_surfaces(model: &Path, faces_json: &Path) -> Result<(crate::geom::registration::refine_onto_nominal::NominalSurfaces, serde_json::Value), Error> {
     use crate::geom::registration::refine_onto_nominal::NominalSurfaces;
-    let bytes = std::fs::read(model).map_err(|e| Error::Input(format!("{}: cannot read: {e}", model.display())))?;
+    let bytes = super::read_input(model)?;
     let ((positions, faces), labels) = crate::geom::io::ply::read_ply_with_face_label(&bytes, Some("face_id")).map_err(|e| Error::Input(format!("{}: {e}", model.display())))?;
     let labels = labels.ok_or_else(|| Error::Input(format!("{}: the faces carry no `face_id` property: --nominal needs to know which nominal surface each triangle lies on", model.display())))?;
     let nominals = read_nominals(faces_json)?;
@@ -646,7 +646,7 @@ pub fn read_nominals(path: &Path) -> Result<Vec<crate::geom::recognition::Nomina
     use crate::geom::fit::Primitive;
     use crate::geom::vec3::normalize;
     let bad = |m: String| Error::Input(format!("{}: {m}", path.display()));
-    let bytes = std::fs::read(path).map_err(|e| bad(format!("cannot read: {e}")))?;
+    let bytes = super::read_input(path)?;
     let doc: serde_json::Value = serde_json::from_slice(&bytes).map_err(|e| bad(format!("not JSON: {e}")))?;
     let list = doc.as_array().or_else(|| doc.get("features").and_then(|v| v.as_array())).or_else(|| doc.get("faces").and_then(|v| v.as_array()));
     let list = list.ok_or_else(|| bad("expected a list of features, or an object with `features` or `faces`".into()))?;

@@ -238,8 +238,13 @@ fn resolve_query(q: &str) -> Result<(String, String), Error> {
     }
 }
 
+/// The bytes of an input file, or a bad-input error naming it.
+pub(super) fn read_input(path: &Path) -> Result<Vec<u8>, Error> {
+    std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))
+}
+
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Error> {
-    let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
+    let bytes = read_input(path)?;
     serde_json::from_slice(&bytes).map_err(|e| Error::Input(format!("{}: {e}", path.display())))
 }
 
@@ -250,7 +255,7 @@ pub fn import_product(features: &Path, faces: &Path, overlay: &Path, cad: Option
     let overlay_data: crate::product::Overlay = read_json(overlay)?;
     let cad_ref = match cad {
         Some(p) => {
-            let bytes = std::fs::read(p).map_err(|e| Error::Input(format!("{}: cannot read: {e}", p.display())))?;
+            let bytes = read_input(p)?;
             let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
             Some(crate::product::CadReference {
                 file_name: file_name(p),
