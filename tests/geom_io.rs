@@ -55,6 +55,9 @@ fn bad_ply_input_is_refused_by_name() {
     check_err(format!("{HEAD}0 0 0\n1 0 0\n0 1 x\n3 0 1 2\n").as_bytes(), "`x` is not a number");
     check_err(format!("{HEAD}0 0 0\n1 0 0\n0 1 0\n3 0 1 -2\n").as_bytes(), "not a vertex index");
     check_err(format!("{HEAD}0 0 0\n1 0 0\n0 1 0\n2 0 1\n").as_bytes(), "face 0 has 2 vertices");
+    // A face past the vertices: refused by the reader itself, so a caller
+    // that keeps only the points (a registration scene) is not handed it.
+    check_err(format!("{HEAD}0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n").as_bytes(), "refers to vertex 7, but the file has 3 vertices");
     let bin = HEAD.replace("ascii", "binary_little_endian");
     check_err(format!("{bin}abc").as_bytes(), "claims 3 records");
 }

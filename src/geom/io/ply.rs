@@ -223,6 +223,11 @@ pub fn read_ply_with_face_label(bytes: &[u8], label: Option<&str>) -> Result<(Pl
             }
         }
     }
+    // Checked here, not only by the mesh builder: a reader that keeps just
+    // the points (a registration scene) must not pass a broken file as good.
+    if let Some(v) = faces.iter().flatten().find(|&&v| v >= positions.len() as u64) {
+        return err(format!("a face refers to vertex {v}, but the file has {} vertices", positions.len()));
+    }
     Ok(((positions, faces), labels))
 }
 
