@@ -174,7 +174,7 @@ const MAX_MODEL_SAMPLES: usize = 20_000_000;
 /// Fixed, so that a run is reproducible from its record.
 const MODEL_SAMPLE_SEED: u64 = 0x5eed_4d0d_e1;
 
-/// What [`read_model_points`] makes of a model file.
+/// What [`model_points`] makes of a model file.
 struct ModelPoints {
     cloud: crate::geom::point_cloud::PointCloud,
     /// What the points are, for the run record.
@@ -189,11 +189,13 @@ struct ModelPoints {
 /// the mesh has fewer than `samples` vertices, that many area-uniform points
 /// of its surface (with their triangles' outward normals when the mesh is
 /// closed, so that its inside is known).
-fn read_model_points(path: &Path, samples: usize) -> Result<ModelPoints, Error> {
+///
+/// `positions`, `faces` and `options` are the file's arrays as
+/// [`read_mesh_arrays`] reads them (`path` names the file in messages).
+fn model_points(path: &Path, positions: Vec<[f64; 3]>, faces: Vec<[u64; 3]>, options: BuildOptions, samples: usize) -> Result<ModelPoints, Error> {
     use crate::geom::registration::Facing;
     use crate::geom::point_cloud::PointCloud;
     let named = |e: crate::geom::point_cloud::CloudError| Error::Input(format!("{}: {e}", path.display()));
-    let (positions, faces, options) = read_mesh_arrays(path)?;
     // A PLY without faces, or an XYZ, is a cloud; the mesh formats must be meshes.
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
     if faces.is_empty() && matches!(ext.as_str(), "ply" | "xyz" | "txt") {
@@ -226,17 +228,17 @@ const NOMINAL_SAMPLES: usize = 200_000;
 /// `--nominal`: the model PLY's `face_id` per triangle and FACES.json's
 /// surfaces, keyed by their ids (the caller has checked the model is a
 /// PLY). Returns the surfaces and their record.
-fn read_nominal_surfaces(model: &Path, faces_json: &Path) -> Result<(crate::geom::registration::refine_onto_nominal::NominalSurfaces, serde_json::Value), Error> {
+/// `positions`, `faces` and `labels` are the model PLY's, as
+/// `read_ply_with_face_label` reads them with `face_id`.
+fn nominal_surfaces(model: &Path, positions: &[[f64; 3]], faces: &[[u64; 3]], labels: Option<Vec<i64>>, faces_json: &Path) -> Result<(crate::geom::registration::refine_onto_nominal::NominalSurfaces, serde_json::Value), Error> {
     use crate::geom::registration::refine_onto_nominal::NominalSurfaces;
-    let bytes = super::read_input(model)?;
-    let ((positions, faces), labels) = crate::geom::io::ply::read_ply_with_face_label(&bytes, Some("face_id")).map_err(|e| Error::Input(format!("{}: {e}", model.display())))?;
     let labels = labels.ok_or_else(|| Error::Input(format!("{}: the faces carry no `face_id` property: --nominal needs to know which nominal surface each triangle lies on", model.display())))?;
     let nominals = read_nominals(faces_json)?;
     let surfaces = nominals
         .iter()
         .map(|n| n.id.parse::<i64>().map(|k| (k, n.primitive)).map_err(|_| Error::Input(format!("{}: surface `{}`: its id must be an integer, the `face_id` of its triangles in {}", faces_json.display(), n.id, model.display()))))
         .collect::<Result<Vec<_>, _>>()?;
-    let (ns, without) = NominalSurfaces::from_labelled_mesh(&positions, &faces, &labels, &surfaces, NOMINAL_SAMPLES, MODEL_SAMPLE_SEED)
+    let (ns, without) = NominalSurfaces::from_labelled_mesh(positions, faces, &labels, &surfaces, NOMINAL_SAMPLES, MODEL_SAMPLE_SEED)
         .map_err(|e| Error::Input(format!("{} with {}: {e}", model.display(), faces_json.display())))?;
     let record = serde_json::json!({ "file": faces_json.display().to_string(), "surfaces": surfaces.len(), "samples": ns.len(), "samples_without_surface": without, "seed": MODEL_SAMPLE_SEED });
     Ok((ns, record))
@@ -325,11 +327,30 @@ fn check_model_options(model: &Path, onto: &ModelOptions) -> Result<(), Error> {
 fn read_model<'a>(model: &'a Path, onto: &'a ModelOptions) -> Result<Model<'a>, Error> {
     use super::args::TowardSensor;
     use crate::geom::registration::Facing;
-    let ModelPoints { cloud, record, is_mesh, facing } = read_model_points(model, onto.model_samples)?;
+    // The file is read once: with `--nominal` (a PLY, checked before) its
+    // faces' `face_id` too, and its arrays kept for the nominal surfaces.
+    let (points, labelled) = match onto.nominal.as_deref() {
+        None => {
+            let (positions, faces, options) = read_mesh_arrays(model)?;
+            (model_points(model, positions, faces, options, onto.model_samples)?, None)
+        }
+        Some(_) => {
+            let bytes = super::read_input(model)?;
+            let ((positions, faces), labels) = crate::geom::io::ply::read_ply_with_face_label(&bytes, Some("face_id")).map_err(|e| Error::Input(format!("{}: {e}", model.display())))?;
+            (model_points(model, positions.clone(), faces.clone(), BuildOptions::default(), onto.model_samples)?, Some((positions, faces, labels)))
+        }
+    };
+    let ModelPoints { cloud, record, is_mesh, facing } = points;
     if matches!(onto.toward_sensor, TowardSensor::Given(_)) && facing == Facing::Unknown {
         return Err(Error::Usage(format!("--toward-sensor needs a closed mesh model sampled on its surface (--model-samples above its vertex count); {} is not one", model.display())));
     }
-    let nominal = onto.nominal.as_deref().map(|f| read_nominal_surfaces(model, f).map(|(n, r)| (f, n, r))).transpose()?;
+    let nominal = match (onto.nominal.as_deref(), labelled) {
+        (Some(faces_json), Some((positions, faces, labels))) => {
+            let (surfaces, record) = nominal_surfaces(model, &positions, &faces, labels, faces_json)?;
+            Some((faces_json, surfaces, record))
+        }
+        _ => None,
+    };
     Ok(Model { path: model, points: record, is_mesh, cloud, facing, nominal })
 }
 
