@@ -411,10 +411,9 @@ fn issue_4_a_turned_part_reports_its_undetermined_axis() {
             r
         };
         // The turned part: a partial copy (the half with x > −5), moved. The
-        // pump cover: the whole part, moved (its half x > −5 onto the whole
-        // ended 96° off: the coarse step does not handle a half part onto
-        // the full one yet; re-measured in session 19: rmse 1.90, poses 3° apart
-        // reported as equally good; docs/registration.md).
+        // pump cover: the whole part, moved (its half onto the whole needs
+        // the partial-scene starts: see
+        // `issue_4_half_the_cad_vertices_onto_all_of_them_with_partial_scene_starts`).
         let keep = |p: &[f64; 3]| expect_axis.is_none() || p[0] > -5.0;
         let scene = PointCloud::new(model.positions().iter().filter(|p| keep(p)).map(|p| motion.apply(*p)).collect()).unwrap();
         let r = register(&scene, &model, &Options::default()).unwrap();
@@ -955,4 +954,53 @@ fn issue_4_scans_and_probe_fitted_onto_the_nominal_surfaces_meet_the_goal() {
     let most = (0..16).map(|k| (a[k / 4][k % 4] - b[k / 4][k % 4]).abs()).fold(0.0, f64::max);
     assert!(most < 1e-12, "the matrices differ by {most}");
     assert_eq!(one["run"]["inputs"].as_array().unwrap().len(), 3);
+}
+
+/// Half of a scan view (the points with x > 0 in the part frame, chosen
+/// through the ground truth; the method reads only the points) onto its
+/// CAD mesh. Its centroid and axes are not the part's, so the principal
+/// poses put it 86–90° off with 79–86 % of it on the mesh (before the
+/// partial-scene starts, 2 of 9 such halves landed); that pose is refused
+/// and the retry with `partial_scene_starts` lands (session 20: 9 of 9
+/// halves of the three views).
+#[test]
+fn issue_4_half_a_scan_lands_on_its_cad_mesh_by_the_partial_scene_retry() {
+    let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
+    let dir = tempfile::tempdir().unwrap();
+    for file in ["scan_view1.ply", "scan_view3.ply"] {
+        let truth = to_part(file);
+        let half: Vec<[f64; 3]> = cloud(file).positions().iter().filter(|p| truth.apply(**p)[0] > 0.0).copied().collect();
+        let path = dir.path().join(format!("half_{file}"));
+        let mut f = std::fs::File::create(&path).unwrap();
+        metrograph::geom::io::ply::write_ply(&mut f, &half, &[], &[]).unwrap();
+        drop(f);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "register", "--scene"]).arg(&path).arg("--model").arg(&cad).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
+        let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &truth, &PointCloud::new(half.clone()).unwrap());
+        eprintln!("half of {file} ({} points) -> CAD mesh: {de:.4}° {mm:.4} mm, partial_scene {}", half.len(), v["partial_scene"]);
+        assert!(v["partial_scene"]["first"]["overlap"].as_f64().unwrap() < 0.95, "{file}: the first pose was not refused: {}", v["partial_scene"]);
+        assert_eq!(v["partial_scene"]["kept"], "retry", "{file}");
+        assert!(de <= 0.05 && mm <= 0.05, "{file}: {de}° {mm} mm");
+        assert!(v["overlap"].as_f64().unwrap() > 0.99, "{file}: overlap {}", v["overlap"]);
+        assert!(v["ambiguity"].is_null(), "{file}: {}", v["ambiguity"]);
+    }
+}
+
+/// Half of the pump cover's CAD vertices (x > −5) onto all of them, moved,
+/// no sides known: the principal poses ended 179.3° off (rmse 1.90 where
+/// the truth gives 0; session 19), `--coarse search`'s 240 rotations too.
+/// With `Options::partial_scene` the vote finds it.
+#[test]
+fn issue_4_half_the_cad_vertices_onto_all_of_them_with_partial_scene_starts() {
+    let model = cad_vertices("pump_cover_20k.ply");
+    let mut motion = Rigid::rotation([0.2, -0.7, 0.4], 1.1);
+    motion.t = [40.0, -25.0, 60.0];
+    let scene = PointCloud::new(model.positions().iter().filter(|p| p[0] > -5.0).map(|p| motion.apply(*p)).collect()).unwrap();
+    let o = Options { partial_scene: true, ..Options::default() };
+    let r = register(&scene, &model, &o).unwrap();
+    let (de, mm) = errors(&r.transform, &motion.inverse(), &scene);
+    eprintln!("half of the CAD vertices onto all: {de:.5}° {mm:.5} mm, rmse {:.5}, ambiguity {:?}", r.rmse, r.ambiguity);
+    assert!(de < 0.01 && mm < 0.01, "{de}° {mm} mm");
 }

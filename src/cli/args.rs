@@ -326,6 +326,20 @@ pub struct RegisterMethod {
     /// scene point pairs with its nearest model point however far.
     #[arg(long, value_name = "D")]
     pub max_distance: Option<f64>,
+    /// The scene may cover only part of the model (half a workpiece scanned):
+    /// the coarse step also tries poses that align neither centroids nor
+    /// principal axes (about 1.5 s more on the pump cover). auto: only as a
+    /// retry, when a pose leaves part of the scene off a mesh model or fits
+    /// poorly, keeping the better of the two; on: always; off: never
+    #[arg(long, value_enum, default_value_t = PartialScene::Auto)]
+    pub partial_scene: PartialScene,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum PartialScene {
+    Auto,
+    On,
+    Off,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]

@@ -280,6 +280,7 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
         },
         overlap: OverlapParams { threshold: m.feature_threshold, ..OverlapParams::default() },
         symmetric: m.symmetric,
+        partial_scene: m.partial_scene == super::args::PartialScene::On,
         icp: crate::geom::registration::icp::IcpParams { start_rmse, ..Default::default() },
         ..Options::default()
     })
@@ -361,25 +362,55 @@ struct Placed {
     side: Option<[f64; 3]>,
     /// `--nominal`'s record, or null.
     nominal: serde_json::Value,
+    /// The retry with partial-scene starts (`--partial-scene auto`), or null.
+    partial: serde_json::Value,
 }
 
 /// Registers `s` (read from `scene`, prepared as `sp`) onto `model`: the
 /// sensor's side as `toward_sensor` says, then the fit onto the nominal
 /// surfaces if the model has them, then the warning when too little of the
 /// scene lies on a mesh model.
-fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: crate::geom::registration::Prepared, model: &Model, mp: &crate::geom::registration::Prepared, toward_sensor: super::args::TowardSensor, options: &crate::geom::registration::Options, progress: &super::progress::Progress) -> Result<Placed, Error> {
-    use super::args::TowardSensor;
-    use crate::geom::registration::{register_either_side, register_prepared, Facing};
+fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: crate::geom::registration::Prepared, model: &Model, mp: &crate::geom::registration::Prepared, toward_sensor: super::args::TowardSensor, partial: super::args::PartialScene, options: &crate::geom::registration::Options, progress: &super::progress::Progress) -> Result<Placed, Error> {
+    use super::args::{PartialScene, TowardSensor};
+    use crate::geom::registration::{register_either_side, register_prepared, Facing, Options, Prepared, POOR_FIT, SAME_OVERLAP, SPARSE_SCENE};
     let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}", scene.display(), model.path.display()));
-    let (mut r, side) = match toward_sensor {
-        TowardSensor::Given(d) => {
-            let d = crate::geom::vec3::normalize(d);
-            let sp = sp.with_facing(Facing::Toward(d)).map_err(failed)?;
-            (register_prepared(&sp, mp, options).map_err(failed)?, Some(d))
-        }
-        TowardSensor::Auto => register_either_side(sp, mp, options).map_err(failed)?,
-        TowardSensor::Off => (register_prepared(&sp, mp, options).map_err(failed)?, None),
+    let place = |sp: Prepared, options: &Options| -> Result<(crate::geom::registration::Registration, Option<[f64; 3]>), Error> {
+        Ok(match toward_sensor {
+            TowardSensor::Given(d) => {
+                let d = crate::geom::vec3::normalize(d);
+                let sp = sp.with_facing(Facing::Toward(d)).map_err(failed)?;
+                (register_prepared(&sp, mp, options).map_err(failed)?, Some(d))
+            }
+            TowardSensor::Auto => register_either_side(sp, mp, options).map_err(failed)?,
+            TowardSensor::Off => (register_prepared(&sp, mp, options).map_err(failed)?, None),
+        })
     };
+    let (mut r, mut side) = place(sp, options)?;
+    // A measurement of the part lies on its mesh entirely (below): a pose
+    // that leaves part of a dense scene off it, or fits poorly, may have
+    // come from starts that a partial scene cannot give (its centroid and
+    // axes are not the part's). Then the coarse step runs again with the
+    // partial-scene starts, and the pose that puts more of the scene on the
+    // mesh (then the smaller rmse) is kept; the record says what happened.
+    let off_mesh = r.overlap < MESH_MODEL_OVERLAP;
+    let poor = r.rmse > POOR_FIT * mp.spacing.max(1e-300);
+    let mut partial_record = serde_json::Value::Null;
+    if partial == PartialScene::Auto && !options.partial_scene && model.is_mesh && s.len() >= SPARSE_SCENE && (off_mesh || poor) {
+        progress.phase(format!("registering {} again with partial-scene starts", scene.display()));
+        let why = if off_mesh { format!("only {:.0} % of the scene lay on the model mesh", 100.0 * r.overlap) } else { format!("poor fit: rmse {:.4}", r.rmse) };
+        let sp = Prepared::new(s, "scene").map_err(|e| Error::Input(format!("{}: {e}", scene.display())))?;
+        let (again, again_side) = place(sp, &Options { partial_scene: true, ..*options })?;
+        let better = if (again.overlap - r.overlap).abs() > SAME_OVERLAP { again.overlap > r.overlap } else { again.rmse < r.rmse };
+        partial_record = serde_json::json!({
+            "why": why,
+            "first": { "overlap": r.overlap, "rmse": r.rmse },
+            "retry": { "overlap": again.overlap, "rmse": again.rmse },
+            "kept": if better { "retry" } else { "first" },
+        });
+        if better {
+            (r, side) = (again, again_side);
+        }
+    }
     let nominal = match &model.nominal {
         None => serde_json::Value::Null,
         Some((file, surfaces, record)) => {
@@ -423,7 +454,7 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
         );
         crate::geom::registration::add_note(&mut r.ambiguity, note);
     }
-    Ok(Placed { r, side, nominal })
+    Ok(Placed { r, side, nominal, partial: partial_record })
 }
 
 /// `--toward-sensor` as the run record shows it.
@@ -456,7 +487,7 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
     // Both trees at once (kiddo builds each on one thread).
     let (mp, sp) = rayon::join(|| m.prepare(), || Prepared::new(&s, "scene").map_err(|e| Error::Input(format!("{}: {e}", scene.display()))));
     let (mp, sp) = (mp?, sp?);
-    let Placed { r, side, nominal } = place_onto_model(scene, &s, sp, &m, &mp, onto.toward_sensor, &options, &progress)?;
+    let Placed { r, side, nominal, partial } = place_onto_model(scene, &s, sp, &m, &mp, onto.toward_sensor, method.partial_scene, &options, &progress)?;
     let seconds = t0.elapsed().as_secs_f64();
     if let Some(path) = out {
         progress.phase(format!("writing {}", path.display()));
@@ -477,6 +508,7 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
         "coarse_overlap": r.coarse_overlap.map(|(xi0, xi1)| serde_json::json!({"xi0": xi0, "xi1": xi1})),
         "uncertainty": r.uncertainty.as_ref().map(|u| uncertainty_record(u, uncertainty_basis(m.nominal.is_some()))),
         "nominal": nominal,
+        "partial_scene": partial,
     });
     if json {
         super::print_json(&summary)?;
@@ -570,8 +602,8 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
             for (path, s) in views.iter().zip(&clouds) {
                 progress.phase(format!("registering {} onto {}", path.display(), model.display()));
                 let sp = crate::geom::registration::Prepared::new(s, "scene").map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
-                let Placed { r, side, nominal } = place_onto_model(path, s, sp, m, &mp, onto.toward_sensor, &options, &progress)?;
-                let extra = serde_json::json!({ "iterations": r.iterations, "toward_sensor": toward_sensor_record(onto.toward_sensor, side), "nominal": nominal });
+                let Placed { r, side, nominal, partial } = place_onto_model(path, s, sp, m, &mp, onto.toward_sensor, method.partial_scene, &options, &progress)?;
+                let extra = serde_json::json!({ "iterations": r.iterations, "toward_sensor": toward_sensor_record(onto.toward_sensor, side), "nominal": nominal, "partial_scene": partial });
                 poses.push(ViewPose { transform: r.transform, sequential: None, rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: r.ambiguity, uncertainty: r.uncertainty, extra });
             }
             let record = serde_json::json!({ "file": model.display().to_string(), "points": m.points });

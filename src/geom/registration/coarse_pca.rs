@@ -221,6 +221,49 @@ fn dominant_normal(model: &Prepared) -> V3 {
     best.1
 }
 
+/// Partial-scene candidates handed to the first tier.
+const PARTIAL_FINALISTS: usize = 4;
+
+/// The [`partial_scene_starts`](super::partial_scene_starts::partial_scene_starts),
+/// each refined point-to-plane on `small` (its oriented normals `facing`,
+/// when both sides are known) with the one-leaf search, as the twins are,
+/// in rounds that stop those above 3 × the best rmse. Ranked as the second
+/// tier ranks a scene that lies inside the model: the poses putting (within
+/// 0.02) the largest share of the sample within two spacings of the model
+/// first, then by their point-to-plane residual there. (By coverage and
+/// curvature agreement, as the starts are ranked, a half scan on the pump
+/// cover's plate sat as well at many wrong poses.) Returns up to
+/// `PARTIAL_FINALISTS`, each distinct from `picked` and from each other
+/// (2° or 2 % of the model's size apart at the scene's centroid).
+fn partial_candidates(scene: &Prepared, model: &Prepared, small: &[V3], facing: Option<&[V3]>, picked: &[Candidate]) -> Vec<Candidate> {
+    let starts: Vec<(Rigid, f64)> = super::partial_scene_starts::partial_scene_starts(scene, model).into_iter().map(|t| (t, 0.0)).collect();
+    let p = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
+    let cap = 2.0 * model.spacing.max(1e-12);
+    let mut scored: Vec<Candidate> = refine_in_rounds(&starts, small, facing, model, &p, 3.0, 0.0)
+        .into_par_iter()
+        .map(|(transform, rmse)| {
+            let (score, share) = plane_score(small, model, &transform, cap);
+            Candidate { transform, rmse, common: 0.0, score, share }
+        })
+        .collect();
+    let full = scored.iter().map(|c| c.share).fold(0.0, f64::max);
+    let inside = |c: &Candidate| c.share >= full - 0.02;
+    scored.sort_by(|a, b| inside(b).cmp(&inside(a)).then(a.score.total_cmp(&b.score)));
+    let distinct = |a: &Candidate, b: &Candidate| {
+        a.transform.after(&b.transform.inverse()).angle_deg() > 2.0 || norm(sub(a.transform.apply(scene.centroid), b.transform.apply(scene.centroid))) > 0.02 * model.size
+    };
+    let mut out: Vec<Candidate> = Vec::new();
+    for c in scored {
+        if picked.iter().chain(&out).all(|p| distinct(&c, p)) {
+            out.push(c);
+            if out.len() == PARTIAL_FINALISTS {
+                break;
+            }
+        }
+    }
+    out
+}
+
 /// Distinct candidates refined in the second tier.
 const TIER2: usize = 4;
 
@@ -288,7 +331,7 @@ fn axis_maps(all: bool) -> Vec<[[f64; 3]; 3]> {
 /// stage refines each pose by the overlapping alignment (eq. 4-9) instead of
 /// point-to-point ICP.
 pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Option<(&Features, &Features, &OverlapParams)>) -> Result<Vec<Candidate>, RegistrationError> {
-    coarse_pca_sharing(scene, model, search, overlap, None)
+    coarse_pca_sharing(scene, model, search, false, overlap, None)
 }
 
 /// The refined starts of [`coarse_pca`], kept for another run on the same
@@ -301,7 +344,7 @@ pub(crate) struct SharedStarts(std::sync::OnceLock<Vec<Candidate>>);
 
 /// [`coarse_pca`], taking the refined starts from `shared` when a previous
 /// run on the same sets left them there (and leaving them there).
-pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: bool, overlap: Option<(&Features, &Features, &OverlapParams)>, shared: Option<&SharedStarts>) -> Result<Vec<Candidate>, RegistrationError> {
+pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: bool, partial: bool, overlap: Option<(&Features, &Features, &OverlapParams)>, shared: Option<&SharedStarts>) -> Result<Vec<Candidate>, RegistrationError> {
     let near = |v: &[f64; 3]| v[1] > NEAR_EQUAL * v[0] || v[2] > NEAR_EQUAL * v[1];
     let maps = axis_maps(search || near(&scene.variances) || near(&model.variances));
     let (es, em) = (scene.axes, model.axes);
@@ -438,6 +481,17 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // the first tier would spend its first round on them and then drop them.
     let best_twin = twins.iter().map(|c| c.rmse).fold(f64::INFINITY, f64::min);
     picked.extend(twins.into_iter().filter(|c| c.rmse <= 10.0 * best_twin || c.rmse <= 10.0 * model.spacing));
+    if partial && !sparse {
+        let clock = std::time::Instant::now();
+        let found = partial_candidates(scene, model, &small, small_facing.as_deref(), &picked);
+        if super::timing_level() >= 1 {
+            for c in &found {
+                eprintln!("[partial] candidate: share {:.3}, plane rms {:.4e}, rmse {:.4}", c.share, c.score, c.rmse);
+            }
+        }
+        picked.extend(found);
+        super::phase("coarse: partial-scene starts", clock);
+    }
     // Two tiers: every candidate refined on 2,000 points, those converging
     // to one pose merged, the `TIER2` best distinct ones refined on 8,000.
     // (Ranking on 4,000 points and 20 iterations alone picked the twin on

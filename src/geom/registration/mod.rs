@@ -24,6 +24,7 @@ pub mod coarse_overlap;
 pub mod coarse_pca;
 pub mod icp;
 pub mod multi_view;
+pub mod partial_scene_starts;
 pub mod pose_covariance;
 pub mod refine_onto_nominal;
 pub mod rigid;
@@ -348,11 +349,17 @@ pub struct Options {
     /// Point-to-plane only: also register the model onto the scene and
     /// average the two results (cancels the role-dependent bias).
     pub symmetric: bool,
+    /// The scene may cover only part of the model: the coarse step also
+    /// refines [`partial_scene_starts`](partial_scene_starts::partial_scene_starts)
+    /// (no centroid or principal-axis alignment). Costs about 1.5 s on the
+    /// pump cover, so off by default; `geom register` retries with it when
+    /// a pose leaves a mesh model's scene off the mesh.
+    pub partial_scene: bool,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { coarse: Coarse::Overlap, fine: icp::Fine::PointToPlane, icp: icp::IcpParams::default(), sample: 20_000, overlap: coarse_overlap::OverlapParams::default(), symmetric: false }
+        Options { coarse: Coarse::Overlap, fine: icp::Fine::PointToPlane, icp: icp::IcpParams::default(), sample: 20_000, overlap: coarse_overlap::OverlapParams::default(), symmetric: false, partial_scene: false }
     }
 }
 
@@ -386,7 +393,7 @@ pub struct Registration {
 /// for the pump-cover view pairs).
 const FLAT: f64 = icp::FLAT_SHARE;
 /// Final rmse above this many model point spacings is reported as a poor fit.
-const POOR_FIT: f64 = 3.0;
+pub const POOR_FIT: f64 = 3.0;
 
 /// A second distinct coarse pose whose residual is within this factor of
 /// the best one's is reported as an ambiguity.
@@ -573,7 +580,7 @@ pub(crate) fn phase(name: &str, since: std::time::Instant) {
 }
 
 /// Two registrations whose overlaps differ by less than this are ranked by rmse.
-const SAME_OVERLAP: f64 = 0.02;
+pub const SAME_OVERLAP: f64 = 0.02;
 
 /// Registers a scene whose side is unknown onto a model whose outward side
 /// is known (a closed CAD mesh's samples), when the scene looks like one
@@ -638,7 +645,7 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
                 let plane = coarse_overlap::plane_level(s, m);
                 (coarse_overlap::Features { plane }, coarse_overlap::Features { plane })
             });
-            let c = coarse_pca::coarse_pca_sharing(s, m, o.coarse == Coarse::Search, feats.as_ref().map(|(a, b)| (a, b, &o.overlap)), shared)?;
+            let c = coarse_pca::coarse_pca_sharing(s, m, o.coarse == Coarse::Search, o.partial_scene, feats.as_ref().map(|(a, b)| (a, b, &o.overlap)), shared)?;
             if let Some((fs, fm)) = &feats {
                 let step = (s.points.len() / 2000).max(1);
                 // ξ0, ξ1 at the chosen pose (one more pass, from there).

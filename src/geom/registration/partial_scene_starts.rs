@@ -1,0 +1,189 @@
+//! Starts for a scene that covers only part of the model (half a
+//! workpiece scanned onto its CAD mesh). The principal poses align the two
+//! centroids and principal axes, which a partial scene does not share with
+//! the whole: for half of a pump-cover scan view the centroid sits 20–30 mm
+//! from where it belongs and the in-plane axes are turned, so no start lies
+//! in the true pose's basin. These starts assume neither.
+//!
+//! Rotation: the scene's dominant normal direction (the one most normals
+//! lie within 5° of: on a prismatic part, its largest plane's) onto each
+//! sign of the model's one or two dominant directions, then every spin
+//! about that direction in `VOTE_SPINS` steps. The tilt is then as good as
+//! the normals (about a degree), the spin within half a step of the truth.
+//! Translation: a vote (a Hough transform over translations) by the
+//! scene's curved points, each for the model points of nearly the same
+//! curvature whose normal the rotation matches. The best-voted
+//! (rotation, translation) pairs are the starts.
+//!
+//! Knows only point sets and their local shape; what refines and ranks the
+//! starts is `coarse_pca`'s.
+
+use rayon::prelude::*;
+
+use super::rigid::Rigid;
+use super::Prepared;
+use crate::geom::vec3::*;
+
+/// A second dominant direction of the model is tried when at least this
+/// share of the first one's normals lie near it.
+const SECOND_DIRECTION: f64 = 0.3;
+
+/// Normal directions of `set` sampled at about 500 points, with how many
+/// of the samples lie within 5° of each (sign-free), most first; a
+/// direction within 30° of one listed before is skipped. At most `k`.
+pub(crate) fn dominant_normals(set: &Prepared, k: usize) -> Vec<(V3, usize)> {
+    let step = (set.points.len() / 500).max(1);
+    let ns: Vec<V3> = set.input_strided(step).map(|i| set.shape_at(i).normal).filter(|n| n.iter().all(|c| c.is_finite())).collect();
+    let cos5 = 5f64.to_radians().cos();
+    let cos30 = 30f64.to_radians().cos();
+    let mut counted: Vec<(V3, usize)> = ns.iter().map(|a| (*a, ns.iter().filter(|b| dot(*a, **b).abs() >= cos5).count())).collect();
+    // Most first; ties by sample order, so the choice is deterministic.
+    counted.sort_by(|a, b| b.1.cmp(&a.1));
+    let mut out: Vec<(V3, usize)> = Vec::new();
+    for (n, c) in counted {
+        if out.len() == k {
+            break;
+        }
+        if out.iter().all(|(m, _)| dot(n, *m).abs() < cos30) {
+            out.push((n, c));
+        }
+    }
+    out
+}
+
+/// The shortest rotation taking unit `a` onto unit `b`.
+pub(crate) fn rotation_onto(a: V3, b: V3) -> Rigid {
+    let c = dot(a, b).clamp(-1.0, 1.0);
+    let axis = cross(a, b);
+    if norm(axis) < 1e-9 {
+        if c > 0.0 {
+            return Rigid::IDENTITY;
+        }
+        let any = if a[0].abs() < 0.9 { [1.0, 0.0, 0.0] } else { [0.0, 1.0, 0.0] };
+        return Rigid::rotation(normalize(cross(a, any)), std::f64::consts::PI);
+    }
+    Rigid::rotation(normalize(axis), c.acos())
+}
+
+/// Spins for the vote: 5° apart (the vote is cheap; its cells must catch
+/// a rotation's error times the scene's size).
+pub(crate) const VOTE_SPINS: usize = 72;
+
+/// Starts kept from the vote, best first.
+pub(crate) const KEPT: usize = 24;
+
+/// Curved points: κ_max above this multiple of the scene's median κ_max
+/// (as `coarse_pca`'s curvature agreement counts them).
+const CURVED: f64 = 4.0;
+
+/// Scene points and model candidates per scene point in the vote.
+const VOTERS: usize = 300;
+const CANDIDATES: usize = 64;
+
+/// Largest angle between a voter's turned normal and its candidate's, in
+/// degrees.
+const NORMAL_TOLERANCE: f64 = 20.0;
+
+/// The starts (scene → model), best first; empty when either set has no
+/// usable normal or no curved point.
+///
+/// For each rotation (dominant directions, signs and `VOTE_SPINS` spins),
+/// every curved scene voter votes for the translations m − R s that would
+/// put it on each of up to `CANDIDATES` model points of nearly the same
+/// κ_max (within 30 %, as the curvature agreement accepts), in cells of
+/// `CELL` × the model's size. The rotation's count is its fullest cell's;
+/// the `KEPT` best (rotation, cell mean) pairs are the starts. A translation
+/// grid instead (the scene's box slid through the model's, 0.06–0.15 × the
+/// size apart, 24 or 36 spins) cost 1.5–45 s a side on half pump-cover
+/// scans and still missed the truth on one of nine: its ranking, by share
+/// and plane residual after a short refinement, cannot tell the truth from
+/// the many poses that lay a half scan on the plate.
+pub fn partial_scene_starts(scene: &Prepared, model: &Prepared) -> Vec<Rigid> {
+    let Some(&(ns, _)) = dominant_normals(scene, 1).first() else { return Vec::new() };
+    let dirs = dominant_normals(model, 2);
+    let Some(&(_, lead)) = dirs.first() else { return Vec::new() };
+    let kappa = |set: &Prepared, i: usize| set.shape_at(i).kappa_max;
+    // The scene's curved points (about `VOTERS`, strided in input order).
+    let step = (scene.points.len() / 20_000).max(1);
+    let mut ks: Vec<f64> = scene.input_strided(step).map(|i| kappa(scene, i)).filter(|k| k.is_finite()).collect();
+    if ks.is_empty() {
+        return Vec::new();
+    }
+    let mid = ks.len() / 2;
+    let curved = (CURVED * *ks.select_nth_unstable_by(mid, f64::total_cmp).1).max(1.0 / scene.size.max(1e-300));
+    let all: Vec<usize> = scene.input_strided(step).filter(|&i| kappa(scene, i) > curved).collect();
+    // Each voter with its normal, oriented when the scene's side is known.
+    let normal = |set: &Prepared, i: usize| set.oriented_normal(i).unwrap_or(set.shape_at(i).normal);
+    let sided = !matches!(scene.facing, super::Facing::Unknown) && !matches!(model.facing, super::Facing::Unknown);
+    let voters: Vec<(V3, f64, V3)> = all.iter().step_by((all.len() / VOTERS).max(1)).map(|&i| (scene.points[i], kappa(scene, i), normal(scene, i))).collect();
+    // The model's points by κ_max (at most about 50,000 read).
+    let mstep = (model.points.len() / 50_000).max(1);
+    let mut by_kappa: Vec<(f64, V3, V3)> = (0..model.points.len()).step_by(mstep).map(|j| (kappa(model, j), model.points[j], normal(model, j))).filter(|(k, _, _)| k.is_finite() && *k > 0.5 * curved).collect();
+    by_kappa.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if voters.is_empty() || by_kappa.is_empty() {
+        return Vec::new();
+    }
+    // Each voter's candidates: up to `CANDIDATES` spread evenly over the
+    // model points whose κ_max is within 30 % of its own.
+    let candidates: Vec<Vec<(V3, V3)>> = voters
+        .iter()
+        .map(|&(_, k, _)| {
+            let lo = by_kappa.partition_point(|(m, _, _)| *m < k / 1.3);
+            let hi = by_kappa.partition_point(|(m, _, _)| *m <= 1.3 * k);
+            let n = hi.saturating_sub(lo);
+            let stride = (n / CANDIDATES).max(1);
+            (lo..hi).step_by(stride).take(CANDIDATES).map(|j| (by_kappa[j].1, by_kappa[j].2)).collect()
+        })
+        .collect();
+    // A pair votes only when the rotation turns the voter's normal within
+    // `NORMAL_TOLERANCE` of its candidate's (as lines, or, with both sides
+    // known, as directions): a pair the rotation misorients cannot be a
+    // correspondence under it.
+    let cos_tol = NORMAL_TOLERANCE.to_radians().cos();
+    let cell = CELL * model.size;
+    let mut rotations = Vec::new();
+    for &(nm, _) in dirs.iter().filter(|(_, c)| *c as f64 >= SECOND_DIRECTION * lead as f64) {
+        for sign in [1.0, -1.0] {
+            let tilt = rotation_onto(ns, scale(nm, sign));
+            for k in 0..VOTE_SPINS {
+                rotations.push(Rigid::rotation(nm, std::f64::consts::TAU * k as f64 / VOTE_SPINS as f64).after(&tilt));
+            }
+        }
+    }
+    let key = |t: V3| [(t[0] / cell).floor() as i64, (t[1] / cell).floor() as i64, (t[2] / cell).floor() as i64];
+    // (count, rotation's index, translation), one per rotation.
+    let mut best: Vec<(usize, usize, V3)> = rotations
+        .par_iter()
+        .enumerate()
+        .map(|(ri, r)| {
+            let mut cells: rustc_hash::FxHashMap<[i64; 3], (usize, V3)> = rustc_hash::FxHashMap::default();
+            for ((s, _, ns), cands) in voters.iter().zip(&candidates) {
+                let rs = r.rotate(*s);
+                let rn = r.rotate(*ns);
+                for (m, nm) in cands {
+                    let c = dot(rn, *nm);
+                    if (if sided { c } else { c.abs() }) < cos_tol {
+                        continue;
+                    }
+                    let t = sub(*m, rs);
+                    let e = cells.entry(key(t)).or_insert((0, [0.0; 3]));
+                    e.0 += 1;
+                    e.1 = add(e.1, t);
+                }
+            }
+            // Ties by key, so the result does not depend on the map's order.
+            let top = cells.iter().max_by(|a, b| a.1 .0.cmp(&b.1 .0).then(b.0.cmp(a.0)));
+            match top {
+                Some((_, &(n, sum))) => (n, ri, scale(sum, 1.0 / n as f64)),
+                None => (0, ri, [0.0; 3]),
+            }
+        })
+        .collect();
+    best.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
+    best.into_iter().filter(|b| b.0 > 0).take(KEPT).map(|(_, ri, t)| Rigid { r: rotations[ri].r, t }).collect()
+}
+
+/// The vote's cell side, as a share of the model's size: about 3 mm on the
+/// pump cover, which a 2.5° spin error moves a point 60 mm from the
+/// rotation's centre by.
+pub(crate) const CELL: f64 = 0.02;
