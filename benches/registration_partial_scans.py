@@ -1,0 +1,55 @@
+"""Part of a scan view onto the pump cover's CAD mesh (issue 4, partial
+scenes): each simulated view cut to the points with x > 0, x < 0 or y > 0
+in the part frame (halves), or x > 0 and y > 0, x < 0 and y < 0
+(quarters), written in the view's own frame, and registered by
+`metrograph geom register --scene PART.ply --model
+tests/data/cad/pump_cover_20k.ply --json`. The cut uses ground_truth.json,
+which only this script reads; the method gets the points alone. Needs
+numpy.
+
+    python3 benches/registration_partial_scans.py METROGRAPH_BINARY [--quarters] [OPTIONS...]
+
+OPTIONS go to `geom register` (e.g. --partial-scene off). Prints, per
+cut, the rotation error, the translation error at the cut's centroid, the
+share of it on the mesh, the run's `seconds`, what the partial-scene
+retry kept, and the ambiguity; then how many landed within 0.05° and
+0.05 mm.
+"""
+import json, os, subprocess, sys, tempfile
+import numpy as np
+
+from pump_cover_views import DATA, ground_truth, view_in_part_frame
+
+BIN = sys.argv[1]
+QUARTERS = '--quarters' in sys.argv[2:]
+OPTIONS = [a for a in sys.argv[2:] if a != '--quarters']
+CAD = os.path.join(DATA, 'cad', 'pump_cover_20k.ply')
+CUTS = {
+    'x > 0': lambda q: q[:, 0] > 0, 'x < 0': lambda q: q[:, 0] < 0, 'y > 0': lambda q: q[:, 1] > 0,
+} if not QUARTERS else {
+    'x > 0, y > 0': lambda q: (q[:, 0] > 0) & (q[:, 1] > 0), 'x < 0, y < 0': lambda q: (q[:, 0] < 0) & (q[:, 1] < 0),
+}
+gt = ground_truth()
+landed = total = 0
+with tempfile.TemporaryDirectory() as tmp:
+    for k, view in enumerate(gt['views']):
+        part, _, m, _ = view_in_part_frame(gt, k)
+        own = (part - m[:3, 3]) @ m[:3, :3]  # back to the file's frame
+        for name, cut in CUTS.items():
+            pts = own[cut(part)]
+            path = os.path.join(tmp, 'cut.ply')
+            with open(path, 'wb') as f:
+                f.write(f'ply\nformat binary_little_endian 1.0\nelement vertex {len(pts)}\nproperty double x\nproperty double y\nproperty double z\nend_header\n'.encode())
+                f.write(np.ascontiguousarray(pts, dtype='<f8').tobytes())
+            out = subprocess.run([BIN, 'geom', 'register', '--scene', path, '--model', CAD, '--json', *OPTIONS], capture_output=True, text=True, check=True)
+            r = json.loads(out.stdout)
+            est = np.array(r['matrix']).reshape(4, 4)
+            d = est @ np.linalg.inv(m)
+            angle = np.degrees(np.arccos(np.clip((np.trace(d[:3, :3]) - 1) / 2, -1, 1)))
+            c = np.append(pts.mean(0), 1.0)
+            shift = np.linalg.norm((est @ c - m @ c)[:3])
+            total += 1
+            landed += angle <= 0.05 and shift <= 0.05
+            kept = (r.get('partial_scene') or {}).get('kept', '—')
+            print(f"| {view['file']} | {name} | {len(pts)} | {angle:.4f}° | {shift:.4f} mm | {r['overlap']:.3f} | {r['seconds']:.2f} s | {kept} | {r['ambiguity'] or '—'} |")
+print(f'{landed} of {total} within 0.05° and 0.05 mm')
