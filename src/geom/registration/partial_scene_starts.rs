@@ -187,3 +187,117 @@ pub fn partial_scene_starts(scene: &Prepared, model: &Prepared) -> Vec<Rigid> {
 /// pump cover, which a 2.5° spin error moves a point 60 mm from the
 /// rotation's centre by.
 pub(crate) const CELL: f64 = 0.02;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::point_cloud::PointCloud;
+
+    /// Points on the six faces of a box 60 × 40 × `h`, 1 apart.
+    fn box_points(h: usize) -> Vec<V3> {
+        let mut p = Vec::new();
+        let top = h as f64;
+        for i in 0..=60 {
+            for j in 0..=40 {
+                p.push([i as f64, j as f64, 0.0]);
+                p.push([i as f64, j as f64, top]);
+            }
+            for k in 1..h {
+                p.push([i as f64, 0.0, k as f64]);
+                p.push([i as f64, 40.0, k as f64]);
+            }
+        }
+        for j in 1..40 {
+            for k in 1..h {
+                p.push([0.0, j as f64, k as f64]);
+                p.push([60.0, j as f64, k as f64]);
+            }
+        }
+        p
+    }
+
+    /// A plate 60 × 40 × 4.
+    fn plate() -> Prepared {
+        Prepared::new(&PointCloud::new(box_points(4)).unwrap(), "plate").unwrap()
+    }
+
+    #[test]
+    fn rotation_onto_maps_one_direction_onto_another() {
+        let check = |a: V3, b: V3| {
+            let (a, b) = (normalize(a), normalize(b));
+            let r = rotation_onto(a, b);
+            let got = r.rotate(a);
+            assert!(norm(sub(got, b)) < 1e-12, "{a:?} -> {got:?}, expected {b:?}");
+        };
+        check([1.0, 0.0, 0.0], [0.0, 1.0, 0.0]);
+        check([0.3, -0.2, 0.9], [0.3, -0.2, 0.9]);
+        // Opposite directions: any half turn about a perpendicular axis.
+        check([0.0, 0.0, 1.0], [0.0, 0.0, -1.0]);
+        check([1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]);
+    }
+
+    #[test]
+    fn dominant_normals_of_a_box_are_its_faces_largest_first() {
+        // 60 × 40 × 20: the top and bottom hold the most points, then the
+        // long sides (normal y). (On the 4-thick plate the second is the
+        // edges' k-NN normals, 45° between two faces.)
+        let set = Prepared::new(&PointCloud::new(box_points(20)).unwrap(), "box").unwrap();
+        let d = dominant_normals(&set, 3);
+        assert_eq!(d.len(), 3);
+        assert!(d[0].0[2].abs() > 0.99, "first {:?}", d[0]);
+        assert!(d[1].0[1].abs() > 0.99, "second {:?}", d[1]);
+        assert!(d[0].1 > d[1].1 && d[1].1 > d[2].1, "{d:?}");
+        let plate = dominant_normals(&plate(), 1);
+        assert!(plate[0].0[2].abs() > 0.99, "{plate:?}");
+    }
+
+    /// The plate's points plus two round bosses on its top (radius 5 at
+    /// (15, 10), radius 3 at (45, 30), 6 high), sampled about 1 apart.
+    fn plate_with_bosses() -> Vec<V3> {
+        let mut p: Vec<V3> = plate().points_strided(1);
+        for (cx, cy, r) in [(15.0, 10.0, 5.0), (45.0, 30.0, 3.0)] {
+            let n = (std::f64::consts::TAU * r).ceil() as usize;
+            for h in 0..=6 {
+                for a in 0..n {
+                    let t = std::f64::consts::TAU * a as f64 / n as f64;
+                    p.push([cx + r * t.cos(), cy + r * t.sin(), 4.0 + h as f64]);
+                }
+            }
+            // The boss's top disc.
+            for i in -5i32..=5 {
+                for j in -5i32..=5 {
+                    let (x, y) = (i as f64, j as f64);
+                    if x * x + y * y < (r - 0.5) * (r - 0.5) {
+                        p.push([cx + x, cy + y, 10.0]);
+                    }
+                }
+            }
+        }
+        p
+    }
+
+    /// Half of the part (x < 30: the plate's half with the larger boss),
+    /// moved: one of the starts lies within 5° and 3 units of the truth
+    /// (at the scene's centroid), though the half's centroid is 15 from
+    /// where the whole part's centroid would put it.
+    #[test]
+    fn partial_scene_starts_of_half_a_plate_with_bosses() {
+        let all = plate_with_bosses();
+        let model = Prepared::new(&PointCloud::new(all.clone()).unwrap(), "model").unwrap();
+        let mut motion = Rigid::rotation(normalize([0.3, 0.5, 0.8]), 0.7);
+        motion.t = [10.0, -20.0, 5.0];
+        let half: Vec<V3> = all.iter().filter(|p| p[0] < 30.0).map(|p| motion.apply(*p)).collect();
+        let scene = Prepared::new(&PointCloud::new(half).unwrap(), "scene").unwrap();
+        let truth = motion.inverse();
+        let starts = partial_scene_starts(&scene, &model);
+        assert!(!starts.is_empty() && starts.len() <= KEPT);
+        let c = scene.centroid;
+        let best = starts
+            .iter()
+            .map(|t| (t.after(&truth.inverse()).angle_deg(), norm(sub(t.apply(c), truth.apply(c)))))
+            .min_by(|a, b| (a.0 + a.1).total_cmp(&(b.0 + b.1)))
+            .unwrap();
+        eprintln!("nearest start {:.3}° / {:.3}, of {}", best.0, best.1, starts.len());
+        assert!(best.0 < 5.0 && best.1 < 3.0, "nearest start {:.2}° / {:.2} off", best.0, best.1);
+    }
+}
