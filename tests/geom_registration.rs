@@ -270,9 +270,12 @@ fn geom_register_command_prints_the_documented_json() {
             assert!((got - inv[i][j]).abs() < 1e-6, "matrix[{i}][{j}] {got} vs {}", inv[i][j]);
         }
     }
-    for key in ["iterations", "rmse", "overlap", "pairs", "seconds", "ambiguity"] {
+    for key in ["iterations", "rmse", "overlap", "pairs", "seconds", "ambiguity", "partial_scene"] {
         assert!(v.get(key).is_some(), "{key} missing: {v}");
     }
+    // A cloud model: no partial-scene retry, and the option is recorded.
+    assert!(v["partial_scene"].is_null(), "{}", v["partial_scene"]);
+    assert_eq!(v["options"]["partial_scene"], false, "{}", v["options"]);
     // A copy of the model: the residuals are rounding, so is the uncertainty.
     let u = &v["uncertainty"];
     for key in ["rotation_std_deg", "translation_std", "residual_sigma"] {
