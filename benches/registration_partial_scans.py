@@ -7,7 +7,11 @@ tests/data/cad/pump_cover_20k.ply --json`. The cut uses ground_truth.json,
 which only this script reads; the method gets the points alone. Needs
 numpy.
 
-    python3 benches/registration_partial_scans.py METROGRAPH_BINARY [--quarters] [OPTIONS...]
+    python3 benches/registration_partial_scans.py METROGRAPH_BINARY [--quarters] [--trials N] [OPTIONS...]
+
+With `--trials N`, each cut is also moved by N random rigid motions
+(rotations uniform over SO(3), Shoemake's method, shifts up to 100 mm;
+seed 4) before it is written, and every trial is scored.
 
 OPTIONS go to `geom register` (e.g. --partial-scene off). Prints, per
 cut, the rotation error, the translation error at the cut's centroid, the
@@ -21,8 +25,23 @@ import numpy as np
 from pump_cover_views import DATA, ground_truth, view_in_part_frame
 
 BIN = sys.argv[1]
-QUARTERS = '--quarters' in sys.argv[2:]
-OPTIONS = [a for a in sys.argv[2:] if a != '--quarters']
+ARGS = sys.argv[2:]
+QUARTERS = '--quarters' in ARGS
+TRIALS = int(ARGS[ARGS.index('--trials') + 1]) if '--trials' in ARGS else 0
+OPTIONS = [a for i, a in enumerate(ARGS) if a != '--quarters' and a != '--trials' and (i == 0 or ARGS[i - 1] != '--trials')]
+rng = np.random.default_rng(4)
+
+
+def random_motion():
+    """A rigid motion (4, 4): rotation uniform over SO(3) (Shoemake), shift up to 100 mm."""
+    u1, u2, u3 = rng.random(3)
+    w, x, y, z = np.sqrt(1 - u1) * np.sin(2 * np.pi * u2), np.sqrt(1 - u1) * np.cos(2 * np.pi * u2), np.sqrt(u1) * np.sin(2 * np.pi * u3), np.sqrt(u1) * np.cos(2 * np.pi * u3)
+    r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                  [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    t = np.eye(4)
+    t[:3, :3], t[:3, 3] = r, rng.uniform(-100, 100, 3)
+    return t
 CAD = os.path.join(DATA, 'cad', 'pump_cover_20k.ply')
 CUTS = {
     'x > 0': lambda q: q[:, 0] > 0, 'x < 0': lambda q: q[:, 0] < 0, 'y > 0': lambda q: q[:, 1] > 0,
@@ -36,20 +55,26 @@ with tempfile.TemporaryDirectory() as tmp:
         part, _, m, _ = view_in_part_frame(gt, k)
         own = (part - m[:3, 3]) @ m[:3, :3]  # back to the file's frame
         for name, cut in CUTS.items():
-            pts = own[cut(part)]
-            path = os.path.join(tmp, 'cut.ply')
-            with open(path, 'wb') as f:
-                f.write(f'ply\nformat binary_little_endian 1.0\nelement vertex {len(pts)}\nproperty double x\nproperty double y\nproperty double z\nend_header\n'.encode())
-                f.write(np.ascontiguousarray(pts, dtype='<f8').tobytes())
-            out = subprocess.run([BIN, 'geom', 'register', '--scene', path, '--model', CAD, '--json', *OPTIONS], capture_output=True, text=True, check=True)
-            r = json.loads(out.stdout)
-            est = np.array(r['matrix']).reshape(4, 4)
-            d = est @ np.linalg.inv(m)
-            angle = np.degrees(np.arccos(np.clip((np.trace(d[:3, :3]) - 1) / 2, -1, 1)))
-            c = np.append(pts.mean(0), 1.0)
-            shift = np.linalg.norm((est @ c - m @ c)[:3])
-            total += 1
-            landed += angle <= 0.05 and shift <= 0.05
-            kept = (r.get('partial_scene') or {}).get('kept', '—')
-            print(f"| {view['file']} | {name} | {len(pts)} | {angle:.4f}° | {shift:.4f} mm | {r['overlap']:.3f} | {r['seconds']:.2f} s | {kept} | {r['ambiguity'] or '—'} |")
+            for trial in range(max(TRIALS, 1)):
+                # The cut moved by `motion`; its truth maps it back to the
+                # file's frame, then into the part's.
+                motion = random_motion() if TRIALS else np.eye(4)
+                pts = own[cut(part)] @ motion[:3, :3].T + motion[:3, 3]
+                truth = m @ np.linalg.inv(motion)
+                path = os.path.join(tmp, 'cut.ply')
+                with open(path, 'wb') as f:
+                    f.write(f'ply\nformat binary_little_endian 1.0\nelement vertex {len(pts)}\nproperty double x\nproperty double y\nproperty double z\nend_header\n'.encode())
+                    f.write(np.ascontiguousarray(pts, dtype='<f8').tobytes())
+                out = subprocess.run([BIN, 'geom', 'register', '--scene', path, '--model', CAD, '--json', *OPTIONS], capture_output=True, text=True, check=True)
+                r = json.loads(out.stdout)
+                est = np.array(r['matrix']).reshape(4, 4)
+                d = est @ np.linalg.inv(truth)
+                angle = np.degrees(np.arccos(np.clip((np.trace(d[:3, :3]) - 1) / 2, -1, 1)))
+                c = np.append(pts.mean(0), 1.0)
+                shift = np.linalg.norm((est @ c - truth @ c)[:3])
+                total += 1
+                landed += angle <= 0.05 and shift <= 0.05
+                kept = (r.get('partial_scene') or {}).get('kept', '—')
+                label = f'{name} #{trial}' if TRIALS else name
+                print(f"| {view['file']} | {label} | {len(pts)} | {angle:.4f}° | {shift:.4f} mm | {r['overlap']:.3f} | {r['seconds']:.2f} s | {kept} | {r['ambiguity'] or '—'} |", flush=True)
 print(f'{landed} of {total} within 0.05° and 0.05 mm')

@@ -462,10 +462,14 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // axis is only near the symmetry axis (5.7° off on pump-cover view 2),
     // so the turned pose starts ~10° off and far in translation:
     // point-to-plane, which converges from there.
-    let half_turn = |pose: &Rigid, axis: V3, on: &Prepared| {
+    // `about_centre`: instead, the pose turned about the line along `axis`
+    // through the model's centroid, which keeps a partial scene where it
+    // lay on the model (re-aligned on the centroids, half a part goes to
+    // the middle of the whole: so for partial scenes both are tried).
+    let half_turn = |pose: &Rigid, axis: V3, on: &Prepared, about_centre: bool| {
         let turn = Rigid::rotation(axis, std::f64::consts::PI);
         let mut t = Rigid { r: turn.after(pose).r, t: [0.0; 3] };
-        t.t = sub(on.centroid, t.rotate(scene.centroid));
+        t.t = if about_centre { add(sub(on.centroid, turn.rotate(on.centroid)), turn.rotate(pose.t)) } else { sub(on.centroid, t.rotate(scene.centroid)) };
         let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
         icp_unmeasured(&small, None, small_facing.as_deref(), on, t, Fine::PointToPlane, &twin)
     };
@@ -473,7 +477,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     let turns: Vec<(Rigid, V3)> = leaders.iter().flat_map(|c| axes.map(|axis| (c.transform, axis))).collect();
     let twins: Vec<Candidate> = turns
         .par_iter()
-        .filter_map(|(pose, axis)| half_turn(pose, *axis, model).ok())
+        .filter_map(|(pose, axis)| half_turn(pose, *axis, model, false).ok())
         .map(|out| Candidate { transform: out.transform, rmse: out.rmse, common: 0.0, score: 0.0, share: 0.0 })
         .collect();
     // Twins that stayed far off after their 30 iterations (10 × the best
@@ -583,10 +587,12 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // the full model it spent 0.45 s building the one-leaf search's tree).
     let clock = std::time::Instant::now();
     let winner = finals[0].transform;
-    let challengers: Vec<Candidate> = axes
+    let variants: &[bool] = if partial && !sparse { &[false, true] } else { &[false] };
+    let turns: Vec<(V3, bool)> = axes.iter().flat_map(|&axis| variants.iter().map(move |&v| (axis, v))).collect();
+    let challengers: Vec<Candidate> = turns
         .par_iter()
-        .filter_map(|&axis| {
-            let out = half_turn(&winner, axis, proposing).ok()?;
+        .filter_map(|&(axis, about_centre)| {
+            let out = half_turn(&winner, axis, proposing, about_centre).ok()?;
             // Only a twin that fits nearly as well goes on (the others cost
             // the most: far pairs), and not when a final already holds that
             // pose at nearly the winner's rmse.
