@@ -12,7 +12,9 @@
 //! ranked by the largest common point set — the share of scene points within
 //! a few model spacings of the model after refinement — not by the trimmed
 //! residual, which a wrong pose matching the flange plate onto itself keeps
-//! small.
+//! small. With `partial` (a scene covering only part of the model), the
+//! `partial_scene_starts` are refined and ranked as well, and the winner's
+//! twins are also turned about the model's centroid (see `half_turn`).
 
 use nalgebra::{Matrix3, SymmetricEigen};
 use rayon::prelude::*;
