@@ -988,6 +988,12 @@ fn issue_4_half_a_scan_lands_on_its_cad_mesh_by_the_partial_scene_retry() {
         assert!(de <= 0.05 && mm <= 0.05, "{file}: {de}° {mm} mm");
         assert!(v["overlap"].as_f64().unwrap() > 0.99, "{file}: overlap {}", v["overlap"]);
         assert!(v["ambiguity"].is_null(), "{file}: {}", v["ambiguity"]);
+        if file == "scan_view1.ply" {
+            // The text output says so too.
+            let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["geom", "register", "--scene"]).arg(&path).arg("--model").arg(&cad).output().unwrap();
+            let text = String::from_utf8_lossy(&out.stdout);
+            assert!(text.contains("partial scene: only 79 % of the scene lay on the model mesh") && text.contains("the second pose was kept"), "{text}");
+        }
     }
 }
 

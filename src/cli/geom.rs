@@ -523,6 +523,10 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
             let note = if m.nominal.is_some() { "" } else { "; a lower bound for translation on partial scans" };
             println!("uncertainty (1σ, from the residuals{note}): rotation {rs:.5}°, translation {ts:.5}");
         }
+        if let Some(p) = summary["partial_scene"].as_object() {
+            let text = |k: &str| p.get(k).and_then(|v| v.as_str()).unwrap_or("").to_string();
+            println!("partial scene: {}; the coarse step ran again with partial-scene starts and the {} pose was kept", text("why"), if text("kept") == "retry" { "second" } else { "first" });
+        }
         if let Some(a) = &r.ambiguity {
             println!("ambiguity: {a}");
         }
