@@ -183,13 +183,7 @@ fn uniform_rotations(n: usize, seed: u64) -> Vec<Rigid> {
 /// κ_max above `CURVED` × the median) whose nearest model point after `t`
 /// lies within `reach` and has κ_max within 30 %.
 fn curvature_agreement(scene: &Prepared, model: &Prepared, t: &Rigid, step: usize, reach: f64) -> f64 {
-    let mut ks: Vec<f64> = scene.input_strided(step).map(|i| scene.shape_at(i).kappa_max).filter(|k| k.is_finite()).collect();
-    if ks.is_empty() {
-        return 0.0;
-    }
-    let mid = ks.len() / 2;
-    let median = *ks.select_nth_unstable_by(mid, f64::total_cmp).1;
-    let curved = (CURVED * median).max(1.0 / scene.size.max(1e-300));
+    let Some(curved) = curved_level(scene, step) else { return 0.0 };
     let (mut n, mut agree) = (0usize, 0usize);
     for i in scene.input_strided(step) {
         let k = scene.shape_at(i).kappa_max;
@@ -210,17 +204,7 @@ fn curvature_agreement(scene: &Prepared, model: &Prepared, t: &Rigid, step: usiz
 /// each counted by how many others lie within 5° of it, sign ignored): the
 /// flange plate's normal on a plate-like part, the axis of its near-symmetry.
 fn dominant_normal(model: &Prepared) -> V3 {
-    let step = (model.points.len() / 500).max(1);
-    let ns: Vec<V3> = model.input_strided(step).map(|i| model.shape_at(i).normal).collect();
-    let cos5 = 5f64.to_radians().cos();
-    let mut best = (0usize, [0.0, 0.0, 1.0]);
-    for a in &ns {
-        let c = ns.iter().filter(|b| dot(*a, **b).abs() >= cos5).count();
-        if c > best.0 {
-            best = (c, *a);
-        }
-    }
-    best.1
+    super::partial_scene_starts::dominant_normals(model, 1).first().map_or([0.0, 0.0, 1.0], |d| d.0)
 }
 
 /// Partial-scene candidates handed to the first tier.
@@ -299,6 +283,19 @@ pub(crate) const FULL_OVERLAP: f64 = 0.9;
 
 /// Curved points: κ_max above this multiple of the median κ_max.
 const CURVED: f64 = 4.0;
+
+/// The κ_max above which a point of `set` counts as curved: `CURVED` × the
+/// median κ_max of every `step`-th point (input order), and at least
+/// 1 / the set's size; None when none of them has a finite κ_max.
+pub(super) fn curved_level(set: &Prepared, step: usize) -> Option<f64> {
+    let mut ks: Vec<f64> = set.input_strided(step).map(|i| set.shape_at(i).kappa_max).filter(|k| k.is_finite()).collect();
+    if ks.is_empty() {
+        return None;
+    }
+    let mid = ks.len() / 2;
+    let median = *ks.select_nth_unstable_by(mid, f64::total_cmp).1;
+    Some((CURVED * median).max(1.0 / set.size.max(1e-300)))
+}
 
 /// Share of `sample` within `reach` of the model after `t`.
 fn common_share(sample: &[V3], model: &Prepared, t: &Rigid, reach: f64) -> f64 {
@@ -590,8 +587,8 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     let clock = std::time::Instant::now();
     let winner = finals[0].transform;
     let variants: &[bool] = if partial && !sparse { &[false, true] } else { &[false] };
-    let turns: Vec<(V3, bool)> = axes.iter().flat_map(|&axis| variants.iter().map(move |&v| (axis, v))).collect();
-    let challengers: Vec<Candidate> = turns
+    let winner_turns: Vec<(V3, bool)> = axes.iter().flat_map(|&axis| variants.iter().map(move |&v| (axis, v))).collect();
+    let challengers: Vec<Candidate> = winner_turns
         .par_iter()
         .filter_map(|&(axis, about_centre)| {
             let out = half_turn(&winner, axis, proposing, about_centre).ok()?;

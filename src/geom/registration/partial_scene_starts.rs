@@ -31,7 +31,7 @@ const SECOND_DIRECTION: f64 = 0.3;
 /// Normal directions of `set` sampled at about 500 points, with how many
 /// of the samples lie within 5° of each (sign-free), most first; a
 /// direction within 30° of one listed before is skipped. At most `k`.
-pub(crate) fn dominant_normals(set: &Prepared, k: usize) -> Vec<(V3, usize)> {
+pub(super) fn dominant_normals(set: &Prepared, k: usize) -> Vec<(V3, usize)> {
     let step = (set.points.len() / 500).max(1);
     let ns: Vec<V3> = set.input_strided(step).map(|i| set.shape_at(i).normal).filter(|n| n.iter().all(|c| c.is_finite())).collect();
     let cos5 = 5f64.to_radians().cos();
@@ -72,10 +72,6 @@ pub(crate) const VOTE_SPINS: usize = 72;
 /// Starts kept from the vote, best first.
 pub(crate) const KEPT: usize = 24;
 
-/// Curved points: κ_max above this multiple of the scene's median κ_max
-/// (as `coarse_pca`'s curvature agreement counts them).
-const CURVED: f64 = 4.0;
-
 /// Scene points and model candidates per scene point in the vote.
 const VOTERS: usize = 300;
 const CANDIDATES: usize = 64;
@@ -105,12 +101,7 @@ pub fn partial_scene_starts(scene: &Prepared, model: &Prepared) -> Vec<Rigid> {
     let kappa = |set: &Prepared, i: usize| set.shape_at(i).kappa_max;
     // The scene's curved points (about `VOTERS`, strided in input order).
     let step = (scene.points.len() / 20_000).max(1);
-    let mut ks: Vec<f64> = scene.input_strided(step).map(|i| kappa(scene, i)).filter(|k| k.is_finite()).collect();
-    if ks.is_empty() {
-        return Vec::new();
-    }
-    let mid = ks.len() / 2;
-    let curved = (CURVED * *ks.select_nth_unstable_by(mid, f64::total_cmp).1).max(1.0 / scene.size.max(1e-300));
+    let Some(curved) = super::coarse_pca::curved_level(scene, step) else { return Vec::new() };
     let all: Vec<usize> = scene.input_strided(step).filter(|&i| kappa(scene, i) > curved).collect();
     // Each voter with its normal, oriented when the scene's side is known.
     let normal = |set: &Prepared, i: usize| set.oriented_normal(i).unwrap_or(set.shape_at(i).normal);
