@@ -372,7 +372,7 @@ struct Placed {
 /// scene lies on a mesh model.
 fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: crate::geom::registration::Prepared, model: &Model, mp: &crate::geom::registration::Prepared, toward_sensor: super::args::TowardSensor, partial: super::args::PartialScene, options: &crate::geom::registration::Options, progress: &super::progress::Progress) -> Result<Placed, Error> {
     use super::args::{PartialScene, TowardSensor};
-    use crate::geom::registration::{register_either_side, register_prepared, Facing, Options, Prepared, POOR_FIT, SAME_OVERLAP, SPARSE_SCENE};
+    use crate::geom::registration::{better_registration, register_either_side, register_prepared, Facing, Options, Prepared, POOR_FIT, SPARSE_SCENE};
     let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}", scene.display(), model.path.display()));
     let place = |sp: Prepared, options: &Options| -> Result<(crate::geom::registration::Registration, Option<[f64; 3]>), Error> {
         Ok(match toward_sensor {
@@ -391,7 +391,8 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
     // come from starts that a partial scene cannot give (its centroid and
     // axes are not the part's). Then the coarse step runs again with the
     // partial-scene starts, and the pose that puts more of the scene on the
-    // mesh (then the smaller rmse) is kept; the record says what happened.
+    // mesh (`better_registration`: a poor fit loses, then the smaller rmse) is
+    // kept; the record says what happened.
     let off_mesh = r.overlap < MESH_MODEL_OVERLAP;
     let poor = r.rmse > POOR_FIT * mp.spacing.max(1e-300);
     let mut partial_record = serde_json::Value::Null;
@@ -400,7 +401,7 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
         let why = if off_mesh { format!("only {:.0} % of the scene lay on the model mesh", 100.0 * r.overlap) } else { format!("poor fit: rmse {:.4}", r.rmse) };
         let sp = Prepared::new(s, "scene").map_err(|e| Error::Input(format!("{}: {e}", scene.display())))?;
         let (again, again_side) = place(sp, &Options { partial_scene: true, ..*options })?;
-        let better = if (again.overlap - r.overlap).abs() > SAME_OVERLAP { again.overlap > r.overlap } else { again.rmse < r.rmse };
+        let better = better_registration(&again, &r, mp.spacing);
         partial_record = serde_json::json!({
             "why": why,
             "first": { "overlap": r.overlap, "rmse": r.rmse },

@@ -582,13 +582,32 @@ pub(crate) fn phase(name: &str, since: std::time::Instant) {
 /// Two registrations whose overlaps differ by less than this are ranked by rmse.
 pub const SAME_OVERLAP: f64 = 0.02;
 
+/// Whether `a` is a better registration of one scene onto a model of point
+/// spacing `spacing` than `b`: a fit that is not poor (rmse at most
+/// `POOR_FIT` spacings) beats a poor one; then the one putting more of the
+/// scene on the model (by more than `SAME_OVERLAP`); then the smaller rmse.
+///
+/// (The overlap is the share within 3 × rmse, so a poor fit's is near 1
+/// whatever the pose: a quarter of pump-cover scan view 1, laid on the CAD
+/// mesh with the wrong sensor side at rmse 2.11 (11 spacings), had overlap
+/// 1.000 and beat the right side's 0.948 at rmse 0.231.)
+pub fn better_registration(a: &Registration, b: &Registration, spacing: f64) -> bool {
+    let poor = |r: &Registration| r.rmse > POOR_FIT * spacing.max(1e-300);
+    match (poor(a), poor(b)) {
+        (false, true) => true,
+        (true, false) => false,
+        _ if (a.overlap - b.overlap).abs() > SAME_OVERLAP => a.overlap > b.overlap,
+        _ => a.rmse < b.rmse,
+    }
+}
+
 /// Registers a scene whose side is unknown onto a model whose outward side
 /// is known (a closed CAD mesh's samples), when the scene looks like one
 /// range view ([`scan_view_axis::scan_view_axis`]): once with each of the
 /// two sensor directions ±u the view's axis allows, keeping the result that
 /// puts more of the scene on the model (the wrong side can only lay the
 /// scan on the model from inside, on the pump cover 71 % of it), then the
-/// smaller rmse. Returns the registration and the direction towards the
+/// smaller rmse ([`better_registration`]). Returns the registration and the direction towards the
 /// sensor it settled on; without a known model side or a single view, it is
 /// [`register_prepared`] and None. The scene's local shape is computed once
 /// for both runs.
@@ -608,9 +627,7 @@ pub fn register_either_side(scene: Prepared, model: &Prepared, o: &Options) -> R
         scene = scene.with_facing(Facing::Toward(d))?;
         match register_prepared_sharing(&scene, model, o, Some(&shared)) {
             Ok(r) => {
-                let better = best.as_ref().is_none_or(|(b, _)| {
-                    if (r.overlap - b.overlap).abs() > SAME_OVERLAP { r.overlap > b.overlap } else { r.rmse < b.rmse }
-                });
+                let better = best.as_ref().is_none_or(|(b, _)| better_registration(&r, b, model.spacing));
                 if timing_level() >= 1 {
                     eprintln!("[side] towards [{:.4}, {:.4}, {:.4}]: overlap {:.3}, rmse {:.4}", d[0], d[1], d[2], r.overlap, r.rmse);
                 }
@@ -723,6 +740,22 @@ mod tests {
         // As much on the mesh, the plane residual within 2 %: the turn.
         let a = run(&[inside(Rigid::IDENTITY, 0.2237, 0.016, 0.938), inside(half_turn, 0.2400, 0.0162, 0.935)]);
         assert_eq!(a.as_deref(), Some("coarse: poses 180.0° apart about the axis [0.0000, 0.0000, 1.0000] (model frame) fit equally well (plane residual 0.0160 vs 0.0162, 93.8 % and 93.5 % of the scene on the model); the shape may be symmetric"));
+    }
+
+    /// A poor fit never wins by its overlap, which at 11 spacings of rmse
+    /// is near 1 whatever the pose (a quarter of pump-cover scan view 1 on
+    /// the CAD mesh, wrong side against right side); otherwise overlap,
+    /// then rmse.
+    #[test]
+    fn better_registration_puts_a_poor_fit_last() {
+        let r = |overlap: f64, rmse: f64| Registration { transform: rigid::Rigid::IDENTITY, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, uncertainty: None };
+        let spacing = 0.187;
+        let check = |a: Registration, b: Registration, expected: bool| assert_eq!(better_registration(&a, &b, spacing), expected, "{a:?} against {b:?}");
+        check(r(0.948, 0.2311), r(1.000, 2.1100), true);
+        check(r(1.000, 2.1100), r(0.948, 0.2311), false);
+        check(r(0.95, 0.30), r(0.80, 0.20), true);
+        check(r(0.95, 0.30), r(0.94, 0.20), false);
+        check(r(1.0, 2.0), r(0.5, 3.0), true);
     }
 
     /// `coarse_ambiguity(finals, centroid, size)` against the expected text

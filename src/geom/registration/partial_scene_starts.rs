@@ -87,8 +87,10 @@ const NORMAL_TOLERANCE: f64 = 20.0;
 /// every curved scene voter votes for the translations m − R s that would
 /// put it on each of up to `CANDIDATES` model points of nearly the same
 /// κ_max (within 30 %, as the curvature agreement accepts), in cells of
-/// `CELL` × the model's size. The rotation's count is its fullest cell's;
-/// the `KEPT` best (rotation, cell mean) pairs are the starts. A translation
+/// `CELL` × the model's size. Each rotation's `PEAKS` best peaks (votes
+/// summed over a cell's neighbours, see [`peaks`]) are its candidates; the
+/// `KEPT` best (rotation, peak mean) pairs over all rotations are the
+/// starts. A translation
 /// grid instead (the scene's box slid through the model's, 0.06–0.15 × the
 /// size apart, 24 or 36 spins) cost 1.5–45 s a side on half pump-cover
 /// scans and still missed the truth on one of nine: its ranking, by share
@@ -142,11 +144,11 @@ pub fn partial_scene_starts(scene: &Prepared, model: &Prepared) -> Vec<Rigid> {
         }
     }
     let key = |t: V3| [(t[0] / cell).floor() as i64, (t[1] / cell).floor() as i64, (t[2] / cell).floor() as i64];
-    // (count, rotation's index, translation), one per rotation.
+    // (votes, rotation's index, translation), `PEAKS` per rotation.
     let mut best: Vec<(usize, usize, V3)> = rotations
         .par_iter()
         .enumerate()
-        .map(|(ri, r)| {
+        .flat_map_iter(|(ri, r)| {
             let mut cells: rustc_hash::FxHashMap<[i64; 3], (usize, V3)> = rustc_hash::FxHashMap::default();
             for ((s, _, ns), cands) in voters.iter().zip(&candidates) {
                 let rs = r.rotate(*s);
@@ -162,16 +164,68 @@ pub fn partial_scene_starts(scene: &Prepared, model: &Prepared) -> Vec<Rigid> {
                     e.1 = add(e.1, t);
                 }
             }
-            // Ties by key, so the result does not depend on the map's order.
-            let top = cells.iter().max_by(|a, b| a.1 .0.cmp(&b.1 .0).then(b.0.cmp(a.0)));
-            match top {
-                Some((_, &(n, sum))) => (n, ri, scale(sum, 1.0 / n as f64)),
-                None => (0, ri, [0.0; 3]),
-            }
+            peaks(&cells)
+                .into_iter()
+                .map(|(n, t)| (n, ri, t))
+                .collect::<Vec<_>>()
         })
         .collect();
     best.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
     best.into_iter().filter(|b| b.0 > 0).take(KEPT).map(|(_, ri, t)| Rigid { r: rotations[ri].r, t }).collect()
+}
+
+/// Peaks kept per rotation.
+const PEAKS: usize = 3;
+
+/// Cells whose neighbourhoods are summed when looking for the peaks.
+const PEAK_CELLS: usize = 16;
+
+/// The `PEAKS` best translations of one rotation's vote (`cells`: each
+/// cell's votes and the sum of their translations), as (votes, mean
+/// translation), most first. A cell's votes are those of its 3 × 3 × 3
+/// neighbourhood, so a peak split over neighbouring cells counts whole (at
+/// the true rotation of a quarter of pump-cover scan view 1, the cells
+/// 0.3, 2.7 and 4.6 mm from the truth held 17, 21 and 20 votes, against
+/// 18 for the best wrong cell); only the `PEAK_CELLS` fullest cells are
+/// looked at, and the peaks kept are not neighbours of one another.
+fn peaks(cells: &rustc_hash::FxHashMap<[i64; 3], (usize, V3)>) -> Vec<(usize, V3)> {
+    let mut full: Vec<(&[i64; 3], &(usize, V3))> = cells.iter().collect();
+    // Ties by key, so the result does not depend on the map's order.
+    let by_votes = |a: &(&[i64; 3], &(usize, V3)), b: &(&[i64; 3], &(usize, V3))| b.1 .0.cmp(&a.1 .0).then(a.0.cmp(b.0));
+    let n = full.len().min(PEAK_CELLS);
+    if n < full.len() {
+        full.select_nth_unstable_by(n, by_votes);
+        full.truncate(n);
+    }
+    full.sort_by(by_votes);
+    let mut summed: Vec<([i64; 3], usize, V3)> = full
+        .iter()
+        .map(|(k, _)| {
+            let (mut votes, mut sum) = (0, [0.0; 3]);
+            for dx in -1..=1 {
+                for dy in -1..=1 {
+                    for dz in -1..=1 {
+                        if let Some((c, t)) = cells.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
+                            votes += c;
+                            sum = add(sum, *t);
+                        }
+                    }
+                }
+            }
+            (**k, votes, scale(sum, 1.0 / votes.max(1) as f64))
+        })
+        .collect();
+    summed.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+    let mut out: Vec<([i64; 3], usize, V3)> = Vec::new();
+    for c in summed {
+        if out.iter().all(|o| (0..3).any(|i| (o.0[i] - c.0[i]).abs() > 1)) {
+            out.push(c);
+            if out.len() == PEAKS {
+                break;
+            }
+        }
+    }
+    out.into_iter().map(|(_, v, t)| (v, t)).collect()
 }
 
 /// The vote's cell side, as a share of the model's size: about 3 mm on the
@@ -265,6 +319,32 @@ mod tests {
             }
         }
         p
+    }
+
+    /// `peaks` of cells given as (key, votes), each vote's translation the
+    /// cell's key itself, against the expected (votes, mean translation).
+    fn check_peaks(cells: &[([i64; 3], usize)], expected: &[(usize, V3)]) {
+        let map: rustc_hash::FxHashMap<[i64; 3], (usize, V3)> = cells.iter().map(|&(k, n)| (k, (n, scale(k.map(|c| c as f64), n as f64)))).collect();
+        let got = peaks(&map);
+        assert_eq!(got.len(), expected.len(), "{got:?}");
+        for ((n, t), (en, et)) in got.iter().zip(expected) {
+            assert_eq!(n, en, "{got:?}");
+            assert!(norm(sub(*t, *et)) < 1e-12, "{got:?}");
+        }
+    }
+
+    /// A peak split over neighbouring cells (17 + 21 + 20) beats a single
+    /// fuller cell (30); a cell next to a kept peak is not a peak of its
+    /// own; at most `PEAKS`.
+    #[test]
+    fn peaks_sum_neighbouring_cells() {
+        let split = [([0, 0, 0], 17), ([1, 0, 0], 21), ([1, 1, 0], 20)];
+        let lone = ([10, 0, 0], 30);
+        let mean = scale([0.0 * 17.0 + 21.0 + 20.0, 20.0, 0.0], 1.0 / 58.0);
+        check_peaks(&[split[0], split[1], split[2], lone], &[(58, mean), (30, [10.0, 0.0, 0.0])]);
+        // Four separate cells: the three fullest.
+        check_peaks(&[([0, 0, 0], 5), ([5, 0, 0], 4), ([0, 5, 0], 3), ([0, 0, 5], 2)], &[(5, [0.0; 3]), (4, [5.0, 0.0, 0.0]), (3, [0.0, 5.0, 0.0])]);
+        check_peaks(&[], &[]);
     }
 
     /// Half of the part (x < 30: the plate's half with the larger boss),
