@@ -1049,3 +1049,32 @@ fn issue_4_half_the_cad_vertices_onto_all_of_them_with_partial_scene_starts() {
     eprintln!("half of the CAD vertices onto all: {de:.5}° {mm:.5} mm, rmse {:.5}, ambiguity {:?}", r.rmse, r.ambiguity);
     assert!(de < 0.01 && mm < 0.01, "{de}° {mm} mm");
 }
+
+/// The same half onto all of the vertices through `geom register`, both
+/// as point clouds (PLY without faces): the model is a cloud, where a
+/// partial overlap is normal, but the first pose's fit is loose (rmse 1.8
+/// spacings, where a converged one sits at 0.5–0.6), and that alone now
+/// calls for the partial-scene retry (before, only a mesh model did, and
+/// the default ended 179.3° off). Session 21: exact.
+#[test]
+fn issue_4_a_poor_fit_onto_a_cloud_model_is_retried_with_partial_scene_starts() {
+    let model = cad_vertices("pump_cover_20k.ply");
+    let mut motion = Rigid::rotation([0.2, -0.7, 0.4], 1.1);
+    motion.t = [40.0, -25.0, 60.0];
+    let half: Vec<[f64; 3]> = model.positions().iter().filter(|p| p[0] > -5.0).map(|p| motion.apply(*p)).collect();
+    let dir = tempfile::tempdir().unwrap();
+    let (scene_path, model_path) = (dir.path().join("half.ply"), dir.path().join("all.ply"));
+    for (path, points) in [(&scene_path, &half[..]), (&model_path, model.positions())] {
+        let mut f = std::fs::File::create(path).unwrap();
+        metrograph::geom::io::ply::write_ply(&mut f, points, &[], &[]).unwrap();
+    }
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "register", "--scene"]).arg(&scene_path).arg("--model").arg(&model_path).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
+    let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &motion.inverse(), &PointCloud::new(half.clone()).unwrap());
+    eprintln!("half of the CAD vertices onto all, as clouds: {de:.5}° {mm:.5} mm, rmse {}, overlap {}, partial_scene {}, ambiguity {}", v["rmse"], v["overlap"], v["partial_scene"], v["ambiguity"]);
+    assert!(v["partial_scene"]["why"].as_str().unwrap().starts_with("loose fit: rmse 1.899"), "{}", v["partial_scene"]);
+    assert_eq!(v["partial_scene"]["kept"], "retry");
+    assert!(de < 0.01 && mm < 0.01, "{de}° {mm} mm");
+}

@@ -329,8 +329,8 @@ pub struct RegisterMethod {
     /// The scene may cover only part of the model (half a workpiece scanned):
     /// the coarse step also tries poses that align neither centroids nor
     /// principal axes (about 1.5 s more on the pump cover). auto: only as a
-    /// retry, when a pose leaves part of the scene off a mesh model or fits
-    /// poorly, keeping the better of the two; on: always; off: never
+    /// retry, when a pose fits poorly or leaves part of the scene off a mesh
+    /// model, keeping the better of the two; on: always; off: never
     #[arg(long, value_enum, default_value_t = PartialScene::Auto)]
     pub partial_scene: PartialScene,
 }

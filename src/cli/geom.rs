@@ -167,6 +167,14 @@ fn read_points(path: &Path) -> Result<crate::geom::point_cloud::PointCloud, Erro
 /// without a warning (see `register`).
 const MESH_MODEL_OVERLAP: f64 = 0.95;
 
+/// Onto a point-cloud model, a pose whose rmse is above this many model
+/// spacings is retried with the partial-scene starts (`--partial-scene
+/// auto`). A converged fit sits at 0.5–0.6 spacings (the pump cover, the
+/// bunny, probe points onto CAD); half of the pump cover's CAD vertices,
+/// laid on all of them 179.3° off, at 1.82 (rmse 1.90, where the truth
+/// gives 0), under the 3 spacings that are reported as a poor fit.
+const CLOUD_RETRY_FIT: f64 = 1.5;
+
 /// Largest `--model-samples`: the samples are allocated up front (24 bytes
 /// each, and about as much again for the tree and shape cells).
 const MAX_MODEL_SAMPLES: usize = 20_000_000;
@@ -393,12 +401,22 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
     // partial-scene starts, and the pose that puts more of the scene on the
     // mesh (`better_registration`: a poor fit loses, then the smaller rmse) is
     // kept; the record says what happened.
-    let off_mesh = r.overlap < MESH_MODEL_OVERLAP;
-    let poor = r.rmse > POOR_FIT * mp.spacing.max(1e-300);
+    // Onto a point cloud (another scan, or a whole part's merged scans)
+    // partial overlap is normal, so only a loose fit calls for the retry
+    // there (`CLOUD_RETRY_FIT`).
+    let off_mesh = model.is_mesh && r.overlap < MESH_MODEL_OVERLAP;
+    let loose = if model.is_mesh { POOR_FIT } else { CLOUD_RETRY_FIT };
+    let poor = r.rmse > loose * mp.spacing.max(1e-300);
     let mut partial_record = serde_json::Value::Null;
-    if partial == PartialScene::Auto && !options.partial_scene && model.is_mesh && s.len() >= SPARSE_SCENE && (off_mesh || poor) {
+    if partial == PartialScene::Auto && !options.partial_scene && s.len() >= SPARSE_SCENE && (off_mesh || poor) {
         progress.phase(format!("registering {} again with partial-scene starts", scene.display()));
-        let why = if off_mesh { format!("only {:.0} % of the scene lay on the model mesh", 100.0 * r.overlap) } else { format!("poor fit: rmse {:.4}", r.rmse) };
+        let why = match off_mesh {
+            true => format!("only {:.0} % of the scene lay on the model mesh", 100.0 * r.overlap),
+            false => {
+                let what = if model.is_mesh { "poor" } else { "loose" };
+                format!("{what} fit: rmse {:.4} is {:.1} × the model's point spacing", r.rmse, r.rmse / mp.spacing.max(1e-300))
+            }
+        };
         let sp = Prepared::new(s, "scene").map_err(|e| Error::Input(format!("{}: {e}", scene.display())))?;
         let (again, again_side) = place(sp, &Options { partial_scene: true, ..*options })?;
         let better = better_registration(&again, &r, mp.spacing);
