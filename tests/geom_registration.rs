@@ -998,39 +998,53 @@ fn issue_4_half_a_scan_lands_on_its_cad_mesh_by_the_partial_scene_retry() {
 }
 
 /// A quarter of scan view 1 (x < 0, y < 0 in the part frame: 7,802
-/// points) onto the CAD mesh. The sensor side that lays it on the mesh
-/// from inside fitted at rmse 2.11 (11 spacings), so 100 % of it lay
-/// "within 3 × rmse", and that meaningless overlap beat the true side's
-/// 0.948 at rmse 0.231: the pose ended 134.8° off with a poor fit. Now a
-/// poor fit never wins by its overlap (`better_registration`), and the
-/// vote's peaks are summed over neighbouring cells (at the true rotation,
-/// the truth's votes were split over three cells, each below the best
-/// wrong one). Session 21: 0.0432° / 0.0299 mm.
+/// points) onto the CAD mesh, as the file has it and moved by one of the
+/// bench's random motions (`registration_partial_scans.py --quarters
+/// --trials 5`, its trial 1).
+///
+/// As it is: the sensor side that lays it on the mesh from inside fitted
+/// at rmse 2.11 (11 spacings), so 100 % of it lay "within 3 × rmse", and
+/// that meaningless overlap beat the true side's 0.948 at rmse 0.231: the
+/// pose ended 134.8° off with a poor fit. Now a poor fit never wins by its
+/// overlap (`better_registration`), and the vote's peaks are summed over
+/// neighbouring cells (at the true rotation, the truth's votes were split
+/// over three cells, each below the best wrong one).
+///
+/// Moved: a start 0.6° / 1.04 mm from the truth went to 2.2° / rmse 4.56
+/// in 10 iterations with the one-leaf search (from the truth itself to
+/// 6.4° / rmse 1.92), and the pose ended 79.5° off; the partial starts are
+/// now refined with exact searches. Session 21: both 0.0432° / 0.0299 mm.
 #[test]
 fn issue_4_a_quarter_scan_lands_when_a_poor_fit_cannot_win_by_overlap() {
     let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
     let dir = tempfile::tempdir().unwrap();
     let file = "scan_view1.ply";
-    let truth = to_part(file);
+    let to_part_frame = to_part(file);
     let in_quarter = |p: &&[f64; 3]| {
-        let q = truth.apply(**p);
+        let q = to_part_frame.apply(**p);
         q[0] < 0.0 && q[1] < 0.0
     };
     let quarter: Vec<[f64; 3]> = cloud(file).positions().iter().filter(in_quarter).copied().collect();
-    let path = dir.path().join("quarter.ply");
-    let mut f = std::fs::File::create(&path).unwrap();
-    metrograph::geom::io::ply::write_ply(&mut f, &quarter, &[], &[]).unwrap();
-    drop(f);
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "register", "--scene"]).arg(&path).arg("--model").arg(&cad).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
-    let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &truth, &PointCloud::new(quarter.clone()).unwrap());
-    eprintln!("quarter of {file} ({} points) -> CAD mesh: {de:.4}° {mm:.4} mm, partial_scene {}", quarter.len(), v["partial_scene"]);
-    assert_eq!(v["partial_scene"]["kept"], "retry");
-    assert!(de <= 0.05 && mm <= 0.05, "{de}° {mm} mm");
-    assert!(v["overlap"].as_f64().unwrap() > 0.99, "overlap {}", v["overlap"]);
-    assert!(v["ambiguity"].is_null(), "{}", v["ambiguity"]);
+    let mut moved = Rigid::rotation([0.41565440536586035, -0.13641373064993018, 0.8992345130109949], 1.7607829617249564);
+    moved.t = [-56.603994715600976, 38.51040894211212, 54.12609661834876];
+    for (name, motion) in [("as it is", Rigid::IDENTITY), ("moved", moved)] {
+        let points: Vec<[f64; 3]> = quarter.iter().map(|p| motion.apply(*p)).collect();
+        let truth = to_part_frame.after(&motion.inverse());
+        let path = dir.path().join("quarter.ply");
+        let mut f = std::fs::File::create(&path).unwrap();
+        metrograph::geom::io::ply::write_ply(&mut f, &points, &[], &[]).unwrap();
+        drop(f);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "register", "--scene"]).arg(&path).arg("--model").arg(&cad).output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
+        let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &truth, &PointCloud::new(points.clone()).unwrap());
+        eprintln!("quarter of {file} {name} ({} points) -> CAD mesh: {de:.4}° {mm:.4} mm, partial_scene {}", points.len(), v["partial_scene"]);
+        assert_eq!(v["partial_scene"]["kept"], "retry", "{name}");
+        assert!(de <= 0.05 && mm <= 0.05, "{name}: {de}° {mm} mm");
+        assert!(v["overlap"].as_f64().unwrap() > 0.99, "{name}: overlap {}", v["overlap"]);
+        assert!(v["ambiguity"].is_null(), "{name}: {}", v["ambiguity"]);
+    }
 }
 
 /// Half of the pump cover's CAD vertices (x > −5) onto all of them, moved,

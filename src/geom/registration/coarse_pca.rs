@@ -212,8 +212,8 @@ const PARTIAL_FINALISTS: usize = 4;
 
 /// The [`partial_scene_starts`](super::partial_scene_starts::partial_scene_starts),
 /// each refined point-to-plane on `small` (its oriented normals `facing`,
-/// when both sides are known) with the one-leaf search, as the twins are,
-/// in rounds that stop those above 3 × the best rmse. Ranked as the second
+/// when both sides are known) with exact searches, in rounds that stop
+/// those above 3 × the best rmse. Ranked as the second
 /// tier ranks a scene that lies inside the model: the poses putting (within
 /// 0.02) the largest share of the sample within two spacings of the model
 /// first, then by their point-to-plane residual there. (By coverage and
@@ -223,7 +223,14 @@ const PARTIAL_FINALISTS: usize = 4;
 /// (2° or 2 % of the model's size apart at the scene's centroid).
 fn partial_candidates(scene: &Prepared, model: &Prepared, small: &[V3], facing: Option<&[V3]>, picked: &[Candidate]) -> Vec<Candidate> {
     let starts: Vec<(Rigid, f64)> = super::partial_scene_starts::partial_scene_starts(scene, model).into_iter().map(|t| (t, 0.0)).collect();
-    let p = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
+    // Exact searches, not the twins' one-leaf search: the starts are the
+    // vote's, within a few degrees and millimetres or far off, and the
+    // one-leaf answers on the CAD model's samples can lie across a face
+    // (a moved quarter of scan view 1: from a start 0.6° / 1.04 mm off,
+    // 10 iterations ended 2.2° off at rmse 4.56 with them, 0.035° at
+    // 0.219 exactly; from the truth itself 6.4° off). Exact costs about
+    // 0.2 s more on the side whose starts are all wrong.
+    let p = IcpParams { max_iterations: 30, approximate_iterations: 0, ..IcpParams::default() };
     let cap = 2.0 * model.spacing.max(1e-12);
     let mut scored: Vec<Candidate> = refine_in_rounds(&starts, small, facing, model, &p, 3.0, 0.0)
         .into_par_iter()
