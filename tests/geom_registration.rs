@@ -993,6 +993,12 @@ fn issue_4_half_a_scan_lands_on_its_cad_mesh_by_the_partial_scene_retry() {
             let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["geom", "register", "--scene"]).arg(&path).arg("--model").arg(&cad).output().unwrap();
             let text = String::from_utf8_lossy(&out.stdout);
             assert!(text.contains("partial scene: only 79 % of the scene lay on the model mesh") && text.contains("the second pose was kept"), "{text}");
+            // Without a coarse step there are no starts to add: no retry,
+            // the warning stays.
+            let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "register", "--coarse", "none", "--scene"]).arg(&path).arg("--model").arg(&cad).output().unwrap();
+            let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            assert!(v["partial_scene"].is_null(), "{}", v["partial_scene"]);
+            assert!(v["ambiguity"].as_str().is_some_and(|a| a.contains("of the scene lies on the model mesh")), "{}", v["ambiguity"]);
         }
     }
 }

@@ -408,7 +408,9 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
     let loose = if model.is_mesh { POOR_FIT } else { CLOUD_RETRY_FIT };
     let poor = r.rmse > loose * mp.spacing.max(1e-300);
     let mut partial_record = serde_json::Value::Null;
-    if partial == PartialScene::Auto && !options.partial_scene && s.len() >= SPARSE_SCENE && (off_mesh || poor) {
+    // (Without a coarse step there are no starts to add.)
+    let coarse = options.coarse != crate::geom::registration::Coarse::None;
+    if partial == PartialScene::Auto && !options.partial_scene && coarse && s.len() >= SPARSE_SCENE && (off_mesh || poor) {
         progress.phase(format!("registering {} again with partial-scene starts", scene.display()));
         let why = match off_mesh {
             true => format!("only {:.0} % of the scene lay on the model mesh", 100.0 * r.overlap),
