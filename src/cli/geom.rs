@@ -397,13 +397,12 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
     // A measurement of the part lies on its mesh entirely (below): a pose
     // that leaves part of a dense scene off it, or fits poorly, may have
     // come from starts that a partial scene cannot give (its centroid and
-    // axes are not the part's). Then the coarse step runs again with the
-    // partial-scene starts, and the pose that puts more of the scene on the
-    // mesh (`better_registration`: a poor fit loses, then the smaller rmse) is
-    // kept; the record says what happened.
-    // Onto a point cloud (another scan, or a whole part's merged scans)
-    // partial overlap is normal, so only a loose fit calls for the retry
-    // there (`CLOUD_RETRY_FIT`).
+    // axes are not the part's). Onto a point cloud (another scan, or a
+    // whole part's merged scans) partial overlap is normal, so only a loose
+    // fit says so there (`CLOUD_RETRY_FIT`). Then the coarse step runs
+    // again with the partial-scene starts, and the better pose is kept
+    // (`better_registration`: a poor fit loses, then the larger overlap,
+    // then the smaller rmse); the record says what happened.
     let off_mesh = model.is_mesh && r.overlap < MESH_MODEL_OVERLAP;
     let loose = if model.is_mesh { POOR_FIT } else { CLOUD_RETRY_FIT };
     let poor = r.rmse > loose * mp.spacing.max(1e-300);

@@ -607,9 +607,9 @@ pub fn better_registration(a: &Registration, b: &Registration, spacing: f64) -> 
 /// two sensor directions ±u the view's axis allows, keeping the result that
 /// puts more of the scene on the model (the wrong side can only lay the
 /// scan on the model from inside, on the pump cover 71 % of it), then the
-/// smaller rmse ([`better_registration`]). Returns the registration and the direction towards the
-/// sensor it settled on; without a known model side or a single view, it is
-/// [`register_prepared`] and None. The scene's local shape is computed once
+/// smaller rmse ([`better_registration`]). Returns the registration and
+/// the direction towards the sensor it settled on; without a known model
+/// side or a single view, it is [`register_prepared`] and None. The scene's local shape is computed once
 /// for both runs.
 pub fn register_either_side(scene: Prepared, model: &Prepared, o: &Options) -> Result<(Registration, Option<V3>), RegistrationError> {
     let axis = match (&scene.facing, &model.facing) {

@@ -90,12 +90,12 @@ const NORMAL_TOLERANCE: f64 = 20.0;
 /// `CELL` × the model's size. Each rotation's `PEAKS` best peaks (votes
 /// summed over a cell's neighbours, see [`peaks`]) are its candidates; the
 /// `KEPT` best (rotation, peak mean) pairs over all rotations are the
-/// starts. A translation
-/// grid instead (the scene's box slid through the model's, 0.06–0.15 × the
-/// size apart, 24 or 36 spins) cost 1.5–45 s a side on half pump-cover
-/// scans and still missed the truth on one of nine: its ranking, by share
-/// and plane residual after a short refinement, cannot tell the truth from
-/// the many poses that lay a half scan on the plate.
+/// starts. A translation grid instead (the scene's box slid through the
+/// model's, 0.06–0.15 × the size apart, 24 or 36 spins) cost 1.5–45 s a
+/// side on half pump-cover scans and still missed the truth on one of
+/// nine: its ranking, by share and plane residual after a short
+/// refinement, cannot tell the truth from the many poses that lay a half
+/// scan on the plate.
 pub fn partial_scene_starts(scene: &Prepared, model: &Prepared) -> Vec<Rigid> {
     let Some(&(ns, _)) = dominant_normals(scene, 1).first() else { return Vec::new() };
     let dirs = dominant_normals(model, 2);
