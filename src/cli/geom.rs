@@ -380,17 +380,20 @@ struct Placed {
 /// scene lies on a mesh model.
 fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: crate::geom::registration::Prepared, model: &Model, mp: &crate::geom::registration::Prepared, toward_sensor: super::args::TowardSensor, partial: super::args::PartialScene, options: &crate::geom::registration::Options, progress: &super::progress::Progress) -> Result<Placed, Error> {
     use super::args::{PartialScene, TowardSensor};
-    use crate::geom::registration::{better_registration, register_either_side, register_prepared, Facing, Options, Prepared, POOR_FIT, SPARSE_SCENE};
+    use crate::geom::registration::{better_registration, register_either_side_remembering, register_prepared_remembering, CoarseMemo, Facing, Options, Prepared, POOR_FIT, SPARSE_SCENE};
     let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}", scene.display(), model.path.display()));
+    // The retry below computes the first run's starts and twins again, to
+    // the bit: it takes them from the memo instead.
+    let memo = CoarseMemo::default();
     let place = |sp: Prepared, options: &Options| -> Result<(crate::geom::registration::Registration, Option<[f64; 3]>), Error> {
         Ok(match toward_sensor {
             TowardSensor::Given(d) => {
                 let d = crate::geom::vec3::normalize(d);
                 let sp = sp.with_facing(Facing::Toward(d)).map_err(failed)?;
-                (register_prepared(&sp, mp, options).map_err(failed)?, Some(d))
+                (register_prepared_remembering(&sp, mp, options, &memo).map_err(failed)?, Some(d))
             }
-            TowardSensor::Auto => register_either_side(sp, mp, options).map_err(failed)?,
-            TowardSensor::Off => (register_prepared(&sp, mp, options).map_err(failed)?, None),
+            TowardSensor::Auto => register_either_side_remembering(sp, mp, options, &memo).map_err(failed)?,
+            TowardSensor::Off => (register_prepared_remembering(&sp, mp, options, &memo).map_err(failed)?, None),
         })
     };
     let (mut r, mut side) = place(sp, options)?;

@@ -340,17 +340,55 @@ pub fn coarse_pca(scene: &Prepared, model: &Prepared, search: bool, overlap: Opt
     coarse_pca_sharing(scene, model, search, false, overlap, None)
 }
 
-/// The refined starts of [`coarse_pca`], kept for another run on the same
-/// two sets. Only the overlapping alignment's starts are kept: they read
-/// no side ([`Facing`](super::Facing)), so a run with the scene facing the
-/// other way gets the same ones, while the point-to-point starts of `pca`
-/// refuse pairs by side.
+/// What one run of [`coarse_pca`] leaves for another on the same two sets
+/// with the same options (but for the partial-scene starts): a run with
+/// the scene facing the other way, or the partial-scene retry. Everything
+/// kept is what the later run would compute again, to the bit.
+///
+/// - The overlapping alignment's refined starts. They read no side
+///   ([`Facing`](super::Facing)), so both sides share them (the
+///   point-to-point starts of `pca` refuse pairs by side: never kept).
+/// - Per side of the scene, the first tier's candidates before the
+///   partial-scene starts join them (the starts' finalists and their
+///   half-turn twins): the retry adds the partial-scene starts to these
+///   instead of refining the same starts and twins again (view 1's x > 0
+///   half onto the CAD mesh: 0.77 s of its retry's 3.6 s on the first
+///   side, 0.17 s on the second).
 #[derive(Default)]
-pub(crate) struct SharedStarts(std::sync::OnceLock<Vec<Candidate>>);
+pub struct CoarseMemo {
+    starts: std::sync::OnceLock<Vec<Candidate>>,
+    picked: std::sync::Mutex<Vec<(SideKey, Vec<Candidate>)>>,
+}
 
-/// [`coarse_pca`], taking the refined starts from `shared` when a previous
-/// run on the same sets left them there (and leaving them there).
-pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: bool, partial: bool, overlap: Option<(&Features, &Features, &OverlapParams)>, shared: Option<&SharedStarts>) -> Result<Vec<Candidate>, RegistrationError> {
+/// Which side a scene faces, as the memo tells runs apart: unknown,
+/// outward normals, or the sensor's direction (bit for bit).
+type SideKey = (u8, [u64; 3]);
+
+fn side_key(scene: &Prepared) -> SideKey {
+    match &scene.facing {
+        super::Facing::Unknown => (0, [0; 3]),
+        super::Facing::Outward(_) => (1, [0; 3]),
+        super::Facing::Toward(d) => (2, d.map(f64::to_bits)),
+    }
+}
+
+impl CoarseMemo {
+    fn picked_for(&self, key: SideKey) -> Option<Vec<Candidate>> {
+        let kept = self.picked.lock().unwrap_or_else(|e| e.into_inner());
+        kept.iter().find(|(k, _)| *k == key).map(|(_, p)| p.clone())
+    }
+
+    fn remember(&self, key: SideKey, picked: &[Candidate]) {
+        let mut kept = self.picked.lock().unwrap_or_else(|e| e.into_inner());
+        if kept.iter().all(|(k, _)| *k != key) {
+            kept.push((key, picked.to_vec()));
+        }
+    }
+}
+
+/// [`coarse_pca`], taking what a previous run on the same sets left in
+/// `memo` (see [`CoarseMemo`]), and leaving there what this run computes.
+pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: bool, partial: bool, overlap: Option<(&Features, &Features, &OverlapParams)>, memo: Option<&CoarseMemo>) -> Result<Vec<Candidate>, RegistrationError> {
     let near = |v: &[f64; 3]| v[1] > NEAR_EQUAL * v[0] || v[2] > NEAR_EQUAL * v[1];
     let maps = axis_maps(search || near(&scene.variances) || near(&model.variances));
     let (es, em) = (scene.axes, model.axes);
@@ -375,7 +413,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     let overlap = if sparse { None } else { overlap };
     // (After the line above: a sparse scene's starts are point-to-plane
     // runs that read the side, so they are never shared.)
-    let shared = shared.filter(|_| overlap.is_some());
+    let shared = memo.map(|m| &m.starts).filter(|_| overlap.is_some());
     if search || sparse {
         starts.extend(uniform_rotations(GRID, 0x5EED));
     }
@@ -420,6 +458,30 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         // curvature agreement separates a near-symmetric twin from the truth.
         Candidate { transform, rmse, common: agree * cover.sqrt(), score: 0.0, share: 0.0 }
     };
+    let axes = [model.axes[0], model.axes[1], model.axes[2], dominant_normal(model)];
+    // A pose's half turn about `axis`, translation re-aligned on the
+    // centroids, refined on the small sample against `on`. The principal
+    // axis is only near the symmetry axis (5.7° off on pump-cover view 2),
+    // so the turned pose starts ~10° off and far in translation:
+    // point-to-plane, which converges from there.
+    // `about_centre`: instead, the pose turned about the line along `axis`
+    // through the model's centroid, which keeps a partial scene where it
+    // lay on the model (re-aligned on the centroids, half a part goes to
+    // the middle of the whole: so for partial scenes both are tried).
+    let half_turn = |pose: &Rigid, axis: V3, on: &Prepared, about_centre: bool| {
+        let turn = Rigid::rotation(axis, std::f64::consts::PI);
+        let mut t = Rigid { r: turn.after(pose).r, t: [0.0; 3] };
+        t.t = if about_centre { add(sub(on.centroid, turn.rotate(on.centroid)), turn.rotate(pose.t)) } else { sub(on.centroid, t.rotate(scene.centroid)) };
+        let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
+        icp_unmeasured(&small, None, small_facing.as_deref(), on, t, Fine::PointToPlane, &twin)
+    };
+    // The starts, their finalists and the twins, or what a previous run on
+    // the same sets and side left in `memo`.
+    let key = side_key(scene);
+    let remembered = memo.and_then(|m| m.picked_for(key));
+    let mut picked: Vec<Candidate> = match remembered {
+        Some(picked) => picked,
+        None => {
     let clock = std::time::Instant::now();
     let run = || -> Vec<Candidate> {
         let refined: Vec<(Rigid, f64)> = match overlap {
@@ -434,7 +496,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         refined.into_par_iter().map(scored).collect()
     };
     let mut cands: Vec<Candidate> = match shared {
-        Some(cache) => cache.0.get_or_init(run).clone(),
+        Some(cache) => cache.get_or_init(run).clone(),
         None => run(),
     };
     super::phase(&format!("coarse: {} starts", starts.len()), clock);
@@ -462,23 +524,6 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // true rotation so aligned, ICP reaches the true pose: measured 0.04°).
     let clock = std::time::Instant::now();
     let leaders: Vec<Candidate> = picked.iter().take(2).copied().collect();
-    let axes = [model.axes[0], model.axes[1], model.axes[2], dominant_normal(model)];
-    // A pose's half turn about `axis`, translation re-aligned on the
-    // centroids, refined on the small sample against `on`. The principal
-    // axis is only near the symmetry axis (5.7° off on pump-cover view 2),
-    // so the turned pose starts ~10° off and far in translation:
-    // point-to-plane, which converges from there.
-    // `about_centre`: instead, the pose turned about the line along `axis`
-    // through the model's centroid, which keeps a partial scene where it
-    // lay on the model (re-aligned on the centroids, half a part goes to
-    // the middle of the whole: so for partial scenes both are tried).
-    let half_turn = |pose: &Rigid, axis: V3, on: &Prepared, about_centre: bool| {
-        let turn = Rigid::rotation(axis, std::f64::consts::PI);
-        let mut t = Rigid { r: turn.after(pose).r, t: [0.0; 3] };
-        t.t = if about_centre { add(sub(on.centroid, turn.rotate(on.centroid)), turn.rotate(pose.t)) } else { sub(on.centroid, t.rotate(scene.centroid)) };
-        let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
-        icp_unmeasured(&small, None, small_facing.as_deref(), on, t, Fine::PointToPlane, &twin)
-    };
     // In parallel, in a fixed order (each refinement is deterministic).
     let turns: Vec<(Rigid, V3)> = leaders.iter().flat_map(|c| axes.map(|axis| (c.transform, axis))).collect();
     let twins: Vec<Candidate> = turns
@@ -491,6 +536,13 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // the first tier would spend its first round on them and then drop them.
     let best_twin = twins.iter().map(|c| c.rmse).fold(f64::INFINITY, f64::min);
     picked.extend(twins.into_iter().filter(|c| c.rmse <= 10.0 * best_twin || c.rmse <= 10.0 * model.spacing));
+    super::phase("coarse: twins", clock);
+    if let Some(m) = memo {
+        m.remember(key, &picked);
+    }
+    picked
+        }
+    };
     if partial && !sparse {
         let clock = std::time::Instant::now();
         let found = partial_candidates(scene, model, &small, small_facing.as_deref(), &picked);
@@ -507,7 +559,6 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // (Ranking on 4,000 points and 20 iterations alone picked the twin on
     // views 1 → 2: the residuals differ by 1.5 %; here the twin and the
     // truth both reach the second tier.)
-    super::phase("coarse: twins", clock);
     let clock = std::time::Instant::now();
     let mid = sample_of(2 * SAMPLE);
     let mid_facing = facing_of(2 * SAMPLE);

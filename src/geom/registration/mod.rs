@@ -34,6 +34,8 @@ use std::sync::OnceLock;
 
 use rayon::prelude::*;
 
+pub use coarse_pca::CoarseMemo;
+
 use crate::geom::kdtree::KdTree;
 use crate::geom::morton_order::morton_order;
 use crate::geom::point_cloud::{point_shape, LocalShape, PointCloud, PointShape, ShapeScratch};
@@ -612,20 +614,27 @@ pub fn better_registration(a: &Registration, b: &Registration, spacing: f64) -> 
 /// side or a single view, it is [`register_prepared`] and None. The scene's local shape is computed once
 /// for both runs.
 pub fn register_either_side(scene: Prepared, model: &Prepared, o: &Options) -> Result<(Registration, Option<V3>), RegistrationError> {
+    register_either_side_remembering(scene, model, o, &CoarseMemo::default())
+}
+
+/// [`register_either_side`] with what its coarse steps compute kept in
+/// `memo` for a later run on the same two sets and options but for
+/// `Options::partial_scene` (the partial-scene retry), and taken from it
+/// when an earlier run left it there (see [`CoarseMemo`]).
+pub fn register_either_side_remembering(scene: Prepared, model: &Prepared, o: &Options, memo: &CoarseMemo) -> Result<(Registration, Option<V3>), RegistrationError> {
     let axis = match (&scene.facing, &model.facing) {
         (Facing::Unknown, Facing::Outward(_)) if scene.points.len() >= SPARSE_SCENE => scan_view_axis::scan_view_axis(&scene),
         _ => None,
     };
-    let Some((u, _)) = axis else { return register_prepared(&scene, model, o).map(|r| (r, None)) };
+    let Some((u, _)) = axis else { return register_prepared_sharing(&scene, model, o, Some(memo)).map(|r| (r, None)) };
     let mut best: Option<(Registration, V3)> = None;
     let mut failure = None;
     let mut scene = scene;
     // The overlapping alignment's starts read no side: both runs share them
-    // (view 1 onto the CAD mesh: 2.0–2.4 s of each run's 5 s).
-    let shared = coarse_pca::SharedStarts::default();
+    // through the memo (view 1 onto the CAD mesh: 2.0–2.4 s of each run's 5 s).
     for d in [u, scale(u, -1.0)] {
         scene = scene.with_facing(Facing::Toward(d))?;
-        match register_prepared_sharing(&scene, model, o, Some(&shared)) {
+        match register_prepared_sharing(&scene, model, o, Some(memo)) {
             Ok(r) => {
                 let better = best.as_ref().is_none_or(|(b, _)| better_registration(&r, b, model.spacing));
                 if timing_level() >= 1 {
@@ -649,9 +658,15 @@ pub fn register_prepared(s: &Prepared, m: &Prepared, o: &Options) -> Result<Regi
     register_prepared_sharing(s, m, o, None)
 }
 
-/// [`register_prepared`] with the coarse step's refined starts shared with
-/// other runs on the same two sets (see [`coarse_pca::SharedStarts`]).
-fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Option<&coarse_pca::SharedStarts>) -> Result<Registration, RegistrationError> {
+/// [`register_prepared`] with a [`CoarseMemo`], as
+/// [`register_either_side_remembering`] keeps one.
+pub fn register_prepared_remembering(s: &Prepared, m: &Prepared, o: &Options, memo: &CoarseMemo) -> Result<Registration, RegistrationError> {
+    register_prepared_sharing(s, m, o, Some(memo))
+}
+
+/// [`register_prepared`] with the coarse step's work shared with other
+/// runs on the same two sets (see [`CoarseMemo`]).
+fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Option<&CoarseMemo>) -> Result<Registration, RegistrationError> {
     let mut ambiguity = None;
     let t0 = std::time::Instant::now();
     let mut xi = None;

@@ -321,6 +321,28 @@ mod tests {
         p
     }
 
+    /// A retry with the partial-scene starts that takes the first run's
+    /// starts and twins from a `CoarseMemo` ends where a retry computing
+    /// them again does, to the bit (half the plate with bosses, moved, onto
+    /// all of it).
+    #[test]
+    fn coarse_memo_gives_the_retry_the_same_pose_to_the_bit() {
+        use crate::geom::registration::{register_prepared, register_prepared_remembering, CoarseMemo, Options};
+        let all = plate_with_bosses();
+        let model = Prepared::new(&PointCloud::new(all.clone()).unwrap(), "model").unwrap();
+        let mut motion = Rigid::rotation(normalize([0.3, 0.5, 0.8]), 0.7);
+        motion.t = [10.0, -20.0, 5.0];
+        let half: Vec<V3> = all.iter().filter(|p| p[0] < 30.0).map(|p| motion.apply(*p)).collect();
+        let scene = Prepared::new(&PointCloud::new(half).unwrap(), "scene").unwrap();
+        let retry = Options { partial_scene: true, ..Options::default() };
+        let fresh = register_prepared(&scene, &model, &retry).unwrap();
+        let memo = CoarseMemo::default();
+        let first = register_prepared_remembering(&scene, &model, &Options::default(), &memo).unwrap();
+        let again = register_prepared_remembering(&scene, &model, &retry, &memo).unwrap();
+        assert_eq!(again.transform, fresh.transform, "first run {:?}", first.transform);
+        assert_eq!(again.rmse.to_bits(), fresh.rmse.to_bits());
+    }
+
     /// `peaks` of cells given as (key, votes), each vote's translation the
     /// cell's key itself, against the expected (votes, mean translation).
     fn check_peaks(cells: &[([i64; 3], usize)], expected: &[(usize, V3)]) {
