@@ -582,7 +582,7 @@ pub(crate) fn phase(name: &str, since: std::time::Instant) {
 }
 
 /// Two registrations whose overlaps differ by less than this are ranked by rmse.
-pub const SAME_OVERLAP: f64 = 0.02;
+const SAME_OVERLAP: f64 = 0.02;
 
 /// Whether `a` is a better registration of one scene onto a model of point
 /// spacing `spacing` than `b`: a fit that is not poor (rmse at most
