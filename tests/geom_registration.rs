@@ -21,14 +21,28 @@ fn cloud(name: &str) -> PointCloud {
 fn to_part(file: &str) -> Rigid {
     let gt: serde_json::Value = serde_json::from_slice(&std::fs::read(data("ground_truth.json")).unwrap()).unwrap();
     let entry = gt["views"].as_array().unwrap().iter().find(|v| v["file"] == file).cloned().unwrap_or_else(|| gt["probe"].clone());
-    let m = &entry["transform"]["matrix_4x4"];
-    let mut out = [[0.0; 4]; 4];
-    for i in 0..4 {
-        for j in 0..4 {
-            out[i][j] = m[i][j].as_f64().unwrap();
-        }
-    }
-    Rigid::from_matrix(&out)
+    json_matrix(&entry["transform"]["matrix_4x4"])
+}
+
+/// A 4×4 matrix as JSON prints it (rows of 4 numbers): a registration's
+/// `matrix`, or ground_truth.json's `matrix_4x4`.
+fn json_matrix(m: &serde_json::Value) -> Rigid {
+    let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| m[i][j].as_f64().unwrap())).collect();
+    Rigid::from_matrix(&[m[0], m[1], m[2], m[3]])
+}
+
+/// Writes `points` to `path` as a PLY point cloud (no faces).
+fn write_cloud(path: &std::path::Path, points: &[[f64; 3]]) {
+    let mut f = std::fs::File::create(path).unwrap();
+    metrograph::geom::io::ply::write_ply(&mut f, points, &[], &[]).unwrap();
+}
+
+/// `metrograph --json geom register --scene SCENE --model MODEL EXTRA...`,
+/// which must succeed: its JSON.
+fn register_json(scene: &std::path::Path, model: &std::path::Path, extra: &[&str]) -> serde_json::Value {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "register", "--scene"]).arg(scene).arg("--model").arg(model).args(extra).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 /// (rotation error in degrees, translation error in input units) of `est`
@@ -469,8 +483,7 @@ fn issue_4_a_mesh_model_is_sampled_on_its_surface() {
             .output().unwrap();
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
-        let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &truth, &probe);
+        let (de, mm) = errors(&json_matrix(&v["matrix"]), &truth, &probe);
         eprintln!("probe -> CAD, --model-samples {samples}: {de:.4}° {mm:.4} mm, model points {}", v["model_points"]);
         (de, mm, v["model_points"]["points"].as_str().unwrap_or("").to_string())
     };
@@ -499,8 +512,7 @@ fn issue_4_a_scan_off_a_cad_mesh_is_reported() {
         .output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
-    let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &to_part("scan_view1.ply"), &cloud("scan_view1.ply"));
+    let (de, mm) = errors(&json_matrix(&v["matrix"]), &to_part("scan_view1.ply"), &cloud("scan_view1.ply"));
     let note = v["ambiguity"].as_str().unwrap_or("");
     eprintln!("view 1 -> CAD mesh: {de:.4}° {mm:.4} mm, overlap {}, ambiguity {note:?}", v["overlap"]);
     assert!((de <= 0.02 && mm <= 0.1) || note.contains("lies on the model mesh"), "confident and wrong: {de}° {mm} mm");
@@ -534,8 +546,7 @@ fn issue_4_a_scan_with_its_sensor_side_lands_on_its_cad_mesh() {
             .output().unwrap();
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
-        let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &to_part(file), &cloud(file));
+        let (de, mm) = errors(&json_matrix(&v["matrix"]), &to_part(file), &cloud(file));
         eprintln!("{file} -> CAD mesh, sensor side given: {de:.4}° {mm:.4} mm, overlap {}, ambiguity {}", v["overlap"], v["ambiguity"]);
         assert!(de <= 0.01 && mm <= 0.02, "{file}: {de}° {mm} mm");
         assert!(v["overlap"].as_f64().unwrap() > 0.99, "{file}: overlap {}", v["overlap"]);
@@ -555,8 +566,7 @@ fn issue_4_a_scan_finds_its_sensor_side_itself() {
         .output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
-    let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &to_part(file), &cloud(file));
+    let (de, mm) = errors(&json_matrix(&v["matrix"]), &to_part(file), &cloud(file));
     let side: Vec<f64> = (0..3).map(|k| v["toward_sensor"]["direction"][k].as_f64().unwrap()).collect();
     let truth = toward_sensor(file);
     let cos = (side[0] * truth[0] + side[1] * truth[1] + side[2] * truth[2]) / (truth[0].powi(2) + truth[1].powi(2) + truth[2].powi(2)).sqrt();
@@ -580,8 +590,7 @@ fn issue_4_a_model_above_the_coarse_limit_is_thinned_for_the_proposals_only() {
         .output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
-    let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &to_part(file), &cloud(file));
+    let (de, mm) = errors(&json_matrix(&v["matrix"]), &to_part(file), &cloud(file));
     let overlap = v["overlap"].as_f64().unwrap();
     eprintln!("{file} -> 600,000 CAD samples: {de:.4}° {mm:.4} mm, overlap {overlap}");
     assert_eq!(v["model_points"]["count"].as_u64(), Some(600_000), "{}", v["model_points"]);
@@ -912,10 +921,6 @@ fn issue_4_scans_and_probe_fitted_onto_the_nominal_surfaces_meet_the_goal() {
     let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
     let faces = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover.faces.json");
     let files = ["scan_view1.ply", "scan_view2.ply", "scan_view3.ply", "probe.ply"];
-    let matrix = |v: &serde_json::Value| -> Rigid {
-        let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v[i][j].as_f64().unwrap())).collect();
-        Rigid::from_matrix(&[m[0], m[1], m[2], m[3]])
-    };
     let run = |args: &[&std::ffi::OsStr]| -> serde_json::Value {
         let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(args).output().unwrap();
         assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -931,7 +936,7 @@ fn issue_4_scans_and_probe_fitted_onto_the_nominal_surfaces_meet_the_goal() {
     assert_eq!(all["run"]["inputs"].as_array().unwrap().len(), 6);
     let mut poses = Vec::new();
     for (file, v) in files.iter().zip(all["views"].as_array().unwrap()) {
-        let est = matrix(&v["matrix"]);
+        let est = json_matrix(&v["matrix"]);
         let (de, mm) = errors(&est, &to_part(file), &cloud(file));
         let n = &v["nominal"];
         eprintln!("{file} -> nominal surfaces: {de:.4}° {mm:.4} mm, rmse {:.4}, {} pairs on {} surfaces, moved {}", v["rmse"], v["pairs"], n["surfaces_paired"], n["change"]);
@@ -953,7 +958,7 @@ fn issue_4_scans_and_probe_fitted_onto_the_nominal_surfaces_meet_the_goal() {
     }
     // One data set alone through `geom register`: the same pose.
     let one = run(&["--json", "geom", "register", "--scene"].map(std::ffi::OsStr::new).into_iter().chain([paths[3].as_os_str(), "--model".as_ref(), cad.as_os_str(), "--nominal".as_ref(), faces.as_os_str()]).collect::<Vec<_>>());
-    let (a, b) = (matrix(&one["matrix"]).matrix(), poses[3].matrix());
+    let (a, b) = (json_matrix(&one["matrix"]).matrix(), poses[3].matrix());
     let most = (0..16).map(|k| (a[k / 4][k % 4] - b[k / 4][k % 4]).abs()).fold(0.0, f64::max);
     assert!(most < 1e-12, "the matrices differ by {most}");
     assert_eq!(one["run"]["inputs"].as_array().unwrap().len(), 3);
@@ -974,14 +979,9 @@ fn issue_4_half_a_scan_lands_on_its_cad_mesh_by_the_partial_scene_retry() {
         let truth = to_part(file);
         let half: Vec<[f64; 3]> = cloud(file).positions().iter().filter(|p| truth.apply(**p)[0] > 0.0).copied().collect();
         let path = dir.path().join(format!("half_{file}"));
-        let mut f = std::fs::File::create(&path).unwrap();
-        metrograph::geom::io::ply::write_ply(&mut f, &half, &[], &[]).unwrap();
-        drop(f);
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "register", "--scene"]).arg(&path).arg("--model").arg(&cad).output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
-        let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &truth, &PointCloud::new(half.clone()).unwrap());
+        write_cloud(&path, &half);
+        let v = register_json(&path, &cad, &[]);
+        let (de, mm) = errors(&json_matrix(&v["matrix"]), &truth, &PointCloud::new(half.clone()).unwrap());
         eprintln!("half of {file} ({} points) -> CAD mesh: {de:.4}° {mm:.4} mm, partial_scene {}", half.len(), v["partial_scene"]);
         assert!(v["partial_scene"]["first"]["overlap"].as_f64().unwrap() < 0.95, "{file}: the first pose was not refused: {}", v["partial_scene"]);
         assert_eq!(v["partial_scene"]["kept"], "retry", "{file}");
@@ -995,8 +995,7 @@ fn issue_4_half_a_scan_lands_on_its_cad_mesh_by_the_partial_scene_retry() {
             assert!(text.contains("partial scene: only 79 % of the scene lay on the model mesh") && text.contains("the second pose was kept"), "{text}");
             // Without a coarse step there are no starts to add: no retry,
             // the warning stays.
-            let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "register", "--coarse", "none", "--scene"]).arg(&path).arg("--model").arg(&cad).output().unwrap();
-            let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            let v = register_json(&path, &cad, &["--coarse", "none"]);
             assert!(v["partial_scene"].is_null(), "{}", v["partial_scene"]);
             assert!(v["ambiguity"].as_str().is_some_and(|a| a.contains("of the scene lies on the model mesh")), "{}", v["ambiguity"]);
         }
@@ -1037,14 +1036,9 @@ fn issue_4_a_quarter_scan_lands_when_a_poor_fit_cannot_win_by_overlap() {
         let points: Vec<[f64; 3]> = quarter.iter().map(|p| motion.apply(*p)).collect();
         let truth = to_part_frame.after(&motion.inverse());
         let path = dir.path().join("quarter.ply");
-        let mut f = std::fs::File::create(&path).unwrap();
-        metrograph::geom::io::ply::write_ply(&mut f, &points, &[], &[]).unwrap();
-        drop(f);
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "register", "--scene"]).arg(&path).arg("--model").arg(&cad).output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
-        let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &truth, &PointCloud::new(points.clone()).unwrap());
+        write_cloud(&path, &points);
+        let v = register_json(&path, &cad, &[]);
+        let (de, mm) = errors(&json_matrix(&v["matrix"]), &truth, &PointCloud::new(points.clone()).unwrap());
         eprintln!("quarter of {file} {name} ({} points) -> CAD mesh: {de:.4}° {mm:.4} mm, partial_scene {}", points.len(), v["partial_scene"]);
         assert_eq!(v["partial_scene"]["kept"], "retry", "{name}");
         assert!(de <= 0.05 && mm <= 0.05, "{name}: {de}° {mm} mm");
@@ -1084,15 +1078,10 @@ fn issue_4_a_poor_fit_onto_a_cloud_model_is_retried_with_partial_scene_starts() 
     let half: Vec<[f64; 3]> = model.positions().iter().filter(|p| p[0] > -5.0).map(|p| motion.apply(*p)).collect();
     let dir = tempfile::tempdir().unwrap();
     let (scene_path, model_path) = (dir.path().join("half.ply"), dir.path().join("all.ply"));
-    for (path, points) in [(&scene_path, &half[..]), (&model_path, model.positions())] {
-        let mut f = std::fs::File::create(path).unwrap();
-        metrograph::geom::io::ply::write_ply(&mut f, points, &[], &[]).unwrap();
-    }
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "register", "--scene"]).arg(&scene_path).arg("--model").arg(&model_path).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-    let m: Vec<[f64; 4]> = (0..4).map(|i| std::array::from_fn(|j| v["matrix"][i][j].as_f64().unwrap())).collect();
-    let (de, mm) = errors(&Rigid::from_matrix(&[m[0], m[1], m[2], m[3]]), &motion.inverse(), &PointCloud::new(half.clone()).unwrap());
+    write_cloud(&scene_path, &half);
+    write_cloud(&model_path, model.positions());
+    let v = register_json(&scene_path, &model_path, &[]);
+    let (de, mm) = errors(&json_matrix(&v["matrix"]), &motion.inverse(), &PointCloud::new(half.clone()).unwrap());
     eprintln!("half of the CAD vertices onto all, as clouds: {de:.5}° {mm:.5} mm, rmse {}, overlap {}, partial_scene {}, ambiguity {}", v["rmse"], v["overlap"], v["partial_scene"], v["ambiguity"]);
     assert!(v["partial_scene"]["why"].as_str().unwrap().starts_with("loose fit: rmse 1.899"), "{}", v["partial_scene"]);
     assert_eq!(v["partial_scene"]["kept"], "retry");

@@ -407,8 +407,8 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
     // (`better_registration`: a poor fit loses, then the larger overlap,
     // then the smaller rmse); the record says what happened.
     let off_mesh = model.is_mesh && r.overlap < MESH_MODEL_OVERLAP;
-    let loose = if model.is_mesh { POOR_FIT } else { CLOUD_RETRY_FIT };
-    let poor = r.rmse > loose * mp.spacing.max(1e-300);
+    let retry_fit = if model.is_mesh { POOR_FIT } else { CLOUD_RETRY_FIT };
+    let poor = r.rmse > retry_fit * mp.spacing.max(1e-300);
     let mut partial_record = serde_json::Value::Null;
     // (Without a coarse step there are no starts to add.)
     let coarse = options.coarse != crate::geom::registration::Coarse::None;

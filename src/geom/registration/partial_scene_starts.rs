@@ -321,6 +321,18 @@ mod tests {
         p
     }
 
+    /// The plate with bosses as the model, and as the scene its half with
+    /// the larger boss (x < 30) moved by the returned motion.
+    fn half_plate_moved() -> (Prepared, Prepared, Rigid) {
+        let all = plate_with_bosses();
+        let model = Prepared::new(&PointCloud::new(all.clone()).unwrap(), "model").unwrap();
+        let mut motion = Rigid::rotation(normalize([0.3, 0.5, 0.8]), 0.7);
+        motion.t = [10.0, -20.0, 5.0];
+        let half: Vec<V3> = all.iter().filter(|p| p[0] < 30.0).map(|p| motion.apply(*p)).collect();
+        let scene = Prepared::new(&PointCloud::new(half).unwrap(), "scene").unwrap();
+        (scene, model, motion)
+    }
+
     /// A retry with the partial-scene starts that takes the first run's
     /// starts and twins from a `CoarseMemo` ends where a retry computing
     /// them again does, to the bit (half the plate with bosses, moved, onto
@@ -328,12 +340,7 @@ mod tests {
     #[test]
     fn coarse_memo_gives_the_retry_the_same_pose_to_the_bit() {
         use crate::geom::registration::{register_prepared, register_prepared_remembering, CoarseMemo, Options};
-        let all = plate_with_bosses();
-        let model = Prepared::new(&PointCloud::new(all.clone()).unwrap(), "model").unwrap();
-        let mut motion = Rigid::rotation(normalize([0.3, 0.5, 0.8]), 0.7);
-        motion.t = [10.0, -20.0, 5.0];
-        let half: Vec<V3> = all.iter().filter(|p| p[0] < 30.0).map(|p| motion.apply(*p)).collect();
-        let scene = Prepared::new(&PointCloud::new(half).unwrap(), "scene").unwrap();
+        let (scene, model, _) = half_plate_moved();
         let retry = Options { partial_scene: true, ..Options::default() };
         let fresh = register_prepared(&scene, &model, &retry).unwrap();
         let memo = CoarseMemo::default();
@@ -375,12 +382,7 @@ mod tests {
     /// where the whole part's centroid would put it.
     #[test]
     fn partial_scene_starts_of_half_a_plate_with_bosses() {
-        let all = plate_with_bosses();
-        let model = Prepared::new(&PointCloud::new(all.clone()).unwrap(), "model").unwrap();
-        let mut motion = Rigid::rotation(normalize([0.3, 0.5, 0.8]), 0.7);
-        motion.t = [10.0, -20.0, 5.0];
-        let half: Vec<V3> = all.iter().filter(|p| p[0] < 30.0).map(|p| motion.apply(*p)).collect();
-        let scene = Prepared::new(&PointCloud::new(half).unwrap(), "scene").unwrap();
+        let (scene, model, motion) = half_plate_moved();
         let truth = motion.inverse();
         let starts = partial_scene_starts(&scene, &model);
         assert!(!starts.is_empty() && starts.len() <= KEPT);
