@@ -478,11 +478,7 @@ fn issue_4_a_mesh_model_is_sampled_on_its_surface() {
     let truth = to_part("probe.ply");
     let probe = cloud("probe.ply");
     let run = |samples: &str| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-            .args(["--json", "geom", "register", "--model-samples", samples, "--scene"]).arg(data("probe.ply")).arg("--model").arg(&cad)
-            .output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = register_json(&data("probe.ply"), &cad, &["--model-samples", samples]);
         let (de, mm) = errors(&json_matrix(&v["matrix"]), &truth, &probe);
         eprintln!("probe -> CAD, --model-samples {samples}: {de:.4}° {mm:.4} mm, model points {}", v["model_points"]);
         (de, mm, v["model_points"]["points"].as_str().unwrap_or("").to_string())
@@ -507,11 +503,7 @@ fn issue_4_a_mesh_model_is_sampled_on_its_surface() {
 #[test]
 fn issue_4_a_scan_off_a_cad_mesh_is_reported() {
     let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-        .args(["--json", "geom", "register", "--toward-sensor", "none", "--scene"]).arg(data("scan_view1.ply")).arg("--model").arg(&cad)
-        .output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = register_json(&data("scan_view1.ply"), &cad, &["--toward-sensor", "none"]);
     let (de, mm) = errors(&json_matrix(&v["matrix"]), &to_part("scan_view1.ply"), &cloud("scan_view1.ply"));
     let note = v["ambiguity"].as_str().unwrap_or("");
     eprintln!("view 1 -> CAD mesh: {de:.4}° {mm:.4} mm, overlap {}, ambiguity {note:?}", v["overlap"]);
@@ -540,12 +532,7 @@ fn issue_4_a_scan_with_its_sensor_side_lands_on_its_cad_mesh() {
     let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
     for file in ["scan_view1.ply", "scan_view2.ply"] {
         let d = toward_sensor(file);
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-            .args(["--json", "geom", "register", "--scene"]).arg(data(file)).arg("--model").arg(&cad)
-            .arg("--toward-sensor").arg(format!("{},{},{}", d[0], d[1], d[2]))
-            .output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let v = register_json(&data(file), &cad, &["--toward-sensor", &format!("{},{},{}", d[0], d[1], d[2])]);
         let (de, mm) = errors(&json_matrix(&v["matrix"]), &to_part(file), &cloud(file));
         eprintln!("{file} -> CAD mesh, sensor side given: {de:.4}° {mm:.4} mm, overlap {}, ambiguity {}", v["overlap"], v["ambiguity"]);
         assert!(de <= 0.01 && mm <= 0.02, "{file}: {de}° {mm} mm");
@@ -561,11 +548,7 @@ fn issue_4_a_scan_with_its_sensor_side_lands_on_its_cad_mesh() {
 fn issue_4_a_scan_finds_its_sensor_side_itself() {
     let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
     let file = "scan_view1.ply";
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-        .args(["--json", "geom", "register", "--scene"]).arg(data(file)).arg("--model").arg(&cad)
-        .output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = register_json(&data(file), &cad, &[]);
     let (de, mm) = errors(&json_matrix(&v["matrix"]), &to_part(file), &cloud(file));
     let side: Vec<f64> = (0..3).map(|k| v["toward_sensor"]["direction"][k].as_f64().unwrap()).collect();
     let truth = toward_sensor(file);
@@ -585,11 +568,7 @@ fn issue_4_a_scan_finds_its_sensor_side_itself() {
 fn issue_4_a_model_above_the_coarse_limit_is_thinned_for_the_proposals_only() {
     let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
     let file = "scan_view2.ply";
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-        .args(["--json", "geom", "register", "--model-samples", "600000", "--scene"]).arg(data(file)).arg("--model").arg(&cad)
-        .output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let v = register_json(&data(file), &cad, &["--model-samples", "600000"]);
     let (de, mm) = errors(&json_matrix(&v["matrix"]), &to_part(file), &cloud(file));
     let overlap = v["overlap"].as_f64().unwrap();
     eprintln!("{file} -> 600,000 CAD samples: {de:.4}° {mm:.4} mm, overlap {overlap}");
@@ -603,13 +582,7 @@ fn issue_4_a_model_above_the_coarse_limit_is_thinned_for_the_proposals_only() {
 #[test]
 fn the_two_sides_share_their_starts_without_changing_the_pose() {
     let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
-    let run = |extra: &[&str]| -> serde_json::Value {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-            .args(["--json", "geom", "register", "--scene"]).arg(data("scan_view1.ply")).arg("--model").arg(&cad).args(extra)
-            .output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        serde_json::from_slice(&out.stdout).unwrap()
-    };
+    let run = |extra: &[&str]| register_json(&data("scan_view1.ply"), &cad, extra);
     let auto = run(&[]);
     let d: Vec<f64> = (0..3).map(|k| auto["toward_sensor"]["direction"][k].as_f64().unwrap()).collect();
     let given = run(&[&format!("--toward-sensor={},{},{}", d[0], d[1], d[2])]);
