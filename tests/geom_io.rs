@@ -60,6 +60,18 @@ fn bad_ply_input_is_refused_by_name() {
     check_err(format!("{HEAD}0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n").as_bytes(), "refers to vertex 7, but the file has 3 vertices");
     let bin = HEAD.replace("ascii", "binary_little_endian");
     check_err(format!("{bin}abc").as_bytes(), "claims 3 records");
+    // Among the declarations an unknown line may be a misspelt one.
+    check_err(format!("{HEAD}0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").replace("element face", "elemnt face").as_bytes(), "header line 7: unknown header keyword `elemnt`");
+}
+
+/// The Stanford repository's original range scans have lines reading `bye`
+/// among their `obj_info` lines (happyStandRight_0.ply and _48.ply; the
+/// quirk is reproduced here, not their data): metadata, read past.
+#[test]
+fn stray_header_lines_before_the_elements_are_metadata() {
+    let quirk = format!("{HEAD}0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").replace("format ascii 1.0\n", "format ascii 1.0\nobj_info num_cols 512\nbye\nbye\nobj_info num_rows 400\n");
+    let (p, f) = read_ply(quirk.as_bytes()).unwrap();
+    assert_eq!((p.len(), p[2], f), (3, [0.0, 1.0, 0.0], vec![[0, 1, 2]]));
 }
 
 #[test]

@@ -5,11 +5,13 @@ Usage:
   /tmp/peers-venv/bin/python benches/peers/compare_registration.py \
       --bin target/release/metrograph --data ../shared/data/stanford_bunny_scans \
       [--pairs bun045:bun000,bun090:bun045,bun315:bun000] [--repeat 3]
+  ... --data ../shared/data/stanford_happy_scans --conf happyStandRight.conf \
+      --pairs happyStandRight_24:happyStandRight_0,...      (the Happy Buddha)
   ... --data tests/data/multisensor/pump_cover --pump     (the simulated pump cover)
 
 For each pair (scene:model), from the raw scan frames:
   * metrograph `geom register --json` (defaults: principal poses + point-to-plane);
-  * Open3D 0.19: voxel down-sampling, FPFH + RANSAC global registration, then
+  * Open3D (0.19 and 0.20 measured): voxel down-sampling, FPFH + RANSAC global registration, then
     point-to-plane ICP on the full clouds (the pipeline of Open3D's tutorial,
     parameters scaled to the scan: voxel 0.5 % of the model's diagonal).
 Errors against bun.conf's reference alignment (README there: p_world =
@@ -152,6 +154,7 @@ def main():
     ap.add_argument("--data", required=True)
     ap.add_argument("--pairs", default="bun045:bun000,bun090:bun045,bun315:bun000")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--conf", default="bun.conf", help="the reference alignment in --data (Stanford .conf), e.g. happyStandRight.conf")
     ap.add_argument("--ours-args", default="", help="extra options for `geom register`, e.g. --symmetric")
     ap.add_argument("--pump", action="store_true",
                     help="--data is the simulated pump cover (scan_view*.ply, ground_truth.json); "
@@ -164,7 +167,7 @@ def main():
             a.pairs = "scan_view1:scan_view2,scan_view2:scan_view3,scan_view3:scan_view1"
         reader, unit = read_pump_view, 1.0      # files in mm
     else:
-        poses = read_conf(f"{a.data}/bun.conf")
+        poses = read_conf(f"{a.data}/{a.conf}")
         reader, unit = read_scan, 1e-3          # files in m
     print("| pair | method | rotation error (°) | translation error (% diag) | residual median (mm) | within 1 mm | time median (s) |")
     print("|---|---|---|---|---|---|---|")
@@ -184,7 +187,7 @@ def main():
         errs = sorted((errors(T3, truth, scene, diag)[0], i) for i, (T3, _) in enumerate(o3))
         rows.append((f"Open3D FPFH+RANSAC+p2plane (median of {a.repeat}; worst {errs[-1][0]:.3f}°)", o3[errs[len(errs) // 2][1]][0],
                      float(np.median([t for _, t in o3]))))
-        rows.append(("ground truth" if a.pump else "reference (bun.conf)", truth, float("nan")))
+        rows.append(("ground truth" if a.pump else f"reference ({a.conf})", truth, float("nan")))
         for name, T, wall in rows:
             ang, tr = errors(T, truth, scene, diag)
             res, share = residual(T, scene, tree, unit)

@@ -126,6 +126,14 @@ pub fn read_ply_with_face_label(bytes: &[u8], label: Option<&str>) -> Result<(Pl
                 }
             }
             Some("comment") | Some("obj_info") | Some("end_header") | None => {}
+            // Before the first element nothing in the header shapes the
+            // body, so a stray line there is metadata: the Stanford
+            // repository's original range scans (happyStandRight_0.ply,
+            // _48.ply) carry lines reading `bye` among their `obj_info`
+            // lines. From the first element on, an unknown line could be a
+            // misspelt declaration, and reading past it would misread the
+            // body: refused.
+            Some(_) if elements.is_empty() => {}
             Some(other) => return Err(at(&format!("unknown header keyword `{other}`"))),
         }
     }
