@@ -109,6 +109,21 @@ fn refine_in_rounds(starts: &[(Rigid, f64)], pts: &[V3], facing: Option<&[V3]>, 
         .collect()
 }
 
+/// Adds `c` to `picked` unless a candidate there has its pose to rounding
+/// (rotation matrix entries within 1e-9, the scene's centroid within 1e-9
+/// of the model's size): runs that end on a repeated pair set end on that
+/// pair set's pose, so different half-turn twins can meet, and the first
+/// tier would refine each copy. Three of the eight twins on the
+/// 100,000-point pair of `registration_scale` meet so: entries 1.4e-10
+/// apart, centroids 2e-9 mm (`angle_deg` reads 0: its arccos cannot see
+/// such angles).
+fn push_new_pose(picked: &mut Vec<Candidate>, c: Candidate, centroid: V3, size: f64) {
+    let same = |a: &Rigid| (0..9).all(|k| (a.r[k / 3][k % 3] - c.transform.r[k / 3][k % 3]).abs() <= 1e-9) && norm(sub(a.apply(centroid), c.transform.apply(centroid))) <= 1e-9 * size;
+    if !picked.iter().any(|p| same(&p.transform)) {
+        picked.push(c);
+    }
+}
+
 /// Passes of the overlapping alignment after which the starts are compared
 /// and the hopeless ones stop (see [`overlap_in_rounds`]).
 const OVERLAP_ROUND: usize = 5;
@@ -535,7 +550,9 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // twin's rmse and 10 model spacings, the first tier's own cut) go now:
     // the first tier would spend its first round on them and then drop them.
     let best_twin = twins.iter().map(|c| c.rmse).fold(f64::INFINITY, f64::min);
-    picked.extend(twins.into_iter().filter(|c| c.rmse <= 10.0 * best_twin || c.rmse <= 10.0 * model.spacing));
+    for c in twins.into_iter().filter(|c| c.rmse <= 10.0 * best_twin || c.rmse <= 10.0 * model.spacing) {
+        push_new_pose(&mut picked, c, scene.centroid, model.size);
+    }
     super::phase("coarse: twins", clock);
     if let Some(m) = memo {
         m.remember(key, &picked);
@@ -678,4 +695,26 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         }
     }
     Ok(finals)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn push_new_pose_drops_a_pose_met_to_rounding_only() {
+        let at = |t: Rigid| Candidate { transform: t, rmse: 0.2, common: 0.0, score: 0.0, share: 0.0 };
+        let pose = Rigid { t: [10.0, -4.0, 2.5], ..Rigid::rotation(normalize([0.2, 0.9, -0.3]), 1.1) };
+        let centroid = [30.0, 5.0, -2.0];
+        let mut picked = vec![at(pose)];
+        // Turned by 1.4e-10 rad and shifted by 2e-9 (a 100 mm part), as
+        // twins met on the 100,000-point pair: dropped.
+        let met = Rigid::rotation([0.0, 0.0, 1.0], 1.4e-10).after(&pose);
+        push_new_pose(&mut picked, at(Rigid { t: add(met.t, [2e-9, 0.0, 0.0]), ..met }), centroid, 100.0);
+        assert_eq!(picked.len(), 1);
+        // 1e-4° or 1e-6 mm away is another pose.
+        push_new_pose(&mut picked, at(Rigid::rotation([0.0, 0.0, 1.0], 1e-4_f64.to_radians()).after(&pose)), centroid, 100.0);
+        push_new_pose(&mut picked, at(Rigid { t: add(pose.t, [0.0, 1e-6, 0.0]), ..pose }), centroid, 100.0);
+        assert_eq!(picked.len(), 3);
+    }
 }
