@@ -363,7 +363,7 @@ fn issue_4_random_initial_rotations_converge() {
 }
 
 /// The three pump-cover views into view 1's frame from their own random
-/// frames: sequential accumulation, then global refinement. Every view's
+/// frames: placement through the pairs that fit, then global refinement. Every view's
 /// pose is checked against the truth, before and after the refinement.
 #[test]
 fn issue_4_three_views_register_into_one_frame() {
@@ -386,8 +386,9 @@ fn issue_4_three_views_register_into_one_frame() {
     let est23 = r.views[2].transform.inverse().after(&r.views[1].transform);
     let (d23, m23) = errors(&est23, &truth23, &clouds[1]);
     eprintln!("view 2 -> view 3 through the common frame: {d23:.4}° {m23:.4} mm; {} rounds, last change {:?}", r.rounds, r.last_change);
-    // Bounds at the measured level (sequential ≤ 0.0053° / 0.0105 mm,
-    // refined ≤ 0.0030° / 0.0139 mm): the refinement pulls rotations in but
+    // Bounds at the measured level (session 22, before and after the
+    // placement through the pairs that fit: as placed ≤ 0.0062° / 0.0082 mm,
+    // refined ≤ 0.0033° / 0.0108 mm): the refinement pulls rotations in but
     // inherits the fine step's translation bias (docs/registration.md).
     assert!(worst_seq.0 <= 0.02 && worst_seq.1 <= 0.05, "sequential {worst_seq:?}");
     assert!(worst.0 <= 0.02 && worst.1 <= 0.05, "refined {worst:?}");

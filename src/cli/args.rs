@@ -181,9 +181,10 @@ pub enum GeomCommand {
         #[arg(long, value_name = "MOVED.ply")]
         out: Option<PathBuf>,
     },
-    /// Several views into the frame of the first: sequential accumulation,
-    /// then a global refinement of every view against all the others; or,
-    /// with `--model`, every view onto the model, into its frame.
+    /// Several views into the frame of the first: every pair registered,
+    /// the views placed through the pairs that fit, then a global
+    /// refinement of every view against all the others; or, with
+    /// `--model`, every view onto the model, into its frame.
     RegisterViews {
         /// Two or more point clouds or meshes; the first fixes the frame,
         /// unless `--model` is given.
@@ -198,7 +199,7 @@ pub enum GeomCommand {
         onto: ModelOptions,
         #[command(flatten)]
         method: RegisterMethod,
-        /// Global refinement rounds after the sequential pass (0 = none).
+        /// Global refinement rounds after the placement (0 = none).
         #[arg(long, default_value_t = 2)]
         rounds: usize,
         /// Write all views, merged in the first view's frame (PLY with a per-point int `view`).

@@ -1,11 +1,18 @@
 //! Several views into one frame, the first view's (thesis chapter 6's case
 //! study registers its scans one after another):
 //!
-//! 1. sequential accumulation: view k is registered (coarse + fine) onto
-//!    each view already placed, each such placement is refined onto the
-//!    union of the placed views, and the lowest residual is kept — a single
-//!    pairing (onto the predecessor or onto the union) measured wrong on the
-//!    pump cover's third view;
+//! 1. placement through the view pairs that fit: every pair of views is
+//!    registered (coarse + fine, the later view onto the earlier). Then,
+//!    from view 0 outwards, the next view placed is the first in the order
+//!    given that fits well (rmse at most `PAIR_FIT` model spacings) onto a
+//!    view already placed; it is placed through each such fit, each
+//!    placement refined onto the union of the placed views, and the lowest
+//!    residual kept. Only when no view left fits well is one placed through
+//!    a poor fit (the best-paired one), and its record says so. (Placing
+//!    the views strictly in the order given put 4 of the 10 Stanford bunny
+//!    scans 2.3° to 92° off: bun180 and bun270 share little with the views
+//!    listed before them, and their fits onto those are poor;
+//!    docs/registration-log.md.)
 //! 2. global refinement: each view k ≥ 1 in turn is re-registered, fine step
 //!    only, onto the union of all the other views at their current poses
 //!    (Gauss–Seidel over the views, view 0 fixed), so the error of early
@@ -41,7 +48,8 @@ pub struct ViewPose {
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct MultiView {
     pub views: Vec<ViewPose>,
-    /// The poses after the sequential pass, before refinement.
+    /// The poses after the placement through the view pairs, before the
+    /// global refinement.
     pub sequential: Vec<Rigid>,
     /// Refinement rounds run (may stop early when no view moves).
     pub rounds: usize,
@@ -59,20 +67,68 @@ pub struct ViewError {
 
 /// The union of `parts` (each moved by its pose), except `skip`.
 fn union(parts: &[Prepared], poses: &[Rigid], skip: Option<usize>) -> Result<Prepared, RegistrationError> {
+    let which: Vec<usize> = (0..parts.len()).filter(|&k| Some(k) != skip).collect();
+    union_of(parts, poses, &which)
+}
+
+/// The union of the parts `which` (each moved by its pose).
+fn union_of(parts: &[Prepared], poses: &[Rigid], which: &[usize]) -> Result<Prepared, RegistrationError> {
     let mut points = Vec::new();
     let mut shape = LocalShape::default();
-    for (k, (p, t)) in parts.iter().zip(poses).enumerate() {
-        if Some(k) == skip {
-            continue;
-        }
+    for &k in which {
+        let (p, t) = (&parts[k], &poses[k]);
         points.extend(p.points_strided(1).iter().map(|q| t.apply(*q)));
         shape.append_rotated(&p.local_shape_strided(1), |n| t.rotate(n));
     }
     Prepared::with_shape(points, shape, "union of the other views")
 }
 
+/// A pairwise fit is good when its rmse is at most this many model point
+/// spacings. Measured on the 45 pairs of the ten Stanford bunny scans (each
+/// later scan onto each earlier one): the 16 pairs that landed within 0.35°
+/// of `bun.conf` fit at 0.67–1.01 spacings, the 28 that landed 71–179° off
+/// at 2.27–12.4, and one 2.3° off at 1.60. (`geom register` retries a fit
+/// onto a point cloud above the same 1.5.)
+pub const PAIR_FIT: f64 = 1.5;
+
+/// The registration of view `scene` onto view `model` (`scene` > `model`).
+struct PairFit {
+    scene: usize,
+    model: usize,
+    fit: super::Registration,
+    good: bool,
+}
+
+/// What the placement order reads of a pair's fit.
+#[derive(Debug, Clone, Copy)]
+struct FitQuality {
+    scene: usize,
+    model: usize,
+    /// rmse within `PAIR_FIT` model spacings.
+    good: bool,
+    /// Pairs kept by its fine step.
+    pairs: usize,
+}
+
+/// The next view to place and the fits (indices into `fits`) to place it
+/// through: the first view not `placed` (in the order given) with a good
+/// fit either way onto a placed one, through each such good fit; when no
+/// such view is left, the view of the best-paired fit joining the placed
+/// views to the rest, through all of its fits onto placed views. None when
+/// no fit joins them.
+fn next_view(placed: &[bool], fits: &[FitQuality]) -> Option<(usize, Vec<usize>)> {
+    let joins = |f: &FitQuality, k: usize| (f.scene == k && placed[f.model]) || (f.model == k && placed[f.scene]);
+    let through = |k: usize, good_only: bool| -> Vec<usize> { (0..fits.len()).filter(|&i| joins(&fits[i], k) && (fits[i].good || !good_only)).collect() };
+    if let Some(k) = (0..placed.len()).filter(|&k| !placed[k]).find(|&k| fits.iter().any(|f| f.good && joins(f, k))) {
+        return Some((k, through(k, true)));
+    }
+    let best = fits.iter().filter(|f| placed[f.scene] != placed[f.model]).max_by(|a, b| a.pairs.cmp(&b.pairs).then((b.scene, b.model).cmp(&(a.scene, a.model))))?;
+    let k = if placed[best.model] { best.scene } else { best.model };
+    Some((k, through(k, false)))
+}
+
 /// Registers `views` into the first one's frame; `rounds` of global
-/// refinement follow the sequential pass (0 = sequential only).
+/// refinement follow the placement (0 = placement only).
 pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Result<MultiView, ViewError> {
     let err = |index: usize| move |source: RegistrationError| ViewError { index, source };
     if views.len() < 2 {
@@ -81,47 +137,75 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
     // The trees in parallel; the first bad view (lowest index) is reported.
     let built: Vec<Result<Prepared, RegistrationError>> = views.par_iter().map(|v| Prepared::new(v, "view")).collect();
     let parts: Vec<Prepared> = built.into_iter().enumerate().map(|(k, r)| r.map_err(err(k))).collect::<Result<_, _>>()?;
-    let mut poses = vec![Rigid::IDENTITY; parts.len()];
-    let mut out: Vec<ViewPose> = vec![ViewPose { transform: Rigid::IDENTITY, rmse: 0.0, pairs: 0, overlap: 1.0, ambiguity: None, uncertainty: None }];
+    let n = parts.len();
+    // Every pair, in parallel (each registration is deterministic, so the
+    // order they finish in changes nothing).
+    let pairs: Vec<(usize, usize)> = (1..n).flat_map(|k| (0..k).map(move |j| (k, j))).collect();
+    let fits: Vec<Result<PairFit, RegistrationError>> = pairs
+        .par_iter()
+        .map(|&(k, j)| {
+            let fit = register_prepared(&parts[k], &parts[j], o)?;
+            let good = fit.rmse <= PAIR_FIT * parts[j].spacing;
+            Ok(PairFit { scene: k, model: j, fit, good })
+        })
+        .collect();
+    let mut poses = vec![Rigid::IDENTITY; n];
+    let mut out: Vec<Option<ViewPose>> = (0..n).map(|_| None).collect();
+    out[0] = Some(ViewPose { transform: Rigid::IDENTITY, rmse: 0.0, pairs: 0, overlap: 1.0, ambiguity: None, uncertainty: None });
+    let mut placed = vec![false; n];
+    placed[0] = true;
     let fine_only = Options { coarse: Coarse::None, ..*o };
-    for k in 1..parts.len() {
-        // View k onto each placed view j, placed through it, then each such
-        // pose refined onto the union of the placed views; the lowest
-        // residual wins. (Onto the union directly, the pump cover's view 3
-        // took the 180° twin; onto view 2 alone it ended 60° off, onto view
-        // 1 it was right: one pairing is not enough.)
-        let placed = union(&parts[..k], &poses[..k], None).map_err(err(k))?;
-        let mut best: Option<(Rigid, super::Registration)> = None;
-        let mut first_err = None;
+    // The fits that ran, and what the placement order reads of them.
+    let ran: Vec<&PairFit> = fits.iter().flatten().collect();
+    let quality: Vec<FitQuality> = ran.iter().map(|f| FitQuality { scene: f.scene, model: f.model, good: f.good, pairs: f.fit.pairs }).collect();
+    for _ in 1..n {
+        let Some((k, through)) = next_view(&placed, &quality) else {
+            // No registered pair reaches the rest: report the lowest such
+            // view with the first error of its pairs.
+            let k = (0..n).find(|&k| !placed[k]).unwrap_or(0);
+            let source = pairs.iter().zip(&fits).find_map(|(&(a, b), f)| (a == k || b == k).then(|| f.as_ref().err().cloned()).flatten());
+            return Err(ViewError { index: k, source: source.unwrap_or(RegistrationError::NoOverlap) });
+        };
+        // View k placed through each of those fits, each placement refined
+        // onto the union of the placed views; the lowest residual wins.
+        // (Onto the union directly, the pump cover's view 3 took the 180°
+        // twin; onto view 2 alone it ended 60° off, onto view 1 it was
+        // right: one pairing is not enough.)
+        let through: Vec<&PairFit> = through.iter().map(|&i| ran[i]).collect();
+        let placed_views: Vec<usize> = (0..n).filter(|&j| placed[j]).collect();
+        let onto = union_of(&parts, &poses, &placed_views).map_err(err(k))?;
+        let mut best: Option<(Rigid, super::Registration, &PairFit)> = None;
         let mut spread = 0.0f64;
-        for j in 0..k {
-            let pair = match register_prepared(&parts[k], &parts[j], o) {
-                Ok(r) => r,
-                Err(e) => {
-                    first_err.get_or_insert(e);
-                    continue;
-                }
-            };
-            let start = poses[j].after(&pair.transform);
-            let Ok(r) = register_prepared(&parts[k].moved(&start), &placed, &fine_only) else { continue };
+        for f in through {
+            // Through the placed view's pose: onto it, or the inverse of its fit onto view k.
+            let start = if f.scene == k { poses[f.model].after(&f.fit.transform) } else { poses[f.scene].after(&f.fit.transform.inverse()) };
+            let Ok(r) = register_prepared(&parts[k].moved(&start), &onto, &fine_only) else { continue };
             let pose = r.transform.after(&start);
-            if let Some((b, _)) = &best {
+            if let Some((b, _, _)) = &best {
                 spread = spread.max(pose.after(&b.inverse()).angle_deg());
             }
-            let r = super::Registration { ambiguity: r.ambiguity.or(pair.ambiguity), ..r };
-            if best.as_ref().is_none_or(|(_, b)| r.rmse < b.rmse) {
-                best = Some((pose, r));
+            if best.as_ref().is_none_or(|(_, b, _)| r.rmse < b.rmse) {
+                best = Some((pose, r, f));
             }
         }
-        let (pose, r) = best.ok_or_else(|| ViewError { index: k, source: first_err.unwrap_or(RegistrationError::NoOverlap) })?;
+        let (pose, r, edge) = best.ok_or(ViewError { index: k, source: RegistrationError::NoOverlap })?;
         poses[k] = pose;
-        let mut ambiguity = r.ambiguity;
+        placed[k] = true;
+        let mut ambiguity = r.ambiguity.or(edge.fit.ambiguity.clone());
         if spread > 1.0 {
             let note = format!("placements through different views disagreed by up to {spread:.1}°; the one with the lowest residual on the placed views was kept");
             super::add_note(&mut ambiguity, note);
         }
-        out.push(ViewPose { transform: pose, rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity, uncertainty: r.uncertainty });
+        if !edge.good {
+            let via = if k == edge.scene { edge.model } else { edge.scene };
+            let spacing = parts[edge.model].spacing.max(1e-300);
+            let note = format!("placed through view {via}, whose registration with it fits poorly (rmse {:.4} = {:.1} model spacings): no pair of it with a placed view fits better", edge.fit.rmse, edge.fit.rmse / spacing);
+            super::add_note(&mut ambiguity, note);
+        }
+        out[k] = Some(ViewPose { transform: poses[k], rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity, uncertainty: r.uncertainty });
     }
+    // (Each pass above placed one more view or returned.)
+    let mut out: Vec<ViewPose> = out.into_iter().enumerate().map(|(k, v)| v.ok_or(ViewError { index: k, source: RegistrationError::NoOverlap })).collect::<Result<_, _>>()?;
     let sequential = poses.clone();
     let mut done = 0;
     let mut last_change = (0.0, 0.0);
@@ -146,4 +230,51 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
         }
     }
     Ok(MultiView { views: out, sequential, rounds: done, last_change })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn fit(scene: usize, model: usize, good: bool, pairs: usize) -> FitQuality {
+        FitQuality { scene, model, good, pairs }
+    }
+
+    /// Places every view from view 0 by `next_view`: (view, fits it went through).
+    fn check(n: usize, fits: &[FitQuality], expected: &[(usize, &[usize])]) {
+        let mut placed = vec![false; n];
+        placed[0] = true;
+        let mut order = Vec::new();
+        while let Some((k, through)) = next_view(&placed, fits) {
+            placed[k] = true;
+            order.push((k, through));
+        }
+        let expected: Vec<(usize, Vec<usize>)> = expected.iter().map(|(k, t)| (*k, t.to_vec())).collect();
+        assert_eq!(order, expected);
+    }
+
+    /// The ten Stanford bunny scans (bun000, bun045, bun090, bun180, bun270,
+    /// bun315, chin, ear_back, top2, top3: each later one registered onto
+    /// each earlier one): the 16 fits within 1.5 spacings, measured in
+    /// session 22, are the ones that landed within 0.35° of `bun.conf`; the
+    /// others here stand for the 29 poor ones. Every view goes through good
+    /// fits only, bun180 (3) and bun270 (4) after the views they fit.
+    #[test]
+    fn next_view_places_through_good_fits_first() {
+        let good = [(1, 0), (2, 0), (2, 1), (5, 0), (5, 1), (6, 0), (6, 4), (7, 3), (8, 2), (8, 3), (8, 4), (8, 7), (9, 0), (9, 1), (9, 2), (9, 5)];
+        let mut fits: Vec<FitQuality> = good.iter().map(|&(s, m)| fit(s, m, true, 20_000)).collect();
+        // Poor fits with many pairs: never chosen while a good one joins.
+        fits.extend([(3, 0), (3, 2), (4, 0), (4, 3), (7, 0)].map(|(s, m)| fit(s, m, false, 40_000)));
+        check(10, &fits, &[(1, &[0]), (2, &[1, 2]), (5, &[3, 4]), (6, &[5]), (4, &[6]), (8, &[8, 10]), (3, &[9]), (7, &[7, 11]), (9, &[12, 13, 14, 15])]);
+    }
+
+    /// With no good fit left, the best-paired fit's view goes next, through
+    /// all its fits onto placed views (view 2 onto 0; 2 onto 1 has more pairs
+    /// but does not join yet); then a good fit is first again (3 onto 2); a
+    /// view no fit reaches (4) is never placed.
+    #[test]
+    fn next_view_falls_back_to_the_best_paired_fit() {
+        let fits = [fit(1, 0, false, 900), fit(2, 0, false, 1200), fit(2, 1, false, 5000), fit(3, 2, true, 100)];
+        check(5, &fits, &[(2, &[1]), (3, &[3]), (1, &[0, 2])]);
+    }
 }
