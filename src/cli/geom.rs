@@ -609,7 +609,8 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
     }
     let (poses, rounds_run, last_change, model_record) = match &read {
         None => {
-            progress.phase(format!("registering {} views", views.len()));
+            let n = views.len();
+            progress.phase(format!("registering {n} views: {} pairs, then the placement and up to {rounds} refinement rounds", n * (n - 1) / 2));
             let r = run(&clouds, &options, rounds).map_err(|e| {
                 let name = views.get(e.index).map(|p| p.display().to_string()).unwrap_or_else(|| "views".into());
                 Error::Input(format!("{name}: {}", e.source))
