@@ -395,6 +395,28 @@ fn issue_4_three_views_register_into_one_frame() {
     assert!(d23 <= 0.02 && m23 <= 0.05, "2 -> 3: {d23}° {m23} mm");
 }
 
+/// Half of scan view 2 (x < 0 in the part frame), moved, as a second view
+/// of the whole of it: their only pair fits poorly from the usual starts
+/// (rmse 0.56 mm, 2.6 spacings), so it is retried with the partial-scene
+/// starts before anything is placed through it, as `geom register` retries
+/// a loose fit onto a point cloud. (Placed through the poor fit, the
+/// refinement onto view 2 still lands it here, but the record must then
+/// warn that the placement rests on a poor fit; after the retry it needs
+/// no warning.)
+#[test]
+fn issue_4_a_view_whose_only_pair_fits_poorly_is_retried_with_partial_scene_starts() {
+    use metrograph::geom::registration::multi_view::register_views;
+    let whole = cloud("scan_view2.ply");
+    let part = to_part("scan_view2.ply");
+    let moved = Rigid { t: [35.0, -60.0, 12.0], ..Rigid::rotation([0.6, 0.0, 0.8], 2.4) };
+    let half = PointCloud::new(whole.positions().iter().filter(|p| part.apply(**p)[0] < 0.0).map(|p| moved.apply(*p)).collect()).unwrap();
+    let r = register_views(&[whole, half.clone()], &Options::default(), 1).unwrap();
+    let (d, m) = errors(&r.views[1].transform, &moved.inverse(), &half);
+    eprintln!("half of view 2 onto all of it: {d:.6}° {m:.6} mm, rmse {:.2e}, {:?}", r.views[1].rmse, r.views[1].ambiguity);
+    assert!(d <= 1e-4 && m <= 1e-4, "{d}° {m} mm");
+    assert_eq!(r.views[1].ambiguity, None);
+}
+
 /// `--coarse overlap` (eq. 4-9 to 4-11): principal poses refined on
 /// (surface class, curvedness) matches reach the true pose, with ξ0, ξ1 in
 /// (0, 1].

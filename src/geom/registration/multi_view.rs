@@ -156,14 +156,46 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
     placed[0] = true;
     let fine_only = Options { coarse: Coarse::None, ..*o };
     // The fits that ran, and what the placement order reads of them.
-    let ran: Vec<&PairFit> = fits.iter().flatten().collect();
-    let quality: Vec<FitQuality> = ran.iter().map(|f| FitQuality { scene: f.scene, model: f.model, good: f.good, pairs: f.fit.pairs }).collect();
+    let mut failed: Vec<((usize, usize), RegistrationError)> = Vec::new();
+    let mut ran: Vec<PairFit> = Vec::new();
+    for (&pair, f) in pairs.iter().zip(fits) {
+        match f {
+            Ok(f) => ran.push(f),
+            Err(e) => failed.push((pair, e)),
+        }
+    }
+    let mut quality: Vec<FitQuality> = ran.iter().map(|f| FitQuality { scene: f.scene, model: f.model, good: f.good, pairs: f.fit.pairs }).collect();
+    // A poor fit may be retried once with the partial-scene starts, as
+    // `geom register` retries a loose fit onto a point cloud: only when
+    // nothing better is left to place a view through, since a retry costs
+    // about a registration and a half.
+    let can_retry = !o.partial_scene && o.coarse != Coarse::None;
+    let partial = Options { partial_scene: true, ..*o };
+    let mut retried = vec![false; ran.len()];
     for _ in 1..n {
-        let Some((k, through)) = next_view(&placed, &quality) else {
+        let mut choice = next_view(&placed, &quality);
+        let poor_only = |c: &Option<(usize, Vec<usize>)>, q: &[FitQuality]| c.as_ref().is_some_and(|(_, t)| t.iter().all(|&i| !q[i].good));
+        if can_retry && poor_only(&choice, &quality) {
+            let todo: Vec<usize> = (0..ran.len()).filter(|&i| !retried[i] && !quality[i].good && placed[ran[i].scene] != placed[ran[i].model]).collect();
+            let again: Vec<(usize, Option<super::Registration>)> = todo.par_iter().map(|&i| (i, register_prepared(&parts[ran[i].scene], &parts[ran[i].model], &partial).ok())).collect();
+            for (i, r) in again {
+                retried[i] = true;
+                let spacing = parts[ran[i].model].spacing;
+                if let Some(r) = r.filter(|r| super::better_registration(r, &ran[i].fit, spacing)) {
+                    ran[i].good = r.rmse <= PAIR_FIT * spacing;
+                    quality[i] = FitQuality { good: ran[i].good, pairs: r.pairs, ..quality[i] };
+                    ran[i].fit = r;
+                }
+            }
+            if !todo.is_empty() {
+                choice = next_view(&placed, &quality);
+            }
+        }
+        let Some((k, through)) = choice else {
             // No registered pair reaches the rest: report the lowest such
             // view with the first error of its pairs.
             let k = (0..n).find(|&k| !placed[k]).unwrap_or(0);
-            let source = pairs.iter().zip(&fits).find_map(|(&(a, b), f)| (a == k || b == k).then(|| f.as_ref().err().cloned()).flatten());
+            let source = failed.iter().find(|((a, b), _)| *a == k || *b == k).map(|(_, e)| e.clone());
             return Err(ViewError { index: k, source: source.unwrap_or(RegistrationError::NoOverlap) });
         };
         // View k placed through each of those fits, each placement refined
@@ -171,7 +203,7 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
         // (Onto the union directly, the pump cover's view 3 took the 180°
         // twin; onto view 2 alone it ended 60° off, onto view 1 it was
         // right: one pairing is not enough.)
-        let through: Vec<&PairFit> = through.iter().map(|&i| ran[i]).collect();
+        let through: Vec<&PairFit> = through.iter().map(|&i| &ran[i]).collect();
         let placed_views: Vec<usize> = (0..n).filter(|&j| placed[j]).collect();
         let onto = union_of(&parts, &poses, &placed_views).map_err(err(k))?;
         let mut best: Option<(Rigid, super::Registration, &PairFit)> = None;
