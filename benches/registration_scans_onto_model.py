@@ -23,6 +23,8 @@ scatter is about 0.1°: docs/benchmarks.md).
 import json, os, subprocess, sys, tempfile
 import numpy as np
 
+from stanford_scans import conf_poses, pose_error, scan_points
+
 BIN = sys.argv[1]
 ARGS = sys.argv[2:]
 DATA = ARGS.pop(0) if ARGS and not ARGS[0].startswith('-') else os.path.join(os.path.dirname(__file__), '..', '..', 'shared', 'data')
@@ -31,25 +33,6 @@ OPTIONS = [a for i, a in enumerate(ARGS) if a != '--trials' and (i == 0 or ARGS[
 rng = np.random.default_rng(4)
 SCANS = os.path.join(DATA, 'stanford_bunny_scans')
 MODEL = os.path.join(DATA, 'stanford_models', 'bun_zipper.ply')
-
-
-def conf_poses(path):
-    """{file: 4×4 scan → world} from a Stanford .conf (quaternions normalised)."""
-    poses = {}
-    for line in open(path):
-        w = line.split()
-        if not w or w[0] != 'bmesh':
-            continue
-        t = np.array([float(v) for v in w[2:5]])
-        q = np.array([float(v) for v in w[5:9]])
-        x, y, z, qw = q / np.linalg.norm(q)
-        r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - qw * z), 2 * (x * z + qw * y)],
-                      [2 * (x * y + qw * z), 1 - 2 * (x * x + z * z), 2 * (y * z - qw * x)],
-                      [2 * (x * z - qw * y), 2 * (y * z + qw * x), 1 - 2 * (x * x + y * y)]])
-        m = np.eye(4)
-        m[:3, :3], m[:3, 3] = r.T, t
-        poses[w[1]] = m
-    return poses
 
 
 def random_motion():
@@ -62,19 +45,6 @@ def random_motion():
                  [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
     t[:3, 3] = rng.uniform(-0.1, 0.1, 3)
     return t
-
-
-def scan_points(path):
-    """A Stanford range scan's vertices (#V, 3), metres (ASCII PLY, x y z first)."""
-    lines = open(path, 'rb').read().split(b'\n')
-    n = start = 0
-    for i, line in enumerate(lines):
-        if line.startswith(b'element vertex'):
-            n = int(line.split()[-1])
-        if line.strip() == b'end_header':
-            start = i + 1
-            break
-    return np.array([line.split()[:3] for line in lines[start:start + n]], dtype=float)
 
 
 poses = conf_poses(os.path.join(SCANS, 'bun.conf'))
@@ -102,10 +72,8 @@ with tempfile.TemporaryDirectory() as tmp:
                 continue
             r = json.loads(out.stdout)
             est = np.array(r['matrix']).reshape(4, 4)
-            d = est @ np.linalg.inv(truth)
-            angle = np.degrees(np.arccos(np.clip((np.trace(d[:3, :3]) - 1) / 2, -1, 1)))
-            c = np.append(pts.mean(0), 1.0)
-            shift = 1000 * np.linalg.norm((est @ c - truth @ c)[:3])
+            angle, shift = pose_error(est, truth, pts.mean(0))
+            shift *= 1000
             landed += angle <= 0.2 and shift <= 0.2
             kept = (r.get('partial_scene') or {}).get('kept', '—')
             print(f"| {label} | {angle:.3f}° | {shift:.3f} mm | {r['overlap']:.3f} | {1000 * r['rmse']:.3f} mm | {r['seconds']:.2f} s | {kept} | {r['ambiguity'] or '—'} |", flush=True)

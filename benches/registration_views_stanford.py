@@ -20,6 +20,8 @@ import json, os, subprocess, sys, time
 import numpy as np
 from scipy.spatial import cKDTree
 
+from stanford_scans import conf_poses, pose_error, scan_points
+
 BIN = sys.argv[1]
 ARGS = sys.argv[2:]
 HAPPY = '--happy' in ARGS
@@ -33,42 +35,9 @@ else:
     NAMES = ['bun000', 'bun045', 'bun090', 'bun180', 'bun270', 'bun315', 'chin', 'ear_back', 'top2', 'top3']
 
 
-def conf_poses(path):
-    """{file: 4×4 scan → world} from a Stanford .conf (quaternions normalised)."""
-    poses = {}
-    for line in open(path):
-        w = line.split()
-        if not w or w[0] != 'bmesh':
-            continue
-        t = np.array([float(v) for v in w[2:5]])
-        q = np.array([float(v) for v in w[5:9]])
-        x, y, z, qw = q / np.linalg.norm(q)
-        r = np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - qw * z), 2 * (x * z + qw * y)],
-                      [2 * (x * y + qw * z), 1 - 2 * (x * x + z * z), 2 * (y * z - qw * x)],
-                      [2 * (x * z - qw * y), 2 * (y * z + qw * x), 1 - 2 * (x * x + y * y)]])
-        m = np.eye(4)
-        m[:3, :3], m[:3, 3] = r.T, t
-        poses[w[1]] = m
-    return poses
-
-
-def scan_points(path):
-    """A Stanford range scan's vertices (#V, 3), metres (ASCII PLY, x y z first)."""
-    lines = open(path, 'rb').read().split(b'\n')
-    n = start = 0
-    for i, line in enumerate(lines):
-        if line.startswith(b'element vertex'):
-            n = int(line.split()[-1])
-        if line.strip() == b'end_header':
-            start = i + 1
-            break
-    return np.array([line.split()[:3] for line in lines[start:start + n]], dtype=float)
-
-
-def errors(est, truth, c):
-    d = est @ np.linalg.inv(truth)
-    angle = np.degrees(np.arccos(np.clip((np.trace(d[:3, :3]) - 1) / 2, -1, 1)))
-    return angle, 1000 * np.linalg.norm((est @ c - truth @ c)[:3])
+def errors(est, truth, at):
+    angle, shift = pose_error(est, truth, at)
+    return angle, 1000 * shift
 
 
 def residuals(points, poses):
@@ -96,7 +65,7 @@ ours = [np.array(v['matrix']).reshape(4, 4) for v in r['views']]
 print('| view | placed (before refinement) | refined | rmse | note |')
 print('|---|---|---|---|---|')
 for name, v, pts, truth in zip(NAMES, r['views'], points, truths):
-    c = np.append(pts.mean(0), 1.0)
+    c = pts.mean(0)
     seq = v.get('sequential_matrix')
     placed = '%.3f° / %.3f mm' % errors(np.array(seq).reshape(4, 4), truth, c) if seq else '—'
     print(f"| {name} | {placed} | {'%.3f° / %.3f mm' % errors(np.array(v['matrix']).reshape(4, 4), truth, c)} | {1000 * v['rmse']:.3f} mm | {v['ambiguity'] or '—'} |")

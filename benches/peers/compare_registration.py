@@ -28,26 +28,16 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
+import sys
 import time
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-
-def read_scan(path):
-    """Vertices of a Stanford range scan (ASCII PLY, float x y z first)."""
-    with open(path, "rb") as fh:
-        lines = fh.read().split(b"\n")
-    n = None
-    for i, ln in enumerate(lines):
-        if ln.startswith(b"element vertex"):
-            n = int(ln.split()[-1])
-        if ln.strip() == b"end_header":
-            start = i + 1
-            break
-    rows = [ln.split()[:3] for ln in lines[start:start + n]]
-    return np.array(rows, dtype=float)
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+from stanford_scans import conf_poses, scan_points  # noqa: E402
 
 
 def read_pump_view(path):
@@ -63,29 +53,6 @@ def read_pump_view(path):
 def read_pump_truth(path):
     g = json.load(open(path))
     return {v["file"].rsplit(".", 1)[0]: np.array(v["transform"]["matrix_4x4"]) for v in g["views"]}
-
-
-def read_conf(path):
-    poses = {}
-    for ln in open(path):
-        w = ln.split()
-        if w and w[0] == "bmesh":
-            t = np.array([float(x) for x in w[2:5]])
-            x, y, z, qw = (float(v) for v in w[5:9])
-            # bun.conf's quaternions are not exactly unit (bun090: |q| - 1 ~ 2e-7,
-            # enough to push the trace past 3 and hide a 0.04° error): normalise.
-            q = np.array([x, y, z, qw]) / np.linalg.norm([x, y, z, qw])
-            x, y, z, qw = q
-            R = np.array([
-                [1 - 2 * (y * y + z * z), 2 * (x * y - qw * z), 2 * (x * z + qw * y)],
-                [2 * (x * y + qw * z), 1 - 2 * (x * x + z * z), 2 * (y * z - qw * x)],
-                [2 * (x * z - qw * y), 2 * (y * z + qw * x), 1 - 2 * (x * x + y * y)],
-            ])
-            M = np.eye(4)
-            M[:3, :3] = R.T          # p_world = R(q)^T p + t
-            M[:3, 3] = t
-            poses[w[1].rsplit(".", 1)[0]] = M
-    return poses
 
 
 def errors(T, truth, scene, diag):
@@ -167,8 +134,8 @@ def main():
             a.pairs = "scan_view1:scan_view2,scan_view2:scan_view3,scan_view3:scan_view1"
         reader, unit = read_pump_view, 1.0      # files in mm
     else:
-        poses = read_conf(f"{a.data}/{a.conf}")
-        reader, unit = read_scan, 1e-3          # files in m
+        poses = {name.rsplit(".", 1)[0]: m for name, m in conf_poses(f"{a.data}/{a.conf}").items()}
+        reader, unit = scan_points, 1e-3        # files in m
     print("| pair | method | rotation error (°) | translation error (% diag) | residual median (mm) | within 1 mm | time median (s) |")
     print("|---|---|---|---|---|---|---|")
     for pair in a.pairs.split(","):
