@@ -7,28 +7,36 @@ tests/data/cad/pump_cover_20k.ply --json`. The cut uses ground_truth.json,
 which only this script reads; the method gets the points alone. Needs
 numpy.
 
-    python3 benches/registration_partial_scans.py METROGRAPH_BINARY [--quarters] [--trials N] [OPTIONS...]
+    python3 benches/registration_partial_scans.py METROGRAPH_BINARY [--quarters] [--onto-views] [--trials N] [OPTIONS...]
+
+With `--onto-views`, each cut is registered onto each of the other two
+whole views (in their own frames) instead of the CAD mesh: no mesh, no
+sensor side, partial overlap on both sides. The truth is then
+inv(M_j) · M_i.
 
 With `--trials N`, each cut is also moved by N random rigid motions
 (rotations uniform over SO(3), Shoemake's method, shifts up to 100 mm;
 seed 4) before it is written, and every trial is scored.
 
+With KEEP_CUTS=DIR in the environment, each cut is kept in DIR.
+
 OPTIONS go to `geom register` (e.g. --partial-scene off). Prints, per
 cut, the rotation error, the translation error at the cut's centroid, the
-share of it on the mesh, the run's `seconds`, what the partial-scene
+share of it on the model (`overlap`), the `rmse`, the run's `seconds`, what the partial-scene
 retry kept, and the ambiguity; then how many landed within 0.05° and
 0.05 mm.
 """
 import json, os, subprocess, sys, tempfile
 import numpy as np
 
-from pump_cover_views import DATA, ground_truth, view_in_part_frame
+from pump_cover_views import DATA, VIEWS, ground_truth, view_in_part_frame
 
 BIN = sys.argv[1]
 ARGS = sys.argv[2:]
 QUARTERS = '--quarters' in ARGS
+ONTO_VIEWS = '--onto-views' in ARGS
 TRIALS = int(ARGS[ARGS.index('--trials') + 1]) if '--trials' in ARGS else 0
-OPTIONS = [a for i, a in enumerate(ARGS) if a != '--quarters' and a != '--trials' and (i == 0 or ARGS[i - 1] != '--trials')]
+OPTIONS = [a for i, a in enumerate(ARGS) if a not in ('--quarters', '--onto-views', '--trials') and (i == 0 or ARGS[i - 1] != '--trials')]
 rng = np.random.default_rng(4)
 
 
@@ -54,18 +62,25 @@ with tempfile.TemporaryDirectory() as tmp:
     for k, view in enumerate(gt['views']):
         part, _, m, _ = view_in_part_frame(gt, k)
         own = (part - m[:3, 3]) @ m[:3, :3]  # back to the file's frame
-        for name, cut in CUTS.items():
+        # (model file, its file-to-part matrix): the CAD mesh, or each other view.
+        targets = [(CAD, np.eye(4), 'CAD')] if not ONTO_VIEWS else [
+            (os.path.join(VIEWS, o['file']), np.array(o['transform']['matrix_4x4']), o['file'])
+            for j, o in enumerate(gt['views']) if j != k]
+        for (model, onto, onto_name), (name, cut) in ((t, c) for t in targets for c in CUTS.items()):
             for trial in range(max(TRIALS, 1)):
                 # The cut moved by `motion`; its truth maps it back to the
-                # file's frame, then into the part's.
+                # file's frame, then into the part's, then into the model's.
                 motion = random_motion() if TRIALS else np.eye(4)
                 pts = own[cut(part)] @ motion[:3, :3].T + motion[:3, 3]
-                truth = m @ np.linalg.inv(motion)
+                truth = np.linalg.inv(onto) @ m @ np.linalg.inv(motion)
                 path = os.path.join(tmp, 'cut.ply')
+                if os.environ.get('KEEP_CUTS'):  # a directory: each cut kept there, for a rerun by hand
+                    tag = f"{view['file'][:-4]}-{name.replace(' ', '').replace(',', '')}{'-' + onto_name[:-4] if ONTO_VIEWS else ''}-{trial}"
+                    path = os.path.join(os.environ['KEEP_CUTS'], tag.replace('>', 'gt').replace('<', 'lt') + '.ply')
                 with open(path, 'wb') as f:
                     f.write(f'ply\nformat binary_little_endian 1.0\nelement vertex {len(pts)}\nproperty double x\nproperty double y\nproperty double z\nend_header\n'.encode())
                     f.write(np.ascontiguousarray(pts, dtype='<f8').tobytes())
-                out = subprocess.run([BIN, 'geom', 'register', '--scene', path, '--model', CAD, '--json', *OPTIONS], capture_output=True, text=True, check=True)
+                out = subprocess.run([BIN, 'geom', 'register', '--scene', path, '--model', model, '--json', *OPTIONS], capture_output=True, text=True, check=True)
                 r = json.loads(out.stdout)
                 est = np.array(r['matrix']).reshape(4, 4)
                 d = est @ np.linalg.inv(truth)
@@ -76,5 +91,5 @@ with tempfile.TemporaryDirectory() as tmp:
                 landed += angle <= 0.05 and shift <= 0.05
                 kept = (r.get('partial_scene') or {}).get('kept', '—')
                 label = f'{name} #{trial}' if TRIALS else name
-                print(f"| {view['file']} | {label} | {len(pts)} | {angle:.4f}° | {shift:.4f} mm | {r['overlap']:.3f} | {r['seconds']:.2f} s | {kept} | {r['ambiguity'] or '—'} |", flush=True)
+                print(f"| {view['file']} | {label}{'' if not ONTO_VIEWS else ' onto ' + onto_name} | {len(pts)} | {angle:.4f}° | {shift:.4f} mm | {r['overlap']:.3f} | {r['rmse']:.4f} | {r['seconds']:.2f} s | {kept} | {r['ambiguity'] or '—'} |", flush=True)
 print(f'{landed} of {total} within 0.05° and 0.05 mm')

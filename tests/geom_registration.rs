@@ -998,6 +998,44 @@ fn issue_4_half_a_scan_lands_on_its_cad_mesh_by_the_partial_scene_retry() {
     }
 }
 
+/// Halves of pump-cover view 3 (x < 0 and x > 0 in the part frame) onto
+/// the whole of view 2, a point cloud, not the CAD mesh
+/// (`registration_partial_scans.py --onto-views`).
+///
+/// x < 0 used to end 89.9° off at a good rmse (0.1752, 0.71 of it on view
+/// 2), with no note: its principal frame is not view 2's, and nothing
+/// prompted the partial-scene starts, which land it. Now a scene that
+/// spreads over clearly less than a cloud model and lies on it only in
+/// part is retried with them.
+///
+/// x > 0 has two poses that fit equally: the 180° twin (rmse 0.1672 with
+/// 0.87 of it on view 2) and the truth (0.1669 with 0.39: view 2 did not
+/// see the rest). A cloud cannot rule out the pose with less on it, so the
+/// output must say that the pose is not determined, whichever it keeps.
+#[test]
+fn issue_4_half_a_scan_onto_another_scan_is_retried_and_an_equal_rival_reported() {
+    let dir = tempfile::tempdir().unwrap();
+    let (m3, m2) = (to_part("scan_view3.ply"), to_part("scan_view2.ply"));
+    let truth = m2.inverse().after(&m3);
+    for (name, lower) in [("x < 0", true), ("x > 0", false)] {
+        let half: Vec<[f64; 3]> = cloud("scan_view3.ply").positions().iter().filter(|p| (m3.apply(**p)[0] < 0.0) == lower).copied().collect();
+        let path = dir.path().join(format!("half_{}.ply", if lower { "neg" } else { "pos" }));
+        write_cloud(&path, &half);
+        let v = register_json(&path, &data("scan_view2.ply"), &[]);
+        let (de, mm) = errors(&json_matrix(&v["matrix"]), &truth, &PointCloud::new(half.clone()).unwrap());
+        let note = v["ambiguity"].as_str().unwrap_or("");
+        eprintln!("view 3 {name} ({} points) -> view 2: {de:.4}° {mm:.4} mm, overlap {}, partial_scene {}, ambiguity {note:?}", half.len(), v["overlap"], v["partial_scene"]);
+        assert!(v["partial_scene"]["why"].as_str().is_some_and(|w| w.contains("spreads over")), "{name}: not retried: {}", v["partial_scene"]);
+        if lower {
+            assert_eq!(v["partial_scene"]["kept"], "retry", "{name}");
+            assert!(de <= 0.01 && mm <= 0.1, "{name}: {de}° {mm} mm");
+            assert!(!note.contains("both fit"), "{name}: {note}");
+        } else {
+            assert!(note.contains("180.0° apart") && note.contains("both fit") && note.contains("not determined"), "{name}: {note:?}");
+        }
+    }
+}
+
 /// A quarter of scan view 1 (x < 0, y < 0 in the part frame: 7,802
 /// points) onto the CAD mesh, as the file has it and moved by one of the
 /// bench's random motions (`registration_partial_scans.py --quarters

@@ -175,6 +175,13 @@ const MESH_MODEL_OVERLAP: f64 = 0.95;
 /// gives 0), under the 3 spacings that are reported as a poor fit.
 const CLOUD_RETRY_FIT: f64 = 1.5;
 
+/// Onto a point-cloud model, a scene whose spread (`spread_ratio`) is below
+/// this and of which less than `MESH_MODEL_OVERLAP` lay on the model is
+/// retried with the partial-scene starts. Between the pump cover's halves
+/// onto other views (0.37–0.70) and neighbouring Stanford scans (0.76 and
+/// up), whose principal poses serve.
+const PART_OF_CLOUD: f64 = 0.73;
+
 /// Largest `--model-samples`: the samples are allocated up front (24 bytes
 /// each, and about as much again for the tree and shape cells).
 const MAX_MODEL_SAMPLES: usize = 20_000_000;
@@ -380,7 +387,7 @@ struct Placed {
 /// scene lies on a mesh model.
 fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: crate::geom::registration::Prepared, model: &Model, mp: &crate::geom::registration::Prepared, toward_sensor: super::args::TowardSensor, partial: super::args::PartialScene, options: &crate::geom::registration::Options, progress: &super::progress::Progress) -> Result<Placed, Error> {
     use super::args::{PartialScene, TowardSensor};
-    use crate::geom::registration::{better_registration, register_either_side_remembering, register_prepared_remembering, CoarseMemo, Facing, Options, Prepared, POOR_FIT, SPARSE_SCENE};
+    use crate::geom::registration::{better_registration, register_either_side_remembering, register_prepared_remembering, rival_pose, spread_ratio, CoarseMemo, Facing, Options, Prepared, POOR_FIT, SPARSE_SCENE};
     let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}", scene.display(), model.path.display()));
     // The retry below computes the first run's starts and twins again, to
     // the bit: it takes them from the memo instead.
@@ -396,6 +403,7 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
             TowardSensor::Off => (register_prepared_remembering(&sp, mp, options, &memo).map_err(failed)?, None),
         })
     };
+    let (spread, centroid) = (spread_ratio(&sp, mp), sp.centroid);
     let (mut r, mut side) = place(sp, options)?;
     // A measurement of the part lies on its mesh entirely (below): a pose
     // that leaves part of a dense scene off it, or fits poorly, may have
@@ -405,25 +413,36 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
     // fit says so there (`CLOUD_RETRY_FIT`). Then the coarse step runs
     // again with the partial-scene starts, and the better pose is kept
     // (`better_registration`: a poor fit loses, then the larger overlap,
-    // then the smaller rmse); the record says what happened.
+    // then the smaller rmse); the record says what happened. A scene that
+    // spreads over clearly less than a point-cloud model (`PART_OF_CLOUD`)
+    // and lies on it only in part is retried too: its principal frame is
+    // not the model's, so the principal poses may miss it (half of
+    // pump-cover view 3 onto view 2 ended 89.9° off at a good rmse, with
+    // no note). Onto a cloud, two poses that both fit are then reported
+    // (`rival_pose`): a pose that lays less of the scene on the model is
+    // not ruled out there, since the model's scan need not have seen the rest.
     let off_mesh = model.is_mesh && r.overlap < MESH_MODEL_OVERLAP;
     let retry_fit = if model.is_mesh { POOR_FIT } else { CLOUD_RETRY_FIT };
     let poor = r.rmse > retry_fit * mp.spacing.max(1e-300);
+    let part_of_cloud = !model.is_mesh && r.overlap < MESH_MODEL_OVERLAP && spread < PART_OF_CLOUD;
     let mut partial_record = serde_json::Value::Null;
     // (Without a coarse step there are no starts to add.)
     let coarse = options.coarse != crate::geom::registration::Coarse::None;
-    if partial == PartialScene::Auto && !options.partial_scene && coarse && s.len() >= SPARSE_SCENE && (off_mesh || poor) {
+    if partial == PartialScene::Auto && !options.partial_scene && coarse && s.len() >= SPARSE_SCENE && (off_mesh || poor || part_of_cloud) {
         progress.phase(format!("registering {} again with partial-scene starts", scene.display()));
-        let why = match off_mesh {
-            true => format!("only {:.0} % of the scene lay on the model mesh", 100.0 * r.overlap),
-            false => {
-                let what = if model.is_mesh { "poor" } else { "loose" };
-                format!("{what} fit: rmse {:.4} is {:.1} × the model's point spacing", r.rmse, r.rmse / mp.spacing.max(1e-300))
-            }
+        let why = if off_mesh {
+            format!("only {:.0} % of the scene lay on the model mesh", 100.0 * r.overlap)
+        } else if poor {
+            let what = if model.is_mesh { "poor" } else { "loose" };
+            format!("{what} fit: rmse {:.4} is {:.1} × the model's point spacing", r.rmse, r.rmse / mp.spacing.max(1e-300))
+        } else {
+            format!("the scene spreads over {:.0} % of the model cloud's extent and {:.0} % of it lay on the model", 100.0 * spread, 100.0 * r.overlap)
         };
         let sp = Prepared::new(s, "scene").map_err(|e| Error::Input(format!("{}: {e}", scene.display())))?;
         let (again, again_side) = place(sp, &Options { partial_scene: true, ..*options })?;
         let better = better_registration(&again, &r, mp.spacing);
+        let (kept, other) = if better { (&again, &r) } else { (&r, &again) };
+        let rival = if model.is_mesh { None } else { rival_pose(kept, other, centroid, mp.size, mp.spacing) };
         partial_record = serde_json::json!({
             "why": why,
             "first": { "overlap": r.overlap, "rmse": r.rmse },
@@ -432,6 +451,9 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
         });
         if better {
             (r, side) = (again, again_side);
+        }
+        if let Some(note) = rival {
+            crate::geom::registration::add_note(&mut r.ambiguity, note);
         }
     }
     let nominal = match &model.nominal {

@@ -603,6 +603,56 @@ pub fn better_registration(a: &Registration, b: &Registration, spacing: f64) -> 
     }
 }
 
+/// How widely `scene` spreads against `model`: the product of its two
+/// largest principal standard deviations over the model's (1 for sets of
+/// one extent; about 0.5 for half of a plate's scan against the whole).
+/// Measured on the pump cover's views: halves onto the other whole views
+/// 0.37–0.70, quarters 0.25–0.40, whole views onto each other 0.83–1.21;
+/// the Stanford bunny's scans onto each other 0.76 and up, the Happy
+/// Buddha's 0.86 and up.
+pub fn spread_ratio(scene: &Prepared, model: &Prepared) -> f64 {
+    let spread = |v: &[f64; 3]| (v[0].max(0.0) * v[1].max(0.0)).sqrt();
+    spread(&scene.variances) / spread(&model.variances).max(1e-300)
+}
+
+/// Two registrations of one scene, `kept` and `other`, whose poses differ
+/// (by more than 1°, or the scene's centroid `centroid` moved by more than
+/// 1 % of the model's `size`) while both fit (neither rmse above
+/// `POOR_FIT` model spacings, the two within `AMBIGUOUS` of each other):
+/// what is undetermined, in words; None otherwise.
+///
+/// For a scene onto a point-cloud model that is itself a partial scan:
+/// there a pose that puts less of the scene on the model is not ruled out
+/// (the model's scan need not have seen the rest), so equal residuals
+/// leave the pose undetermined. Half of pump-cover view 3 onto view 2:
+/// the 180° twin at rmse 0.1672 over 87 % of the half, the truth at
+/// 0.1669 over 39 %.
+pub fn rival_pose(kept: &Registration, other: &Registration, centroid: V3, size: f64, spacing: f64) -> Option<String> {
+    let fits = |r: &Registration| r.rmse <= POOR_FIT * spacing.max(1e-300);
+    if !fits(kept) || !fits(other) || other.rmse.max(kept.rmse) > AMBIGUOUS * other.rmse.min(kept.rmse) {
+        return None;
+    }
+    let d = other.transform.after(&kept.transform.inverse());
+    let at = kept.transform.apply(centroid);
+    let shift = sub(d.apply(at), at);
+    let both = format!(
+        "both fit (rmse {:.4} with {:.0} % of the scene on the model, {:.4} with {:.0} %); the model is a point cloud, which may not show all of the scene, so the pose is not determined: register onto the part's mesh",
+        kept.rmse,
+        100.0 * kept.overlap,
+        other.rmse,
+        100.0 * other.overlap
+    );
+    if d.angle_deg() > 1.0 {
+        let a = d.axis();
+        Some(format!("poses {:.1}° apart about the axis [{:.4}, {:.4}, {:.4}] (model frame) {both}", d.angle_deg(), a[0], a[1], a[2]))
+    } else if norm(shift) > 0.01 * size {
+        let u = normalize(shift);
+        Some(format!("poses {:.4} apart by a shift along [{:.4}, {:.4}, {:.4}] (model frame) {both}", norm(shift), u[0], u[1], u[2]))
+    } else {
+        None
+    }
+}
+
 /// Registers a scene whose side is unknown onto a model whose outward side
 /// is known (a closed CAD mesh's samples), when the scene looks like one
 /// range view ([`scan_view_axis::scan_view_axis`]): once with each of the
@@ -771,6 +821,47 @@ mod tests {
         check(r(0.95, 0.30), r(0.80, 0.20), true);
         check(r(0.95, 0.30), r(0.94, 0.20), false);
         check(r(1.0, 2.0), r(0.5, 3.0), true);
+    }
+
+    /// A 120 × 90 grid plate against itself and against its 60 × 90 half:
+    /// the spreads' ratio is the sides' (1 and 90·60 / (120·90) = 0.5, to
+    /// the grid's discreteness).
+    #[test]
+    fn spread_ratio_of_a_half_plate_is_a_half() {
+        let plate = |nx: usize| -> Prepared {
+            let pts: Vec<V3> = (0..nx).flat_map(|i| (0..91).map(move |j| [i as f64, j as f64, 0.01 * ((i * 7 + j * 3) % 5) as f64])).collect();
+            Prepared::new(&PointCloud::new(pts).unwrap(), "plate").unwrap()
+        };
+        let (whole, half) = (plate(121), plate(61));
+        assert!((spread_ratio(&whole, &whole) - 1.0).abs() < 1e-12);
+        let r = spread_ratio(&half, &whole);
+        assert!((r - 0.5).abs() < 0.01, "{r}");
+        assert!((spread_ratio(&whole, &half) - 1.0 / r).abs() < 1e-9);
+    }
+
+    /// `rival_pose` names a distinct pose only when both fit and their
+    /// rmse are within 2 %; the text says the pose is not determined.
+    #[test]
+    fn rival_pose_needs_two_distinct_equal_fits() {
+        let r = |transform: Rigid, overlap: f64, rmse: f64| Registration { transform, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, uncertainty: None };
+        let half_turn = Rigid::rotation([0.0, 0.0, 1.0], std::f64::consts::PI);
+        let (spacing, size, centroid) = (0.3, 120.0, [30.0, 0.0, 0.0]);
+        let check = |a: Registration, b: Registration, expected: Option<&str>| assert_eq!(rival_pose(&a, &b, centroid, size, spacing).as_deref(), expected);
+        // Half of pump-cover view 3 onto view 2: twin kept, truth the rival.
+        check(r(Rigid::IDENTITY, 0.873, 0.1672), r(half_turn, 0.394, 0.1669), Some("poses 180.0° apart about the axis [0.0000, 0.0000, 1.0000] (model frame) both fit (rmse 0.1672 with 87 % of the scene on the model, 0.1669 with 39 %); the model is a point cloud, which may not show all of the scene, so the pose is not determined: register onto the part's mesh"));
+        // 4.7 % apart (its x < 0 half, 89.9° off against the truth): none.
+        check(r(Rigid::IDENTITY, 0.918, 0.1673), r(half_turn, 0.711, 0.1752), None);
+        // The rival a poor fit (above 3 spacings): none.
+        check(r(Rigid::IDENTITY, 0.9, 0.95), r(half_turn, 1.0, 0.95), None);
+        // The same pose to 0.5° and 0.1 (under 1 % of the size): none.
+        let mut near = Rigid::rotation([0.0, 0.0, 1.0], 0.5f64.to_radians());
+        near.t = [0.1, 0.0, 0.0];
+        check(r(Rigid::IDENTITY, 0.9, 0.17), r(near, 0.8, 0.17), None);
+        // A shift alone, 5 along y.
+        let mut shifted = Rigid::IDENTITY;
+        shifted.t = [0.0, 5.0, 0.0];
+        let note = rival_pose(&r(Rigid::IDENTITY, 0.9, 0.17), &r(shifted, 0.8, 0.17), centroid, size, spacing).unwrap();
+        assert!(note.starts_with("poses 5.0000 apart by a shift along [0.0000, 1.0000, 0.0000]"), "{note}");
     }
 
     /// `coarse_ambiguity(finals, centroid, size)` against the expected text
