@@ -254,6 +254,12 @@ fn partial_candidates(scene: &Prepared, model: &Prepared, small: &[V3], facing: 
             Candidate { transform, rmse, common: 0.0, score, share }
         })
         .collect();
+    if super::timing_level() >= 2 {
+        eprintln!("[partial] {} starts, {} refined", starts.len(), scored.len());
+        for c in &scored {
+            eprintln!("[partial] refined: share {:.3}, plane rms {:.4e}, rmse {:.4}", c.share, c.score, c.rmse);
+        }
+    }
     let full = scored.iter().map(|c| c.share).fold(0.0, f64::max);
     let inside = |c: &Candidate| c.share >= full - 0.02;
     scored.sort_by(|a, b| inside(b).cmp(&inside(a)).then(a.score.total_cmp(&b.score)));
@@ -591,6 +597,12 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         .into_par_iter()
         .map(|(transform, rmse)| Candidate { transform, rmse, common: 0.0, score: 0.0, share: common_share(&mid, model, &transform, reach) })
         .collect();
+    if super::timing_level() >= 2 {
+        for c in &pre {
+            let d = c.transform.after(&pre[0].transform.inverse());
+            eprintln!("[tier1] candidate {:.2}° from the first: rmse {:.4}, share {:.3}", d.angle_deg(), c.rmse, c.share);
+        }
+    }
     let full_pre = pre.iter().map(|c| c.share).fold(0.0, f64::max);
     pre.sort_by(|a, b| {
         let inside = |c: &Candidate| full_pre >= FULL_OVERLAP && c.share >= full_pre - 0.02;
