@@ -618,8 +618,9 @@ pub fn spread_ratio(scene: &Prepared, model: &Prepared) -> f64 {
 /// Two registrations of one scene, `kept` and `other`, whose poses differ
 /// (by more than 1°, or the scene's centroid `centroid` moved by more than
 /// 1 % of the model's `size`) while both fit (neither rmse above
-/// `POOR_FIT` model spacings, the two within `AMBIGUOUS` of each other):
-/// what is undetermined, in words; None otherwise.
+/// `POOR_FIT` model spacings, `other`'s at most `AMBIGUOUS` times
+/// `kept`'s, or below it: `kept` may have won on overlap): what is
+/// undetermined, in words; None otherwise.
 ///
 /// For a scene onto a point-cloud model that is itself a partial scan:
 /// there a pose that puts less of the scene on the model is not ruled out
@@ -629,7 +630,7 @@ pub fn spread_ratio(scene: &Prepared, model: &Prepared) -> f64 {
 /// 0.1669 over 39 %.
 pub fn rival_pose(kept: &Registration, other: &Registration, centroid: V3, size: f64, spacing: f64) -> Option<String> {
     let fits = |r: &Registration| r.rmse <= POOR_FIT * spacing.max(1e-300);
-    if !fits(kept) || !fits(other) || other.rmse.max(kept.rmse) > AMBIGUOUS * other.rmse.min(kept.rmse) {
+    if !fits(kept) || !fits(other) || other.rmse > AMBIGUOUS * kept.rmse {
         return None;
     }
     let d = other.transform.after(&kept.transform.inverse());
@@ -839,8 +840,9 @@ mod tests {
         assert!((spread_ratio(&whole, &half) - 1.0 / r).abs() < 1e-9);
     }
 
-    /// `rival_pose` names a distinct pose only when both fit and their
-    /// rmse are within 2 %; the text says the pose is not determined.
+    /// `rival_pose` names a distinct pose only when both fit and the
+    /// rival's rmse is at most 2 % above the kept one's; the text says the
+    /// pose is not determined.
     #[test]
     fn rival_pose_needs_two_distinct_equal_fits() {
         let r = |transform: Rigid, overlap: f64, rmse: f64| Registration { transform, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, uncertainty: None };
@@ -851,6 +853,9 @@ mod tests {
         check(r(Rigid::IDENTITY, 0.873, 0.1672), r(half_turn, 0.394, 0.1669), Some("poses 180.0° apart about the axis [0.0000, 0.0000, 1.0000] (model frame) both fit (rmse 0.1672 with 87 % of the scene on the model, 0.1669 with 39 %); the model is a point cloud, which may not show all of the scene, so the pose is not determined: register onto the part's mesh"));
         // 4.7 % apart (its x < 0 half, 89.9° off against the truth): none.
         check(r(Rigid::IDENTITY, 0.918, 0.1673), r(half_turn, 0.711, 0.1752), None);
+        // The rival 2.1 % better (half of view 3 onto view 1: the truth
+        // against the twin kept for its overlap): named.
+        assert!(rival_pose(&r(Rigid::IDENTITY, 0.891, 0.1664), &r(half_turn, 0.437, 0.1630), centroid, size, spacing).is_some());
         // The rival a poor fit (above 3 spacings): none.
         check(r(Rigid::IDENTITY, 0.9, 0.95), r(half_turn, 1.0, 0.95), None);
         // The same pose to 0.5° and 0.1 (under 1 % of the size): none.
