@@ -331,7 +331,9 @@ pub struct RegisterMethod {
     /// the coarse step also tries poses that align neither centroids nor
     /// principal axes (about 1.5 s more on the pump cover). auto: only as a
     /// retry, when a pose fits poorly or leaves part of the scene off a mesh
-    /// model, keeping the better of the two; on: always; off: never
+    /// model, or the scene is clearly smaller than a point-cloud model and
+    /// lies on it only in part, keeping the better of the two (and naming
+    /// the other when, onto a cloud, it fits as well); on: always; off: never
     #[arg(long, value_enum, default_value_t = PartialScene::Auto)]
     pub partial_scene: PartialScene,
 }
