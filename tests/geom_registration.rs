@@ -1120,4 +1120,15 @@ fn issue_4_a_poor_fit_onto_a_cloud_model_is_retried_with_partial_scene_starts() 
     assert!(v["partial_scene"]["why"].as_str().unwrap().starts_with("loose fit: rmse 1.899"), "{}", v["partial_scene"]);
     assert_eq!(v["partial_scene"]["kept"], "retry");
     assert!(de < 0.01 && mm < 0.01, "{de}° {mm} mm");
+    assert!(v["ambiguity"].is_null(), "{}", v["ambiguity"]);
+    // Without the retry the pose ends 179.3° off at 1.8 spacings, under
+    // the poor-fit level: the output must still say that the fit is loose
+    // (before session 23 it said nothing; Stanford bun090's half onto
+    // bun045 ended 39.2° off at 1.66 spacings after the retry, also silent).
+    let v = register_json(&scene_path, &model_path, &["--partial-scene", "off"]);
+    let (de, _) = errors(&json_matrix(&v["matrix"]), &motion.inverse(), &PointCloud::new(half.clone()).unwrap());
+    let note = v["ambiguity"].as_str().unwrap_or("");
+    eprintln!("the same without the retry: {de:.2}° off, ambiguity {note:?}");
+    assert!(de > 90.0, "{de}°: the case no longer shows the note");
+    assert!(note.contains("loose fit: rmse 1.899") && note.contains("the pose may be wrong"), "{note:?}");
 }

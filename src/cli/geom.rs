@@ -492,6 +492,16 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
     // at the right pose (measured 100 % within 3 × rmse for the pump-cover
     // views and probe onto its CAD mesh when right, 71 % and 85 % for two
     // views that landed wrong). Say so rather than return a confident pose.
+    // Onto a point cloud, a fit looser than `CLOUD_RETRY_FIT` but under the
+    // poor-fit level (which the library reports) is still worth a word:
+    // half of Stanford bun090 onto bun045 ended 39.2° off at 1.66 spacings
+    // after the retry, where the truth fits at 0.74 over more of the half.
+    // (With a nominal fit, `r.rmse` is the signed distance to the surfaces.)
+    let spacings = r.rmse / mp.spacing.max(1e-300);
+    if !model.is_mesh && model.nominal.is_none() && spacings > CLOUD_RETRY_FIT && spacings <= POOR_FIT {
+        let note = format!("loose fit: rmse {:.4} is {spacings:.1} × the model's point spacing, where converged fits sit at 0.5–0.6; the pose may be wrong", r.rmse);
+        crate::geom::registration::add_note(&mut r.ambiguity, note);
+    }
     if model.is_mesh && r.overlap < MESH_MODEL_OVERLAP {
         let note = format!(
             "only {:.0} % of the scene lies on the model mesh (within 3 × rmse); a measurement of this part should lie on it entirely, so the pose is probably wrong",
