@@ -23,7 +23,7 @@ scatter is about 0.1°: docs/benchmarks.md).
 import json, os, subprocess, sys, tempfile
 import numpy as np
 
-from stanford_scans import conf_poses, pose_error, scan_points
+from stanford_scans import conf_poses, pose_error, scan_points, write_cloud
 
 BIN = sys.argv[1]
 ARGS = sys.argv[2:]
@@ -62,9 +62,7 @@ with tempfile.TemporaryDirectory() as tmp:
                 pts = own @ motion[:3, :3].T + motion[:3, 3]
                 truth, label = pose @ np.linalg.inv(motion), f'{name} #{trial}'
                 path = os.path.join(tmp, 'moved.ply')
-                with open(path, 'wb') as f:
-                    f.write(f'ply\nformat binary_little_endian 1.0\nelement vertex {len(pts)}\nproperty double x\nproperty double y\nproperty double z\nend_header\n'.encode())
-                    f.write(np.ascontiguousarray(pts, dtype='<f8').tobytes())
+                write_cloud(path, pts)
             out = subprocess.run([BIN, 'geom', 'register', '--scene', path, '--model', MODEL, '--json', *OPTIONS], capture_output=True, text=True)
             total += 1
             if out.returncode != 0:

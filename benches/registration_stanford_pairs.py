@@ -16,7 +16,7 @@ OPTIONS go to `geom register`.
 import json, os, subprocess, sys, tempfile, time
 import numpy as np
 
-from stanford_scans import conf_poses, pose_error, scan_points
+from stanford_scans import conf_poses, pose_error, scan_points, write_cloud
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 BIN = sys.argv[1]
@@ -34,12 +34,6 @@ else:
 poses = conf_poses(os.path.join(DATA, CONF))
 # (The Happy Buddha's .conf lists more scans than the data set holds.)
 names = [n[:-4] for n in poses if os.path.exists(os.path.join(DATA, n))]
-
-
-def write_cloud(path, pts):
-    with open(path, 'wb') as f:
-        f.write(f'ply\nformat binary_little_endian 1.0\nelement vertex {len(pts)}\nproperty double x\nproperty double y\nproperty double z\nend_header\n'.encode())
-        f.write(np.ascontiguousarray(pts, dtype='<f8').tobytes())
 
 
 def runs(tmp):

@@ -50,3 +50,10 @@ def pose_error(est, truth, at):
     angle = np.degrees(np.arccos(np.clip((np.trace(d[:3, :3]) - 1) / 2, -1, 1)))
     c = np.append(at, 1.0)
     return angle, np.linalg.norm((est @ c - truth @ c)[:3])
+
+
+def write_cloud(path, pts):
+    """Writes points (n, 3) as a binary PLY point cloud of doubles."""
+    with open(path, 'wb') as f:
+        f.write(f'ply\nformat binary_little_endian 1.0\nelement vertex {len(pts)}\nproperty double x\nproperty double y\nproperty double z\nend_header\n'.encode())
+        f.write(np.ascontiguousarray(pts, dtype='<f8').tobytes())

@@ -1017,8 +1017,9 @@ fn issue_4_half_a_scan_onto_another_scan_is_retried_and_an_equal_rival_reported(
     let dir = tempfile::tempdir().unwrap();
     let (m3, m2) = (to_part("scan_view3.ply"), to_part("scan_view2.ply"));
     let truth = m2.inverse().after(&m3);
+    let view3 = cloud("scan_view3.ply");
     for (name, lower) in [("x < 0", true), ("x > 0", false)] {
-        let half: Vec<[f64; 3]> = cloud("scan_view3.ply").positions().iter().filter(|p| (m3.apply(**p)[0] < 0.0) == lower).copied().collect();
+        let half: Vec<[f64; 3]> = view3.positions().iter().filter(|p| (m3.apply(**p)[0] < 0.0) == lower).copied().collect();
         let path = dir.path().join(format!("half_{}.ply", if lower { "neg" } else { "pos" }));
         write_cloud(&path, &half);
         let v = register_json(&path, &data("scan_view2.ply"), &[]);

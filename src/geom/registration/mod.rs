@@ -415,11 +415,7 @@ const AMBIGUOUS: f64 = 1.02;
 /// scan off the mesh and had a 31 % larger plane residual.)
 fn coarse_ambiguity(finals: &[coarse_pca::Candidate], centroid: V3, size: f64) -> Option<String> {
     let best = finals.first()?;
-    let at = best.transform.apply(centroid);
-    let second = finals.iter().skip(1).find(|k| {
-        let d = k.transform.after(&best.transform.inverse());
-        d.angle_deg() > 1.0 || norm(sub(d.apply(at), at)) > 0.01 * size
-    })?;
+    let (second, apart) = finals.iter().skip(1).find_map(|k| poses_apart(&best.transform, &k.transform, centroid, size).map(|a| (k, a)))?;
     let full = finals.iter().map(|f| f.share).fold(0.0, f64::max);
     let (equal, fit) = match full >= coarse_pca::FULL_OVERLAP {
         true => (
@@ -431,16 +427,32 @@ fn coarse_ambiguity(finals: &[coarse_pca::Candidate], centroid: V3, size: f64) -
     if !equal {
         return None;
     }
-    let d = second.transform.after(&best.transform.inverse());
-    let a = d.axis();
-    Some(match d.angle_deg() > 1.0 {
-        true => format!("coarse: poses {:.1}° apart about the axis [{:.4}, {:.4}, {:.4}] (model frame) {fit}; the shape may be symmetric", d.angle_deg(), a[0], a[1], a[2]),
-        false => {
-            let shift = sub(d.apply(at), at);
-            let u = normalize(shift);
-            format!("coarse: poses {:.4} apart by a shift along [{:.4}, {:.4}, {:.4}] (model frame) {fit}; the shape may repeat along it", norm(shift), u[0], u[1], u[2])
-        }
+    let (words, turn) = apart;
+    Some(match turn {
+        true => format!("coarse: {words} {fit}; the shape may be symmetric"),
+        false => format!("coarse: {words} {fit}; the shape may repeat along it"),
     })
+}
+
+/// How pose `other` differs from pose `best`, in words, when the two are
+/// clearly different: "poses A° apart about the axis [..] (model frame)"
+/// for a turn of more than 1°, else "poses L apart by a shift along [..]
+/// (model frame)" when the scene's centroid `centroid` moves by more than
+/// 1 % of the model's `size`; with whether it is a turn. None: the same
+/// pose, to those bounds.
+fn poses_apart(best: &rigid::Rigid, other: &rigid::Rigid, centroid: V3, size: f64) -> Option<(String, bool)> {
+    let d = other.after(&best.inverse());
+    let at = best.apply(centroid);
+    let shift = sub(d.apply(at), at);
+    if d.angle_deg() > 1.0 {
+        let a = d.axis();
+        Some((format!("poses {:.1}° apart about the axis [{:.4}, {:.4}, {:.4}] (model frame)", d.angle_deg(), a[0], a[1], a[2]), true))
+    } else if norm(shift) > 0.01 * size {
+        let u = normalize(shift);
+        Some((format!("poses {:.4} apart by a shift along [{:.4}, {:.4}, {:.4}] (model frame)", norm(shift), u[0], u[1], u[2]), false))
+    } else {
+        None
+    }
 }
 
 /// The inverse of a permutation of `0..n`.
@@ -633,25 +645,14 @@ pub fn rival_pose(kept: &Registration, other: &Registration, centroid: V3, size:
     if !fits(kept) || !fits(other) || other.rmse > AMBIGUOUS * kept.rmse {
         return None;
     }
-    let d = other.transform.after(&kept.transform.inverse());
-    let at = kept.transform.apply(centroid);
-    let shift = sub(d.apply(at), at);
-    let both = format!(
-        "both fit (rmse {:.4} with {:.0} % of the scene on the model, {:.4} with {:.0} %); the model is a point cloud, which may not show all of the scene, so the pose is not determined: register onto the part's mesh",
+    let (words, _) = poses_apart(&kept.transform, &other.transform, centroid, size)?;
+    Some(format!(
+        "{words} both fit (rmse {:.4} with {:.0} % of the scene on the model, {:.4} with {:.0} %); the model is a point cloud, which may not show all of the scene, so the pose is not determined: register onto the part's mesh",
         kept.rmse,
         100.0 * kept.overlap,
         other.rmse,
         100.0 * other.overlap
-    );
-    if d.angle_deg() > 1.0 {
-        let a = d.axis();
-        Some(format!("poses {:.1}° apart about the axis [{:.4}, {:.4}, {:.4}] (model frame) {both}", d.angle_deg(), a[0], a[1], a[2]))
-    } else if norm(shift) > 0.01 * size {
-        let u = normalize(shift);
-        Some(format!("poses {:.4} apart by a shift along [{:.4}, {:.4}, {:.4}] (model frame) {both}", norm(shift), u[0], u[1], u[2]))
-    } else {
-        None
-    }
+    ))
 }
 
 /// Registers a scene whose side is unknown onto a model whose outward side
