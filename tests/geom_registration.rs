@@ -1032,7 +1032,9 @@ fn issue_4_half_a_scan_onto_another_scan_is_retried_and_an_equal_rival_reported(
             assert!(de <= 0.01 && mm <= 0.1, "{name}: {de}° {mm} mm");
             assert!(!note.contains("both fit"), "{name}: {note}");
         } else {
-            assert!(note.contains("180.0° apart") && note.contains("both fit") && note.contains("not determined"), "{name}: {note:?}");
+            // The half turn, to the printed tenth (179.9° or 180.0°).
+            let apart: f64 = note.strip_prefix("poses ").and_then(|t| t.split('°').next()).and_then(|a| a.parse().ok()).unwrap_or(0.0);
+            assert!((179.5..=180.0).contains(&apart) && note.contains("both fit") && note.contains("not determined"), "{name}: {note:?}");
         }
     }
 }

@@ -489,13 +489,14 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // through the model's centroid, which keeps a partial scene where it
     // lay on the model (re-aligned on the centroids, half a part goes to
     // the middle of the whole: so for partial scenes both are tried).
-    let half_turn = |pose: &Rigid, axis: V3, on: &Prepared, about_centre: bool| {
+    let turned = |pose: &Rigid, axis: V3, on: &Prepared, about_centre: bool| {
         let turn = Rigid::rotation(axis, std::f64::consts::PI);
         let mut t = Rigid { r: turn.after(pose).r, t: [0.0; 3] };
         t.t = if about_centre { add(sub(on.centroid, turn.rotate(on.centroid)), turn.rotate(pose.t)) } else { sub(on.centroid, t.rotate(scene.centroid)) };
-        let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
-        icp_unmeasured(&small, None, small_facing.as_deref(), on, t, Fine::PointToPlane, &twin)
+        t
     };
+    let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
+    let half_turn = |pose: &Rigid, axis: V3, on: &Prepared, about_centre: bool| icp_unmeasured(&small, None, small_facing.as_deref(), on, turned(pose, axis, on, about_centre), Fine::PointToPlane, &twin);
     // The starts, their finalists and the twins, or what a previous run on
     // the same sets and side left in `memo`.
     let key = side_key(scene);
@@ -521,6 +522,9 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         None => run(),
     };
     super::phase(&format!("coarse: {} starts", starts.len()), clock);
+    if super::timing_level() >= 2 {
+        eprintln!("[shape] after the starts: model {} of {} points", model.shapes_computed(), model.points.len());
+    }
     if cands.is_empty() {
         return Err(RegistrationError::NoOverlap);
     }
@@ -547,19 +551,27 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     let leaders: Vec<Candidate> = picked.iter().take(2).copied().collect();
     // In parallel, in a fixed order (each refinement is deterministic).
     let turns: Vec<(Rigid, V3)> = leaders.iter().flat_map(|c| axes.map(|axis| (c.transform, axis))).collect();
-    let twins: Vec<Candidate> = turns
-        .par_iter()
-        .filter_map(|(pose, axis)| half_turn(pose, *axis, model, false).ok())
-        .map(|out| Candidate { transform: out.transform, rmse: out.rmse, common: 0.0, score: 0.0, share: 0.0 })
+    // In rounds: a twin still far off after the first 10 iterations (10 ×
+    // the best twin's rmse and 10 model spacings, the first tier's own cut)
+    // stops there. On the 100,000-point pair of `registration_scale` the 4
+    // that stop were at 14–25 mm after 10 and 13–32 mm after 30, the 4 that
+    // converge at 0.33–0.69 after 10 (0.20–0.21 after 30).
+    let turned_starts: Vec<(Rigid, f64)> = turns.iter().map(|(pose, axis)| (turned(pose, *axis, model, false), 0.0)).collect();
+    let twins: Vec<Candidate> = refine_in_rounds(&turned_starts, &small, small_facing.as_deref(), model, &twin, 10.0, 10.0 * model.spacing)
+        .into_iter()
+        .map(|(transform, rmse)| Candidate { transform, rmse, common: 0.0, score: 0.0, share: 0.0 })
         .collect();
-    // Twins that stayed far off after their 30 iterations (10 × the best
-    // twin's rmse and 10 model spacings, the first tier's own cut) go now:
-    // the first tier would spend its first round on them and then drop them.
+    // Twins that stayed far off after their 30 iterations go now, by the
+    // same cut: the first tier would spend its first round on them and
+    // then drop them.
     let best_twin = twins.iter().map(|c| c.rmse).fold(f64::INFINITY, f64::min);
     for c in twins.into_iter().filter(|c| c.rmse <= 10.0 * best_twin || c.rmse <= 10.0 * model.spacing) {
         push_new_pose(&mut picked, c, scene.centroid, model.size);
     }
     super::phase("coarse: twins", clock);
+    if super::timing_level() >= 2 {
+        eprintln!("[shape] after the twins: model {} of {} points", model.shapes_computed(), model.points.len());
+    }
     if let Some(m) = memo {
         m.remember(key, &picked);
     }

@@ -25,7 +25,9 @@
 //! where nearest points are not corresponding points); it stops when the
 //! alignment error e_al (eq. 4-30) changes by less than `tolerance`
 //! (relative), when the kept pair set repeats one of the last four (from
-//! there the iteration cycles), or after `max_iterations`. Point-to-point and CFR steps are
+//! there the iteration cycles), when a step, or all the steps still to
+//! come as the last two contract, is negligible (under 1e-4° and 1e-3
+//! model spacings), or after `max_iterations`. Point-to-point and CFR steps are
 //! accelerated (Besl–McKay): measured on the pump-cover views 1 → 2 after
 //! the coarse step, the sampled point-to-point pass reached its fixed point
 //! in 55 iterations instead of 148.
@@ -184,6 +186,9 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
     };
     let mut t = init;
     let mut prev_e = f64::INFINITY;
+    // The last plain step (angle in degrees, motion of the pairs' centroid),
+    // for the contraction stop below; None after a jump.
+    let mut prev_step: Option<(f64, f64)> = None;
     let mut iterations = 0;
     let (mut rmse, mut kept_n) = (if p.start_rmse > 0.0 { p.start_rmse } else { f64::NAN }, 0);
     let mut last: (Vec<V3>, Vec<V3>, Vec<V3>) = Default::default();
@@ -405,7 +410,22 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
             let c = scale(src.iter().fold([0.0; 3], |a, q| add(a, *q)), 1.0 / src.len() as f64);
             norm(sub(step.apply(c), c))
         };
-        let negligible = step.angle_deg() < 1e-4 && moved < 1e-3 * model.spacing;
+        let (angle, still) = (step.angle_deg(), 1e-3 * model.spacing);
+        // Or once the steps contract so fast that all the steps still to
+        // come add up to a negligible one: near the optimum ICP converges
+        // linearly, step k+1 ≈ r·step k, so what remains after this step
+        // is about r/(1−r) of it. Only for a clear contraction (r ≤ 1/2 in
+        // both angle and motion), which a slide along a weakly held
+        // direction (r near 1) never shows. Measured on the last pass of
+        // the 100,000-point pair of `registration_scale`: steps 0.0064,
+        // 0.00082, 0.00017, 0.00001 mm; this stops after the second, at
+        // 0.0002 mm from where the fourth ended.
+        let ahead = prev_step.and_then(|(a0, m0)| {
+            let r = (angle / a0.max(1e-300)).max(moved / m0.max(1e-300));
+            (r <= 0.5).then(|| r / (1.0 - r))
+        });
+        let negligible = (angle < 1e-4 && moved < still) || ahead.is_some_and(|k| k * angle < 1e-4 && k * moved < still);
+        prev_step = Some((angle, moved));
         if trace {
             eprintln!("[icp-it] {it} e {e:.6e} pairs {} step {:.5}° moved {:.5}", src.len(), step.angle_deg(), moved);
         }
@@ -415,6 +435,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         let jump = accelerator.as_mut().and_then(|a| a.push(&t, e)).filter(|_| it + 1 < p.max_iterations);
         if let Some(jump) = jump {
             before_jump = Some(t);
+            prev_step = None;
             t = jump;
             jumps += 1;
             prev_e = e;

@@ -627,6 +627,10 @@ pub fn spread_ratio(scene: &Prepared, model: &Prepared) -> f64 {
     spread(&scene.variances) / spread(&model.variances).max(1e-300)
 }
 
+/// Least share of the scene on the model for a pose to count as a rival
+/// in [`rival_pose`].
+const RIVAL_OVERLAP: f64 = 0.1;
+
 /// Two registrations of one scene, `kept` and `other`, whose poses differ
 /// (by more than 1°, or the scene's centroid `centroid` moved by more than
 /// 1 % of the model's `size`) while both fit (neither rmse above
@@ -640,8 +644,14 @@ pub fn spread_ratio(scene: &Prepared, model: &Prepared) -> f64 {
 /// leave the pose undetermined. Half of pump-cover view 3 onto view 2:
 /// the 180° twin at rmse 0.1672 over 87 % of the half, the truth at
 /// 0.1669 over 39 %.
+///
+/// A pose that puts under `RIVAL_OVERLAP` of the scene on the model is no
+/// rival, however small its rmse: that rmse is over a sliver. (The same
+/// x < 0 half, once the fine step stopped on contracting steps: its first
+/// run ended 119.8° off at rmse 0.1698 over 2 % of the half, against the
+/// retry's truth at 0.1673 over 92 %.)
 pub fn rival_pose(kept: &Registration, other: &Registration, centroid: V3, size: f64, spacing: f64) -> Option<String> {
-    let fits = |r: &Registration| r.rmse <= POOR_FIT * spacing.max(1e-300);
+    let fits = |r: &Registration| r.rmse <= POOR_FIT * spacing.max(1e-300) && r.overlap >= RIVAL_OVERLAP;
     if !fits(kept) || !fits(other) || other.rmse > AMBIGUOUS * kept.rmse {
         return None;
     }
@@ -859,6 +869,9 @@ mod tests {
         assert!(rival_pose(&r(Rigid::IDENTITY, 0.891, 0.1664), &r(half_turn, 0.437, 0.1630), centroid, size, spacing).is_some());
         // The rival a poor fit (above 3 spacings): none.
         check(r(Rigid::IDENTITY, 0.9, 0.95), r(half_turn, 1.0, 0.95), None);
+        // The rival fits, but over 2 % of the scene (the x < 0 half's
+        // first run, 119.8° off): none.
+        check(r(Rigid::IDENTITY, 0.918, 0.1673), r(half_turn, 0.024, 0.1698), None);
         // The same pose to 0.5° and 0.1 (under 1 % of the size): none.
         let mut near = Rigid::rotation([0.0, 0.0, 1.0], 0.5f64.to_radians());
         near.t = [0.1, 0.0, 0.0];
