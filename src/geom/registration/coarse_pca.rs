@@ -194,25 +194,30 @@ fn uniform_rotations(n: usize, seed: u64) -> Vec<Rigid> {
         .collect()
 }
 
-/// Share of the scene's curved points (every `step`-th point with
-/// κ_max above `CURVED` × the median) whose nearest model point after `t`
-/// lies within `reach` and has κ_max within 30 %.
-fn curvature_agreement(scene: &Prepared, model: &Prepared, t: &Rigid, step: usize, reach: f64) -> f64 {
-    let Some(curved) = curved_level(scene, step) else { return 0.0 };
-    let (mut n, mut agree) = (0usize, 0usize);
-    for i in scene.input_strided(step) {
-        let k = scene.shape_at(i).kappa_max;
-        if !(k > curved) {
-            continue;
-        }
-        n += 1;
-        if let Some((j, _)) = model.tree.nearest_within(&t.apply(scene.points[i]), reach * reach) {
-            if (model.shape_at(j as usize).kappa_max - k).abs() <= 0.3 * k {
-                agree += 1;
-            }
-        }
-    }
-    agree as f64 / n.max(1) as f64
+/// The scene's curved points among every `step`-th (input order): those
+/// with κ_max above `CURVED` × the median (see [`curved_level`]), with
+/// their κ_max. Their local shapes are computed in parallel here (the
+/// second tier's 8,334 on the 100,000-point pair of `registration_scale`
+/// were most of its ranking's time when each finalist read them in turn).
+fn curved_points(scene: &Prepared, step: usize) -> Vec<(usize, f64)> {
+    let Some(curved) = curved_level(scene, step) else { return Vec::new() };
+    let idx: Vec<usize> = scene.input_strided(step).collect();
+    idx.par_iter()
+        .filter_map(|&i| {
+            let k = scene.shape_at(i).kappa_max;
+            (k > curved).then_some((i, k))
+        })
+        .collect()
+}
+
+/// Share of the scene's `curved` points ([`curved_points`]) whose nearest
+/// model point after `t` lies within `reach` and has κ_max within 30 %.
+fn curvature_agreement(curved: &[(usize, f64)], scene: &Prepared, model: &Prepared, t: &Rigid, reach: f64) -> f64 {
+    let agree = curved
+        .par_iter()
+        .filter(|&&(i, k)| model.tree.nearest_within(&t.apply(scene.points[i]), reach * reach).is_some_and(|(j, _)| (model.shape_at(j as usize).kappa_max - k).abs() <= 0.3 * k))
+        .count();
+    agree as f64 / curved.len().max(1) as f64
 }
 
 /// The most common normal direction of the model (a sample of 500 normals,
@@ -316,7 +321,8 @@ const CURVED: f64 = 4.0;
 /// median κ_max of every `step`-th point (input order), and at least
 /// 1 / the set's size; None when none of them has a finite κ_max.
 pub(super) fn curved_level(set: &Prepared, step: usize) -> Option<f64> {
-    let mut ks: Vec<f64> = set.input_strided(step).map(|i| set.shape_at(i).kappa_max).filter(|k| k.is_finite()).collect();
+    let idx: Vec<usize> = set.input_strided(step).collect();
+    let mut ks: Vec<f64> = idx.par_iter().map(|&i| set.shape_at(i).kappa_max).filter(|k| k.is_finite()).collect();
     if ks.is_empty() {
         return None;
     }
@@ -472,8 +478,8 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     let short = IcpParams { max_iterations: if sparse { 30 } else { 12 }, approximate_iterations: usize::MAX, accelerate: false, ..IcpParams::default() };
     let first_fine = if sparse { Fine::PointToPlane } else { Fine::PointToPoint };
     // A refined start scored for the ranking below.
-    let scored = |(transform, rmse): (Rigid, f64)| -> Candidate {
-        let agree = curvature_agreement(scene, model, &transform, small_step, reach);
+    let scored = |curved: &[(usize, f64)], (transform, rmse): (Rigid, f64)| -> Candidate {
+        let agree = curvature_agreement(curved, scene, model, &transform, reach);
         let cover = common_share(&small, model, &transform, reach);
         // Coverage picks poses that put the scene on the model at all;
         // curvature agreement separates a near-symmetric twin from the truth.
@@ -510,12 +516,14 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
             Some((fs, fm, op)) => {
                 // (Built here: a run that takes shared starts needs none.)
                 let index = ClassIndex::new(model, fm);
+                super::phase("coarse: starts' class index", clock);
                 let m = Matcher { scene, fs, model, fm, index: Some(&index), step: small_step, p: op };
                 overlap_in_rounds(&starts, &m, op.iterations.max(1), 10.0 * model.spacing)
             }
             None => starts.par_iter().filter_map(|t| icp_unmeasured(&small, None, small_facing.as_deref(), model, *t, first_fine, &short).ok()).map(|o| (o.transform, o.rmse)).collect(),
         };
-        refined.into_par_iter().map(scored).collect()
+        let curved = curved_points(scene, small_step);
+        refined.into_par_iter().map(|r| scored(&curved, r)).collect()
     };
     let mut cands: Vec<Candidate> = match shared {
         Some(cache) => cache.get_or_init(run).clone(),
@@ -653,8 +661,9 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // 16 more to come back.
     let starts: Vec<(Rigid, f64)> = kept.iter().map(|c| (c.transform, c.rmse)).collect();
     // A second-tier pose scored for the ranking below.
+    let large_curved = curved_points(scene, large_step);
     let finalist = |(transform, rmse): (Rigid, f64)| {
-        let agree = curvature_agreement(scene, model, &transform, large_step, reach);
+        let agree = curvature_agreement(&large_curved, scene, model, &transform, reach);
         let (score, share) = plane_score(&large, model, &transform, 2.0 * model.spacing.max(1e-12));
         Candidate { transform, rmse, common: agree, score, share }
     };
