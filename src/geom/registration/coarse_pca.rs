@@ -109,6 +109,9 @@ fn refine_in_rounds(starts: &[(Rigid, f64)], pts: &[V3], facing: Option<&[V3]>, 
         .collect()
 }
 
+/// A twin within this rotation (degrees) of a candidate is held by it.
+const HELD: f64 = 2.0;
+
 /// Adds `c` to `picked` unless a candidate there has its pose to rounding
 /// (rotation matrix entries within 1e-9, the scene's centroid within 1e-9
 /// of the model's size): runs that end on a repeated pair set end on that
@@ -564,7 +567,14 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // stops there. On the 100,000-point pair of `registration_scale` the 4
     // that stop were at 14–25 mm after 10 and 13–32 mm after 30, the 4 that
     // converge at 0.33–0.69 after 10 (0.20–0.21 after 30).
-    let turned_starts: Vec<(Rigid, f64)> = turns.iter().map(|(pose, axis)| (turned(pose, *axis, model, false), 0.0)).collect();
+    // A twin whose rotation a candidate already holds (within `HELD`) is
+    // not refined: that candidate stands for it in the first tier, which
+    // refines it from its own, already refined, pose. On the
+    // 100,000-point pair of `registration_scale` all 8 twins were within
+    // 0.4–1.7° of a candidate, and their refinements ended where those
+    // candidates' did (the first tier's rmse 0.1856, 0.1916 twice each).
+    let held = |t: &Rigid| picked.iter().any(|c| t.after(&c.transform.inverse()).angle_deg() <= HELD);
+    let turned_starts: Vec<(Rigid, f64)> = turns.iter().map(|(pose, axis)| (turned(pose, *axis, model, false), 0.0)).filter(|(t, _)| !held(t)).collect();
     let twins: Vec<Candidate> = refine_in_rounds(&turned_starts, &small, small_facing.as_deref(), model, &twin, 10.0, 10.0 * model.spacing)
         .into_iter()
         .map(|(transform, rmse)| Candidate { transform, rmse, common: 0.0, score: 0.0, share: 0.0 })
