@@ -14,7 +14,7 @@
 //! residual, which a wrong pose matching the flange plate onto itself keeps
 //! small. With `partial` (a scene covering only part of the model), the
 //! `partial_scene_starts` are refined and ranked as well, and the winner's
-//! twins are also turned about the model's centroid (see `half_turn`).
+//! twins are also turned about the model's centroid (see `turned`).
 
 use nalgebra::{Matrix3, SymmetricEigen};
 use rayon::prelude::*;
@@ -490,10 +490,10 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     };
     let axes = [model.axes[0], model.axes[1], model.axes[2], dominant_normal(model)];
     // A pose's half turn about `axis`, translation re-aligned on the
-    // centroids, refined on the small sample against `on`. The principal
-    // axis is only near the symmetry axis (5.7° off on pump-cover view 2),
-    // so the turned pose starts ~10° off and far in translation:
-    // point-to-plane, which converges from there.
+    // centroids of the scene and of `on`; each is refined (`twin`) on the
+    // small sample. The principal axis is only near the symmetry axis (5.7°
+    // off on pump-cover view 2), so the turned pose starts ~10° off and far
+    // in translation: point-to-plane, which converges from there.
     // `about_centre`: instead, the pose turned about the line along `axis`
     // through the model's centroid, which keeps a partial scene where it
     // lay on the model (re-aligned on the centroids, half a part goes to
@@ -505,7 +505,6 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         t
     };
     let twin = IcpParams { max_iterations: 30, approximate_iterations: usize::MAX, ..IcpParams::default() };
-    let half_turn = |pose: &Rigid, axis: V3, on: &Prepared, about_centre: bool| icp_unmeasured(&small, None, small_facing.as_deref(), on, turned(pose, axis, on, about_centre), Fine::PointToPlane, &twin);
     // The starts, their finalists and the twins, or what a previous run on
     // the same sets and side left in `memo`.
     let key = side_key(scene);
@@ -706,18 +705,21 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     let winner = finals[0].transform;
     let variants: &[bool] = if partial && !sparse { &[false, true] } else { &[false] };
     let winner_turns: Vec<(V3, bool)> = axes.iter().flat_map(|&axis| variants.iter().map(move |&v| (axis, v))).collect();
-    let challengers: Vec<Candidate> = winner_turns
-        .par_iter()
-        .filter_map(|&(axis, about_centre)| {
-            let out = half_turn(&winner, axis, proposing, about_centre).ok()?;
+    // Not when a final already holds that pose at nearly the winner's
+    // rmse: before the short refinement, by the turned start's rotation
+    // (the held twins above), and after it.
+    let known = |t: &Rigid| finals.iter().any(|f| t.after(&f.transform.inverse()).angle_deg() <= HELD && f.rmse <= KNOWN * finals[0].rmse);
+    let turned_winner: Vec<(Rigid, f64)> = winner_turns.iter().map(|&(axis, about_centre)| (turned(&winner, axis, proposing, about_centre), 0.0)).filter(|(t, _)| !known(t)).collect();
+    // The short refinement in rounds, as the twins'.
+    let challengers: Vec<Candidate> = refine_in_rounds(&turned_winner, &small, small_facing.as_deref(), proposing, &twin, 10.0, 10.0 * proposing.spacing)
+        .into_par_iter()
+        .filter_map(|(transform, rmse)| {
             // Only a twin that fits nearly as well goes on (the others cost
-            // the most: far pairs), and not when a final already holds that
-            // pose at nearly the winner's rmse.
-            let known = finals.iter().any(|f| out.transform.after(&f.transform.inverse()).angle_deg() <= 2.0 && f.rmse <= KNOWN * finals[0].rmse);
-            if known || out.rmse > CHALLENGE * finals[0].rmse {
+            // the most: far pairs).
+            if known(&transform) || rmse > CHALLENGE * finals[0].rmse {
                 return None;
             }
-            refine_in_rounds(&[(out.transform, out.rmse)], &large, large_facing.as_deref(), model, &longer, SECOND_CUT, 0.0).into_iter().next().map(finalist)
+            refine_in_rounds(&[(transform, rmse)], &large, large_facing.as_deref(), model, &longer, SECOND_CUT, 0.0).into_iter().next().map(finalist)
         })
         .collect();
     // A challenger at a final's pose replaces it when it fits better (that
