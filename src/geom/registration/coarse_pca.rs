@@ -480,14 +480,6 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // the same candidates, poses and times, 4.8–5.6 s either way).
     let short = IcpParams { max_iterations: if sparse { 30 } else { 12 }, approximate_iterations: usize::MAX, accelerate: false, ..IcpParams::default() };
     let first_fine = if sparse { Fine::PointToPlane } else { Fine::PointToPoint };
-    // A refined start scored for the ranking below.
-    let scored = |curved: &[(usize, f64)], (transform, rmse): (Rigid, f64)| -> Candidate {
-        let agree = curvature_agreement(curved, scene, model, &transform, reach);
-        let cover = common_share(&small, model, &transform, reach);
-        // Coverage picks poses that put the scene on the model at all;
-        // curvature agreement separates a near-symmetric twin from the truth.
-        Candidate { transform, rmse, common: agree * cover.sqrt(), score: 0.0, share: 0.0 }
-    };
     let axes = [model.axes[0], model.axes[1], model.axes[2], dominant_normal(model)];
     // A pose's half turn about `axis`, translation re-aligned on the
     // centroids of the scene and of `on`; each is refined (`twin`) on the
@@ -524,8 +516,18 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
             }
             None => starts.par_iter().filter_map(|t| icp_unmeasured(&small, None, small_facing.as_deref(), model, *t, first_fine, &short).ok()).map(|o| (o.transform, o.rmse)).collect(),
         };
+        // Each refined start scored for the ranking below: coverage picks
+        // poses that put the scene on the model at all; curvature agreement
+        // separates a near-symmetric twin from the truth.
         let curved = curved_points(scene, small_step);
-        refined.into_par_iter().map(|r| scored(&curved, r)).collect()
+        refined
+            .into_par_iter()
+            .map(|(transform, rmse)| {
+                let agree = curvature_agreement(&curved, scene, model, &transform, reach);
+                let cover = common_share(&small, model, &transform, reach);
+                Candidate { transform, rmse, common: agree * cover.sqrt(), score: 0.0, share: 0.0 }
+            })
+            .collect()
     };
     let mut cands: Vec<Candidate> = match shared {
         Some(cache) => cache.get_or_init(run).clone(),

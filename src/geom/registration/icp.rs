@@ -427,7 +427,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         let negligible = (angle < 1e-4 && moved < still) || ahead.is_some_and(|k| k * angle < 1e-4 && k * moved < still);
         prev_step = Some((angle, moved));
         if trace {
-            eprintln!("[icp-it] {it} e {e:.6e} pairs {} step {:.5}° moved {:.5}", src.len(), step.angle_deg(), moved);
+            eprintln!("[icp-it] {it} e {e:.6e} pairs {} step {angle:.5}° moved {moved:.5}", src.len());
         }
         // A jump moves the pose past what this iteration's pairs measured:
         // the next iteration pairs again from there before any stop (so
