@@ -164,6 +164,14 @@ fn degenerate_input_is_refused_with_a_reason() {
     let two = PointCloud::new(vec![[0.0; 3], [1.0, 0.0, 0.0]]).unwrap();
     assert!(matches!(register(&two, &blob, &Options::default()), Err(RegistrationError::TooFewPoints { n: 2, .. })));
     assert!(PointCloud::new(vec![[0.0, f64::NAN, 0.0]]).is_err());
+    // Too few model points for a tangent plane: said so, not "no overlap"
+    // (three points of the scan onto themselves ended in `NoOverlap`).
+    let three = PointCloud::new(blob.positions()[..3 * 997].iter().step_by(997).copied().collect()).unwrap();
+    assert_eq!(three.len(), 3);
+    for coarse in [Coarse::None, Coarse::Overlap] {
+        let r = register(&three, &three, &Options { coarse, ..Options::default() });
+        assert!(matches!(r, Err(RegistrationError::TooFewPoints { what: "model", n: 3, min: 6 })), "{:?}", r.map(|r| r.rmse));
+    }
     // Far apart and no coarse step: nothing within reach is still an answer
     // only if pairs exist; a scene moved 10 km off keeps pairs (nearest
     // points always exist) but the residual says it failed.

@@ -475,6 +475,9 @@ pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<R
     register_prepared(&s, &m, o)
 }
 
+/// Fewer model points leave no tangent plane (see `register_prepared`).
+pub const MIN_MODEL_POINTS: usize = 6;
+
 /// Scenes with fewer points are sparse (probe points): `coarse_pca` searches
 /// them differently and the symmetric fine step skips them.
 pub const SPARSE_SCENE: usize = 1000;
@@ -729,6 +732,12 @@ pub fn register_prepared_remembering(s: &Prepared, m: &Prepared, o: &Options, me
 /// [`register_prepared`] with the coarse step's work shared with other
 /// runs on the same two sets (see [`CoarseMemo`]).
 fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Option<&CoarseMemo>) -> Result<Registration, RegistrationError> {
+    // A model point's tangent plane needs 5 other points
+    // (`point_shape`): with fewer, every point is a border point, no pair
+    // is kept, and the run would end in `NoOverlap`, which misnames it.
+    if m.points.len() < MIN_MODEL_POINTS {
+        return Err(RegistrationError::TooFewPoints { what: "model", n: m.points.len(), min: MIN_MODEL_POINTS });
+    }
     let mut ambiguity = None;
     let t0 = std::time::Instant::now();
     let mut xi = None;
