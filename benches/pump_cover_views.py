@@ -54,3 +54,19 @@ def surface_distance(kind, origin, axis, radii, p):
         gl = np.linalg.norm(g, axis=1)
         return gl - radii[1], u * (g[:, :1] / gl[:, None]) + np.outer(g[:, 1] / gl, axis)
     raise ValueError(f'unknown surface kind {kind!r}')
+
+
+def compose_small_motion(x, c, rot, t):
+    """The pose (rot, t) after a point-to-plane step x = (rotation vector,
+    translation) (6,) taken about the point c (3,): the rotation by
+    Rodrigues' formula, so the pose stays a rigid motion."""
+    w = x[:3]
+    th = np.linalg.norm(w)
+    kx = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+    dr = np.eye(3) + np.sin(th) / th * kx + (1 - np.cos(th)) / th ** 2 * kx @ kx if th > 0 else np.eye(3)
+    return dr @ rot, dr @ (t - c) + c + x[3:]
+
+
+def rotation_angle_deg(rot):
+    """Angle of the rotation matrix rot (3, 3), degrees."""
+    return np.degrees(np.arccos(np.clip((np.trace(rot) - 1) / 2, -1, 1)))

@@ -27,7 +27,7 @@ import os, sys
 import numpy as np
 from scipy.spatial import cKDTree
 
-from pump_cover_views import ground_truth, view_in_part_frame
+from pump_cover_views import compose_small_motion, ground_truth, rotation_angle_deg, view_in_part_frame
 
 K = 16
 
@@ -126,14 +126,10 @@ def main():
         keep, n, r = pairs(p, sf, m, mf, tree, normal, border, frame, oracle)
         jac = np.hstack([np.cross(p - c, n), n])[keep]
         x = np.linalg.solve(jac.T @ jac, -jac.T @ r[keep])
-        w = x[:3]
-        th = np.linalg.norm(w)
-        kx = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
-        dr = np.eye(3) + np.sin(th) / th * kx + (1 - np.cos(th)) / th ** 2 * kx @ kx if th > 0 else np.eye(3)
-        rot, t = dr @ rot, dr @ (t - c) + c + x[3:]
+        rot, t = compose_small_motion(x, c, rot, t)
         if np.linalg.norm(x) < 1e-10:
             break
-    angle = np.degrees(np.arccos(np.clip((np.trace(rot) - 1) / 2, -1, 1)))
+    angle = rotation_angle_deg(rot)
     label = ' '.join(o for o in ('oracle', 'quad', 'clean') if o in sys.argv) or 'as built'
     print(f'{a + 1} -> {b + 1} ({label}): fixed point {angle:.4f} deg, {np.linalg.norm(rot @ c + t - c):.4f} mm after {it + 1} iterations; '
           f'one step at the truth {np.linalg.norm(step[3:]):.4f} mm')

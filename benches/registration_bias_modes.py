@@ -17,7 +17,7 @@ Environment: K (normal neighbours, 16), KC, RHO, H, KI, TAU.
 Prints the rotation (deg) and translation (mm, t0) of the fixed point.
 """
 import numpy as np, sys, os
-from pump_cover_views import ground_truth, view_in_part_frame
+from pump_cover_views import compose_small_motion, ground_truth, rotation_angle_deg, view_in_part_frame
 G=ground_truth()
 def view(k):
     Q,f,_,sensor,r=view_in_part_frame(G,k,with_noise=True)
@@ -71,10 +71,8 @@ for it in range(60):
         n2=(Ns@R.T); r2=np.einsum('ni,ni->n',P-M[j],n2)
         J=np.vstack([J,np.hstack([np.cross(P-cS,n2),n2])[keep]]); rr=np.concatenate([rr,r2[keep]])
     x6=np.linalg.solve(J.T@J,-J.T@rr)
-    w_=x6[:3]; th=np.linalg.norm(w_); Kx=np.array([[0,-w_[2],w_[1]],[w_[2],0,-w_[0]],[-w_[1],w_[0],0]])
-    dR=np.eye(3)+np.sin(th)/th*Kx+(1-np.cos(th))/th**2*Kx@Kx if th>0 else np.eye(3)
-    R=dR@R; t=dR@(t-cS)+cS+x6[3:]
+    R,t=compose_small_motion(x6,cS,R,t)
     if np.linalg.norm(x6)<1e-10: break
 ev=np.linalg.eigvalsh(J.T@J)
-ang_=np.degrees(np.arccos(np.clip((np.trace(R)-1)/2,-1,1)))
+ang_=rotation_angle_deg(R)
 print(f'{a}->{b} {mode} k={k} KC={KC} clean={clean} it={it} rot={ang_:.4f} t0={np.linalg.norm(t):.4f} pairs={keep.sum()}')

@@ -30,12 +30,10 @@ import json, os, sys
 import numpy as np
 from scipy.spatial import cKDTree
 
-from pump_cover_views import DATA, ground_truth, surface_distance, view_in_part_frame
-from registration_bias_segmented import tangent_planes
+from pump_cover_views import DATA, compose_small_motion, ground_truth, rotation_angle_deg, surface_distance, view_in_part_frame
+from registration_bias_segmented import primitives_by_region, tangent_planes
 from registration_noise_bound import surface
 
-MINP = int(os.environ.get('MINP', '30'))
-MAXRMS = float(os.environ.get('MAXRMS', '0.02'))
 ASSIGN = float(os.environ.get('ASSIGN', '0.05'))
 KN = int(os.environ.get('KN', '8'))
 RCUT = float(os.environ.get('RCUT', '0'))
@@ -56,24 +54,6 @@ def read_labelled_mesh(path):
     return np.stack([v['x'], v['y'], v['z']], 1), np.stack([f['a'], f['b'], f['c']], 1), f['r'].copy()
 
 
-def fitted(path, m):
-    """Accepted region fits of a `geom segment --json` output, by region id,
-    moved by m into the part frame, as surface_distance arguments."""
-    r, t = m[:3, :3], m[:3, 3]
-    out = {}
-    for g in json.load(open(path))['regions']:
-        if g['fit_points'] is None or g['fit_points'] < MINP or g['rms'] is None or g['rms'] > MAXRMS:
-            continue
-        p = g['parameters']
-        if g['primitive'] == 'plane':
-            out[g['id']] = ('plane', r @ p['point'] + t, r @ p['normal'], ())
-        elif g['primitive'] == 'cylinder':
-            out[g['id']] = ('cylinder', r @ p['axis_point'] + t, r @ p['axis_direction'], (p['radius'],))
-        elif g['primitive'] == 'torus':
-            out[g['id']] = ('torus', r @ p['center'] + t, r @ p['axis_direction'], (p['major_radius'], p['minor_radius']))
-    return out
-
-
 def main():
     a, b, mesh_path, json_path = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], sys.argv[4]
     nearest, oracle = 'nearest' in sys.argv[5:], 'oracle' in sys.argv[5:]
@@ -81,7 +61,7 @@ def main():
     s, _, _, _ = view_in_part_frame(gt, a)
     m, faces_true, mm, _ = view_in_part_frame(gt, b)
     vpos, tri, region = read_labelled_mesh(mesh_path)
-    fits = fitted(json_path, mm)
+    fits = primitives_by_region(json_path, mm)
     ids = sorted(fits)
     slot = {rid: k for k, rid in enumerate(ids)}
     # A vertex is in a region when all its faces are; -1 on a region border.
@@ -136,14 +116,10 @@ def main():
             keep &= np.abs(r) < RCUT * np.sqrt(np.mean(r[keep] ** 2))
         jac = np.hstack([np.cross(p - c, n), n])[keep]
         x = np.linalg.lstsq(jac, -r[keep], rcond=None)[0]
-        w = x[:3]
-        th = np.linalg.norm(w)
-        kx = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
-        dr = np.eye(3) + np.sin(th) / th * kx + (1 - np.cos(th)) / th ** 2 * kx @ kx if th > 0 else np.eye(3)
-        rot, t = dr @ rot, dr @ (t - c) + c + x[3:]
+        rot, t = compose_small_motion(x, c, rot, t)
         if np.linalg.norm(x) < 1e-10:
             break
-    angle = np.degrees(np.arccos(np.clip((np.trace(rot) - 1) / 2, -1, 1)))
+    angle = rotation_angle_deg(rot)
     mode = ('oracle surfaces' if oracle else 'fitted surfaces') + (', nearest label' if nearest else f', {KN} nearest labels')
     print(f'views {a + 1} -> {b + 1} ({mode}; {len(ids)} regions, {np.mean(label >= 0):.3f} of model points labelled): '
           f'{angle:.4f} deg, {np.linalg.norm(c @ rot.T + t - c):.4f} mm at the scene centroid, {it + 1} iterations, {keep.sum()} pairs')

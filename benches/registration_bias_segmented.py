@@ -24,7 +24,7 @@ import json, os, sys
 import numpy as np
 from scipy.spatial import cKDTree
 
-from pump_cover_views import ground_truth, surface_distance, view_in_part_frame
+from pump_cover_views import compose_small_motion, ground_truth, rotation_angle_deg, surface_distance, view_in_part_frame
 
 MINP = int(os.environ.get('MINP', '30'))
 MAXRMS = float(os.environ.get('MAXRMS', '0.02'))
@@ -33,22 +33,29 @@ KN = int(os.environ.get('KN', '8'))
 K = 16
 
 
-def primitives(path, m):
-    """Fitted region primitives of a `geom segment --json` output, moved by
-    m into the part frame, as (kind, origin, axis, radii) for surface_distance."""
+def primitives_by_region(path, m):
+    """Fitted region primitives of a `geom segment --json` output whose fit
+    is accepted (at least MINP fit points, rms at most MAXRMS mm), by region
+    id in the file's order, moved by m into the part frame, as (kind,
+    origin, axis, radii) for surface_distance."""
     r, t = m[:3, :3], m[:3, 3]
-    out = []
+    out = {}
     for g in json.load(open(path))['regions']:
         if g['fit_points'] is None or g['fit_points'] < MINP or g['rms'] is None or g['rms'] > MAXRMS:
             continue
         p = g['parameters']
         if g['primitive'] == 'plane':
-            out.append(('plane', r @ p['point'] + t, r @ p['normal'], ()))
+            out[g['id']] = ('plane', r @ p['point'] + t, r @ p['normal'], ())
         elif g['primitive'] == 'cylinder':
-            out.append(('cylinder', r @ p['axis_point'] + t, r @ p['axis_direction'], (p['radius'],)))
+            out[g['id']] = ('cylinder', r @ p['axis_point'] + t, r @ p['axis_direction'], (p['radius'],))
         elif g['primitive'] == 'torus':
-            out.append(('torus', r @ p['center'] + t, r @ p['axis_direction'], (p['major_radius'], p['minor_radius'])))
+            out[g['id']] = ('torus', r @ p['center'] + t, r @ p['axis_direction'], (p['major_radius'], p['minor_radius']))
     return out
+
+
+def primitives(path, m):
+    """The same as a list."""
+    return list(primitives_by_region(path, m).values())
 
 
 def distance(pr, p):
@@ -105,14 +112,10 @@ def main():
         keep &= dist < max(3 * np.sqrt(np.mean(dist[keep] ** 2)), 0.6)
         jac = np.hstack([np.cross(p - c, n), n])[keep]
         x = np.linalg.solve(jac.T @ jac, -jac.T @ r[keep])
-        w = x[:3]
-        th = np.linalg.norm(w)
-        kx = np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
-        dr = np.eye(3) + np.sin(th) / th * kx + (1 - np.cos(th)) / th ** 2 * kx @ kx if th > 0 else np.eye(3)
-        rot, t = dr @ rot, dr @ (t - c) + c + x[3:]
+        rot, t = compose_small_motion(x, c, rot, t)
         if np.linalg.norm(x) < 1e-10:
             break
-    angle = np.degrees(np.arccos(np.clip((np.trace(rot) - 1) / 2, -1, 1)))
+    angle = rotation_angle_deg(rot)
     mode = 'k-NN planes' if knn_only else f'{len(prims)} primitives, {np.mean(label >= 0):.3f} of model points assigned'
     print(f'views {a + 1} -> {b + 1} ({mode}): {angle:.4f} deg, {np.linalg.norm(c @ rot.T + t - c):.4f} mm at the scene centroid, {it + 1} iterations, {keep.sum()} pairs')
 
