@@ -197,20 +197,25 @@ fn uniform_rotations(n: usize, seed: u64) -> Vec<Rigid> {
         .collect()
 }
 
-/// The scene's curved points among every `step`-th (input order): those
-/// with κ_max above `CURVED` × the median (see [`curved_level`]), with
-/// their κ_max. Their local shapes are computed in parallel here (the
-/// second tier's 8,334 on the 100,000-point pair of `registration_scale`
-/// were most of its ranking's time when each finalist read them in turn).
-fn curved_points(scene: &Prepared, step: usize) -> Vec<(usize, f64)> {
-    let Some(curved) = curved_level(scene, step) else { return Vec::new() };
+/// The scene's curved points among every `step`-th (input order), with
+/// the level they pass: the κ_max above which a point counts as curved is
+/// `CURVED` × the median κ_max of those points, and at least 1 / the set's
+/// size; the points above it come in input order with their κ_max. None
+/// when none of them has a finite κ_max. Their local shapes are computed
+/// in parallel here (the second tier's 8,334 on the 100,000-point pair of
+/// `registration_scale` were most of its ranking's time when each
+/// finalist read them in turn).
+pub(super) fn curved_points(scene: &Prepared, step: usize) -> Option<(f64, Vec<(usize, f64)>)> {
     let idx: Vec<usize> = scene.input_strided(step).collect();
-    idx.par_iter()
-        .filter_map(|&i| {
-            let k = scene.shape_at(i).kappa_max;
-            (k > curved).then_some((i, k))
-        })
-        .collect()
+    let all: Vec<(usize, f64)> = idx.par_iter().map(|&i| (i, scene.shape_at(i).kappa_max)).collect();
+    let mut ks: Vec<f64> = all.iter().map(|&(_, k)| k).filter(|k| k.is_finite()).collect();
+    if ks.is_empty() {
+        return None;
+    }
+    let mid = ks.len() / 2;
+    let median = *ks.select_nth_unstable_by(mid, f64::total_cmp).1;
+    let level = (CURVED * median).max(1.0 / scene.size.max(1e-300));
+    Some((level, all.into_iter().filter(|&(_, k)| k > level).collect()))
 }
 
 /// Share of the scene's `curved` points ([`curved_points`]) whose nearest
@@ -319,20 +324,6 @@ pub(crate) const FULL_OVERLAP: f64 = 0.9;
 
 /// Curved points: κ_max above this multiple of the median κ_max.
 const CURVED: f64 = 4.0;
-
-/// The κ_max above which a point of `set` counts as curved: `CURVED` × the
-/// median κ_max of every `step`-th point (input order), and at least
-/// 1 / the set's size; None when none of them has a finite κ_max.
-pub(super) fn curved_level(set: &Prepared, step: usize) -> Option<f64> {
-    let idx: Vec<usize> = set.input_strided(step).collect();
-    let mut ks: Vec<f64> = idx.par_iter().map(|&i| set.shape_at(i).kappa_max).filter(|k| k.is_finite()).collect();
-    if ks.is_empty() {
-        return None;
-    }
-    let mid = ks.len() / 2;
-    let median = *ks.select_nth_unstable_by(mid, f64::total_cmp).1;
-    Some((CURVED * median).max(1.0 / set.size.max(1e-300)))
-}
 
 /// Share of `sample` within `reach` of the model after `t`.
 fn common_share(sample: &[V3], model: &Prepared, t: &Rigid, reach: f64) -> f64 {
@@ -519,7 +510,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         // Each refined start scored for the ranking below: coverage picks
         // poses that put the scene on the model at all; curvature agreement
         // separates a near-symmetric twin from the truth.
-        let curved = curved_points(scene, small_step);
+        let curved = curved_points(scene, small_step).map(|(_, c)| c).unwrap_or_default();
         refined
             .into_par_iter()
             .map(|(transform, rmse)| {
@@ -672,7 +663,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     // 16 more to come back.
     let starts: Vec<(Rigid, f64)> = kept.iter().map(|c| (c.transform, c.rmse)).collect();
     // A second-tier pose scored for the ranking below.
-    let large_curved = curved_points(scene, large_step);
+    let large_curved = curved_points(scene, large_step).map(|(_, c)| c).unwrap_or_default();
     let finalist = |(transform, rmse): (Rigid, f64)| {
         let agree = curvature_agreement(&large_curved, scene, model, &transform, reach);
         let (score, share) = plane_score(&large, model, &transform, 2.0 * model.spacing.max(1e-12));

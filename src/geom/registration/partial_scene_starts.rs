@@ -103,12 +103,11 @@ pub fn partial_scene_starts(scene: &Prepared, model: &Prepared) -> Vec<Rigid> {
     let kappa = |set: &Prepared, i: usize| set.shape_at(i).kappa_max;
     // The scene's curved points (about `VOTERS`, strided in input order).
     let step = (scene.points.len() / 20_000).max(1);
-    let Some(curved) = super::coarse_pca::curved_level(scene, step) else { return Vec::new() };
-    let all: Vec<usize> = scene.input_strided(step).filter(|&i| kappa(scene, i) > curved).collect();
+    let Some((curved, all)) = super::coarse_pca::curved_points(scene, step) else { return Vec::new() };
     // Each voter with its normal, oriented when the scene's side is known.
     let normal = |set: &Prepared, i: usize| set.oriented_normal(i).unwrap_or(set.shape_at(i).normal);
     let sided = !matches!(scene.facing, super::Facing::Unknown) && !matches!(model.facing, super::Facing::Unknown);
-    let voters: Vec<(V3, f64, V3)> = all.iter().step_by((all.len() / VOTERS).max(1)).map(|&i| (scene.points[i], kappa(scene, i), normal(scene, i))).collect();
+    let voters: Vec<(V3, f64, V3)> = all.iter().step_by((all.len() / VOTERS).max(1)).map(|&(i, k)| (scene.points[i], k, normal(scene, i))).collect();
     // The model's points by κ_max (at most about 50,000 read).
     let mstep = (model.points.len() / 50_000).max(1);
     let mut by_kappa: Vec<(f64, V3, V3)> = (0..model.points.len()).step_by(mstep).map(|j| (kappa(model, j), model.points[j], normal(model, j))).filter(|(k, _, _)| k.is_finite() && *k > 0.5 * curved).collect();
