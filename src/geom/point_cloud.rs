@@ -145,6 +145,10 @@ pub struct ShapeScratch {
     plane: Vec<(f64, f64, f64)>,
 }
 
+/// Fewer distinct neighbours give no tangent plane: the point is then a
+/// border point with no curvature ([`point_shape`]).
+pub const MIN_NEIGHBOURS: usize = 5;
+
 /// Local shape of point `i` of `points` (indexed by `tree`) from its `k`
 /// nearest neighbours (k ≥ 6): a pure function of the set and `i`, so
 /// computing it point by point, in any order, gives [`local_shape`].
@@ -155,7 +159,7 @@ pub fn point_shape(points: &[V3], tree: &KdTree, k: usize, i: usize, scratch: &m
     tree.nearest_k(p, k + 1, knn);
     nb.clear();
     nb.extend(knn.iter().map(|&(i, _)| i).filter(|&i| points[i as usize] != *p));
-    if nb.len() < 5 {
+    if nb.len() < MIN_NEIGHBOURS {
         return PointShape { normal: [0.0, 0.0, 1.0], kappa_max: f64::NAN, kappa_min: f64::NAN, boundary: true, abs_shape_index: f64::NAN };
     }
     let c = scale(nb.iter().fold([0.0; 3], |a, &i| add(a, points[i as usize])), 1.0 / nb.len() as f64);

@@ -475,8 +475,9 @@ pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<R
     register_prepared(&s, &m, o)
 }
 
-/// Fewer model points leave no tangent plane (see `register_prepared`).
-pub const MIN_MODEL_POINTS: usize = 6;
+/// Fewer model points leave no tangent plane (see `register_prepared`):
+/// a point and its `MIN_NEIGHBOURS` others.
+pub const MIN_MODEL_POINTS: usize = crate::geom::point_cloud::MIN_NEIGHBOURS + 1;
 
 /// Scenes with fewer points are sparse (probe points): `coarse_pca` searches
 /// them differently and the symmetric fine step skips them.
@@ -732,7 +733,7 @@ pub fn register_prepared_remembering(s: &Prepared, m: &Prepared, o: &Options, me
 /// [`register_prepared`] with the coarse step's work shared with other
 /// runs on the same two sets (see [`CoarseMemo`]).
 fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Option<&CoarseMemo>) -> Result<Registration, RegistrationError> {
-    // A model point's tangent plane needs 5 other points
+    // A model point's tangent plane needs `MIN_NEIGHBOURS` other points
     // (`point_shape`): with fewer, every point is a border point, no pair
     // is kept, and the run would end in `NoOverlap`, which misnames it.
     if m.points.len() < MIN_MODEL_POINTS {
