@@ -81,6 +81,19 @@ fn bad_geometry_is_refused_or_repaired_with_counts() {
     let p = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]];
     assert!(matches!(build_mesh(p.clone(), vec![[0, 1, 7]], BuildOptions::default()), Err(MeshError::IndexOutOfRange { face: 0, index: 7, .. })));
     assert!(matches!(build_mesh(p.clone(), vec![[0, 0, 1]], BuildOptions::default()), Err(MeshError::NoFaces(_))));
+    // A sphere scaled by 1e200 kept a third of its faces as "degenerate"
+    // and had no curvature; scaled by 1e-200 it lost every face. Both are
+    // refused for their coordinates, the sphere at a 1e12 offset is not.
+    let (unit, _) = sphere(1.0, 2, 0.0, 1);
+    let faces: Vec<[u64; 3]> = unit.faces().iter().map(|f| f.map(u64::from)).collect();
+    for (scale, offset, expected) in [(1e200, 0.0, Some("beyond ±1e30")), (1e-200, 0.0, Some("span only 2e-200")), (1.0, 1e12, None)] {
+        let p: Vec<[f64; 3]> = unit.positions().iter().map(|q| [scale * q[0] + offset, scale * q[1], scale * q[2]]).collect();
+        match (build_mesh(p, faces.clone(), BuildOptions::default()), expected) {
+            (Err(MeshError::Range(e)), Some(text)) => assert!(e.to_string().contains(text), "scale {scale:e}: {e}"),
+            (Ok((m, r)), None) => assert_eq!((m.n_faces(), r.degenerate_faces), (unit.n_faces(), 0)),
+            (other, _) => panic!("scale {scale:e}, offset {offset:e}: {:?}", other.map(|m| m.1)),
+        }
+    }
     // Duplicates, a degenerate face and a flipped face are repaired and counted.
     let p = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [1.0, 1.0, 0.0], [2.0, 2.0, 0.0]];
     let (mesh, r) = build_mesh(p, vec![[0, 1, 2], [1, 2, 0], [1, 2, 3], [0, 3, 4]], BuildOptions::default()).unwrap();

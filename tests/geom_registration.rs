@@ -164,6 +164,17 @@ fn degenerate_input_is_refused_with_a_reason() {
     let two = PointCloud::new(vec![[0.0; 3], [1.0, 0.0, 0.0]]).unwrap();
     assert!(matches!(register(&two, &blob, &Options::default()), Err(RegistrationError::TooFewPoints { n: 2, .. })));
     assert!(PointCloud::new(vec![[0.0, f64::NAN, 0.0]]).is_err());
+    // Fifty copies of one point: said so (it was "collinear").
+    let same = PointCloud::new(vec![[1.0, 2.0, 3.0]; 50]).unwrap();
+    assert!(matches!(register(&same, &blob, &Options::default()), Err(RegistrationError::Coincident { what: "scene" })));
+    // A part scaled by 1e200 or 1e-200 overflows or underflows the fits'
+    // products of lengths: refused where the cloud is made (it was
+    // "collinear" too), the scan's own scale and a 1e9 offset accepted.
+    for (scale, offset, ok) in [(1e200, 0.0, false), (1e-200, 0.0, false), (1.0, 1e9, true)] {
+        let moved: Vec<[f64; 3]> = blob.positions().iter().map(|p| [scale * p[0] + offset, scale * p[1], scale * p[2]]).collect();
+        let c = PointCloud::new(moved);
+        assert_eq!(c.is_ok(), ok, "scale {scale:e}, offset {offset:e}: {:?}", c.err());
+    }
     // Too few model points for a tangent plane: said so, not "no overlap"
     // (three points of the scan onto themselves ended in `NoOverlap`).
     let three = PointCloud::new(blob.positions()[..3 * 997].iter().step_by(997).copied().collect()).unwrap();

@@ -1,6 +1,7 @@
 //! The geometry kernel: meshes, normals, curvature. It knows nothing about
 //! RDF, the store, Modbus or reports; it gets arrays and returns arrays.
 
+pub mod coordinate_range;
 pub mod curvature;
 pub mod dihedral_angles;
 pub mod distance_segment_triangle;

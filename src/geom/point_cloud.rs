@@ -13,7 +13,8 @@ use super::small_lsq::NormalEquations;
 use super::smallest_eigenvector_symmetric3::smallest_eigenvector_symmetric3;
 use super::vec3::*;
 
-/// A validated point cloud: every coordinate finite.
+/// A validated point cloud: every coordinate finite and in the kernel's
+/// range ([`super::coordinate_range`]).
 #[derive(Debug, Clone)]
 pub struct PointCloud {
     positions: Vec<V3>,
@@ -26,6 +27,8 @@ pub enum CloudError {
     NonFinite { index: usize },
     #[error("no points")]
     Empty,
+    #[error(transparent)]
+    Range(#[from] super::coordinate_range::RangeError),
 }
 
 impl PointCloud {
@@ -36,6 +39,7 @@ impl PointCloud {
         if let Some(index) = positions.iter().position(|p| !p.iter().all(|c| c.is_finite())) {
             return Err(CloudError::NonFinite { index });
         }
+        super::coordinate_range::check_coordinate_range(&positions)?;
         Ok(PointCloud { positions })
     }
 

@@ -38,6 +38,8 @@ pub enum MeshError {
     NoFaces(String),
     #[error("{0} elements exceed the 2^32-1 metrograph supports")]
     TooLarge(usize),
+    #[error(transparent)]
+    Range(#[from] crate::geom::coordinate_range::RangeError),
 }
 
 /// Builder options.
@@ -152,6 +154,7 @@ pub fn build_mesh(
             }
         }
     }
+    crate::geom::coordinate_range::check_coordinate_range(&positions)?;
     for (f, face) in faces.iter().enumerate() {
         for &i in face {
             if i >= positions.len() as u64 {

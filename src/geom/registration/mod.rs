@@ -48,6 +48,8 @@ pub enum RegistrationError {
     TooFewPoints { what: &'static str, n: usize, min: usize },
     #[error("{what}: all points are (nearly) collinear, so no rotation about that line is determined")]
     Collinear { what: &'static str },
+    #[error("{what}: all points coincide, so no rotation is determined")]
+    Coincident { what: &'static str },
     #[error("no pairs within reach: the scene does not overlap the model from this start")]
     NoOverlap,
     #[error("the pairs do not determine a rigid motion (degenerate correspondence set)")]
@@ -272,6 +274,9 @@ impl Prepared {
     fn check(points: &[V3], what: &'static str) -> Result<(), RegistrationError> {
         if points.len() < 3 {
             return Err(RegistrationError::TooFewPoints { what, n: points.len(), min: 3 });
+        }
+        if bounding_size(points) == 0.0 {
+            return Err(RegistrationError::Coincident { what });
         }
         let (_, _, variances) = coarse_pca::principal_frame(points);
         if !(variances[1] > 1e-12 * variances[0]) {
