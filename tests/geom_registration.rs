@@ -193,6 +193,43 @@ fn degenerate_input_is_refused_with_a_reason() {
     }
 }
 
+/// A registration does not depend on the unit: the views in units 1e15
+/// times larger or smaller give the same pose. (At 1e-15 the coarse step
+/// took the 180° twin with no note: its reaches in model spacings had an
+/// absolute floor of 1e-12, ten thousand spacings there.)
+#[test]
+fn issue_4_a_registration_does_not_depend_on_the_unit() {
+    let (s, m) = (cloud("scan_view1.ply"), cloud("scan_view2.ply"));
+    let truth = to_part("scan_view2.ply").inverse().after(&to_part("scan_view1.ply"));
+    let at = |k: f64, c: &PointCloud| PointCloud::new(c.positions().iter().map(|p| [k * p[0], k * p[1], k * p[2]]).collect()).unwrap();
+    let base = register(&s, &m, &Options::default()).unwrap();
+    let (deg, shift) = errors(&base.transform, &truth, &s);
+    for k in [1e-15, 1e15] {
+        let r = register(&at(k, &s), &at(k, &m), &Options::default()).unwrap();
+        let back = Rigid { r: r.transform.r, t: [r.transform.t[0] / k, r.transform.t[1] / k, r.transform.t[2] / k] };
+        let (d, t) = errors(&back, &truth, &s);
+        assert!((d - deg).abs() < 1e-6 && (t - shift).abs() < 1e-6, "unit × {k:e}: {d:.4}° / {t:.4} against {deg:.4}° / {shift:.4}");
+        assert!((r.rmse / k - base.rmse).abs() < 1e-9 * base.rmse, "unit × {k:e}: rmse {}", r.rmse / k);
+    }
+}
+
+/// Copies of the model's points change nothing: a model whose every point
+/// came three times (a triangle soup's vertices, merged scans) gives the
+/// pose of the model given once. (It gave the 180° twin: the copies left
+/// each point 5 distinct neighbours of 16, and its spacing was 0.)
+#[test]
+fn issue_4_a_model_with_every_point_copied_registers_as_without_copies() {
+    let scene = cloud("scan_view2.ply");
+    let once: Vec<[f64; 3]> = cloud("scan_view1.ply").positions().iter().step_by(4).copied().collect();
+    let thrice: Vec<[f64; 3]> = once.iter().flat_map(|p| [*p; 3]).collect();
+    let truth = to_part("scan_view1.ply").inverse().after(&to_part("scan_view2.ply"));
+    let a = register(&scene, &PointCloud::new(once).unwrap(), &Options::default()).unwrap();
+    let b = register(&scene, &PointCloud::new(thrice).unwrap(), &Options::default()).unwrap();
+    let ((da, ta), (db, tb)) = (errors(&a.transform, &truth, &scene), errors(&b.transform, &truth, &scene));
+    assert!(da < 0.01 && ta < 0.5, "once: {da:.4}° / {ta:.4} mm");
+    assert!((db - da).abs() < 1e-4 && (tb - ta).abs() < 1e-4, "thrice: {db:.4}° / {tb:.4} mm against {da:.4}° / {ta:.4} mm");
+}
+
 /// A unitary shape (thesis fig. 4-15): a full sphere fixes no rotation, so
 /// the result must say that the motions are undetermined rather than
 /// return a confident arbitrary rotation.

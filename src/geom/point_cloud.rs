@@ -153,6 +153,11 @@ pub struct ShapeScratch {
 /// border point with no curvature ([`point_shape`]).
 pub const MIN_NEIGHBOURS: usize = 5;
 
+/// How far [`point_shape`] widens its search past copies: at most this
+/// many times k + 1 nearest points (8 copies of every point still give
+/// about k distinct neighbours).
+const MAX_COPY_SEARCH: usize = 8;
+
 /// Local shape of point `i` of `points` (indexed by `tree`) from its `k`
 /// nearest neighbours (k ≥ 6): a pure function of the set and `i`, so
 /// computing it point by point, in any order, gives [`local_shape`].
@@ -160,9 +165,29 @@ pub fn point_shape(points: &[V3], tree: &KdTree, k: usize, i: usize, scratch: &m
     let k = k.max(6);
     let p = &points[i];
     let ShapeScratch { knn, nb, xyz, plane } = scratch;
-    tree.nearest_k(p, k + 1, knn);
-    nb.clear();
-    nb.extend(knn.iter().map(|&(i, _)| i).filter(|&i| points[i as usize] != *p));
+    // The k nearest distinct positions: copies of the point or of a
+    // neighbour (a triangle soup's vertices, merged scans) would leave a
+    // point tripled everywhere with 5 distinct neighbours of 16, and its
+    // normal and curvature from those. A copy lies at the same distance as
+    // its original, so only runs of equal distances are compared; without
+    // copies the first search answers, as before.
+    let mut want = k + 1;
+    loop {
+        tree.nearest_k(p, want, knn);
+        nb.clear();
+        for (at, &(i, d2)) in knn.iter().enumerate() {
+            let q = points[i as usize];
+            let copy = q == *p || knn[..at].iter().rev().take_while(|e| e.1 == d2).any(|e| points[e.0 as usize] == q);
+            if !copy {
+                nb.push(i);
+            }
+        }
+        if nb.len() >= k || knn.len() < want || want >= MAX_COPY_SEARCH * (k + 1) {
+            break;
+        }
+        want *= 2;
+    }
+    nb.truncate(k);
     if nb.len() < MIN_NEIGHBOURS {
         return PointShape { normal: [0.0, 0.0, 1.0], kappa_max: f64::NAN, kappa_min: f64::NAN, boundary: true, abs_shape_index: f64::NAN };
     }
@@ -264,6 +289,24 @@ mod tests {
         let mut scratch = ShapeScratch::default();
         for i in (0..points.len()).rev() {
             assert_eq!(point_shape(&points, &tree, 16, i, &mut scratch), all.get(i), "point {i}");
+        }
+    }
+
+    /// Copies of the points change nothing: a cloud given three times over,
+    /// and one point ten times more, has the shapes of the cloud given once.
+    #[test]
+    fn point_shape_of_copied_points_is_that_of_the_points() {
+        let points = sphere_points();
+        let n = points.len();
+        let mut copied: Vec<V3> = points.iter().chain(&points).chain(&points).copied().collect();
+        copied.extend(std::iter::repeat(points[5]).take(10));
+        let (tree, copied_tree) = (KdTree::build(&points), KdTree::build(&copied));
+        let mut scratch = ShapeScratch::default();
+        for i in (0..n).step_by(7).chain([5]) {
+            let once = point_shape(&points, &tree, 16, i, &mut scratch);
+            for j in [i, i + n, i + 2 * n] {
+                assert_eq!(point_shape(&copied, &copied_tree, 16, j, &mut scratch), once, "point {i} as {j}");
+            }
         }
     }
 

@@ -545,16 +545,21 @@ pub(crate) fn bounding_size(points: &[V3]) -> f64 {
 
 /// Median distance from a point of `points` to its nearest other point in
 /// `tree` (built on them), over about 1,000 of them picked by a fixed
-/// stride; 0 when there are none.
+/// stride; 0 when there are none. Copies of a point do not count as its
+/// nearest point: a model whose every point came three times (a triangle
+/// soup's vertices, merged scans) had spacing 0, and every threshold in
+/// spacings with it (its fits were "3e299 × the model's point spacing").
+/// A point with more than `COPIES` copies is left out of the sample.
 pub(crate) fn median_spacing(tree: &KdTree, points: &[V3]) -> f64 {
+    const COPIES: usize = 7;
     let step = (points.len() / 1000).max(1);
     let mut buf = Vec::new();
     let mut nn: Vec<f64> = points
         .iter()
         .step_by(step)
         .filter_map(|p| {
-            tree.nearest_k(p, 2, &mut buf);
-            buf.get(1).map(|&(_, d2)| d2.sqrt())
+            tree.nearest_k(p, COPIES + 2, &mut buf);
+            buf.iter().find(|&&(_, d2)| d2 > 0.0).map(|&(_, d2)| d2.sqrt())
         })
         .collect();
     nn.sort_by(f64::total_cmp);
