@@ -110,6 +110,40 @@ fn check(part: &str, noise: f64, min_area: f64, min_type: f64) -> (Mesh, Vec<i32
     (mesh, ids, truth, s, fits, sc)
 }
 
+/// The block in another unit segments into the same regions with the
+/// same primitives, their lengths scaled. (At 1e-9 it gave 34 regions
+/// instead of 25: the fits' Levenberg–Marquardt difference step had an
+/// absolute floor; the fits now run on points in their own RMS unit.)
+#[test]
+fn segmentation_does_not_depend_on_the_unit() {
+    let (mesh, _, _) = load("block", 0.0);
+    let (_, s, fits) = run(&mesh);
+    let kinds = |fits: &[RegionFit]| -> Vec<(String, Option<f64>)> {
+        fits.iter()
+            .map(|r| {
+                let kind = r.fit.as_ref().map_or("free-form", |f| f.primitive.kind().name()).to_string();
+                match r.fit.as_ref().map(|f| &f.primitive) {
+                    Some(Primitive::Cylinder { radius, .. }) | Some(Primitive::Sphere { radius, .. }) => (kind, Some(*radius)),
+                    _ => (kind, None),
+                }
+            })
+            .collect()
+    };
+    for k in [1e-9, 1e9] {
+        let p: Vec<[f64; 3]> = mesh.positions().iter().map(|q| [k * q[0], k * q[1], k * q[2]]).collect();
+        let f: Vec<[u64; 3]> = mesh.faces().iter().map(|t| t.map(u64::from)).collect();
+        let (scaled, _) = build_mesh(p, f, BuildOptions::default()).unwrap();
+        let (_, sk, fk) = run(&scaled);
+        assert_eq!(sk.regions.len(), s.regions.len(), "× {k:e}");
+        for ((a, ra), (b, rb)) in kinds(&fits).into_iter().zip(kinds(&fk)) {
+            assert_eq!(a, b, "× {k:e}");
+            if let (Some(ra), Some(rb)) = (ra, rb) {
+                assert!((rb / k - ra).abs() < 1e-9 * ra, "× {k:e}: radius {} against {ra}", rb / k);
+            }
+        }
+    }
+}
+
 #[test]
 fn issue5_cad_meshes_segment_into_their_faces() {
     for part in ["pump_cover", "block", "turned"] {

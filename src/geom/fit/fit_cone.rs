@@ -5,7 +5,7 @@
 //! Σ (n·(a − q))² → min. Then Levenberg–Marquardt on ρ cos θ − h sin θ.
 
 use super::levenberg_marquardt::levenberg_marquardt;
-use super::{axis_at, centroid, normalise_axis, scatter_axes, FitError, Primitive, PrimitiveModel, Sample};
+use super::{axis_at, centred_and_scaled, normalise_axis, scatter_axes, FitError, Primitive, PrimitiveModel, Sample};
 use crate::geom::small_lsq::NormalEquations;
 use crate::geom::vec3::*;
 
@@ -15,8 +15,7 @@ fn cone_at(x: &[f64]) -> Primitive {
 }
 
 pub fn fit_cone(s: &Sample<'_>) -> Result<Primitive, FitError> {
-    let o = centroid(s.points);
-    let pts: Vec<V3> = s.points.iter().map(|p| sub(*p, o)).collect();
+    let (o, k, pts) = centred_and_scaled(s.points);
     let (_, axes) = scatter_axes(s.normals, true);
     let mut d = axes[0];
     let mut lsq = NormalEquations::<3>::new();
@@ -43,5 +42,5 @@ pub fn fit_cone(s: &Sample<'_>) -> Result<Primitive, FitError> {
     if !(t > 0.0 && t < std::f64::consts::FRAC_PI_2) {
         return Err(FitError::Degenerate { kind: "cone", why: "the half angle left (0°, 90°)" });
     }
-    Ok(Primitive::Cone { apex: add([x[0], x[1], x[2]], o), axis_direction: normalize(d), half_angle_deg: t.to_degrees() })
+    Ok(Primitive::Cone { apex: add(scale([x[0], x[1], x[2]], k), o), axis_direction: normalize(d), half_angle_deg: t.to_degrees() })
 }

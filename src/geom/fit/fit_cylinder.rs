@@ -3,7 +3,7 @@
 //! Levenberg–Marquardt on the distance to the axis minus the radius.
 
 use super::levenberg_marquardt::levenberg_marquardt;
-use super::{axis_at, canonical_axis, centroid, circle_2d, normalise_axis, scatter_axes, FitError, Primitive, PrimitiveModel, Sample};
+use super::{axis_at, canonical_axis, centred_and_scaled, circle_2d, normalise_axis, scatter_axes, FitError, Primitive, PrimitiveModel, Sample};
 use crate::geom::vec3::*;
 
 /// Parameters: axis point (3), axis (3), radius.
@@ -32,13 +32,12 @@ pub(crate) fn cylinder_start(pts: &[V3], normals: &[V3]) -> Option<(V3, V3, f64)
 }
 
 pub fn fit_cylinder(s: &Sample<'_>) -> Result<Primitive, FitError> {
-    let o = centroid(s.points);
-    let pts: Vec<V3> = s.points.iter().map(|p| sub(*p, o)).collect();
+    let (o, k, pts) = centred_and_scaled(s.points);
     let (p, d, r) = cylinder_start(&pts, s.normals).ok_or(FitError::Degenerate { kind: "cylinder", why: "the normals do not turn about an axis" })?;
     let model = PrimitiveModel { points: &pts, n_params: 7, at: cylinder_at, normalise: normalise_cylinder };
     let mut x0 = vec![p[0], p[1], p[2], d[0], d[1], d[2], r];
     normalise_cylinder(&mut x0);
     let (x, _) = levenberg_marquardt(&model, x0, 50);
     let d = canonical_axis([x[3], x[4], x[5]]);
-    Ok(Primitive::Cylinder { axis_point: add([x[0], x[1], x[2]], o), axis_direction: d, radius: x[6].abs() })
+    Ok(Primitive::Cylinder { axis_point: add(scale([x[0], x[1], x[2]], k), o), axis_direction: d, radius: k * x[6].abs() })
 }

@@ -2,13 +2,12 @@
 //! Levenberg–Marquardt on |q − c| − r.
 
 use super::levenberg_marquardt::levenberg_marquardt;
-use super::{centroid, FitError, Primitive, PrimitiveModel, Sample};
+use super::{centred_and_scaled, FitError, Primitive, PrimitiveModel, Sample};
 use crate::geom::small_lsq::NormalEquations;
 use crate::geom::vec3::*;
 
 pub fn fit_sphere(s: &Sample<'_>) -> Result<Primitive, FitError> {
-    let o = centroid(s.points);
-    let pts: Vec<V3> = s.points.iter().map(|p| sub(*p, o)).collect();
+    let (o, k, pts) = centred_and_scaled(s.points);
     let mut lsq = NormalEquations::<4>::new();
     for p in &pts {
         lsq.add(&[2.0 * p[0], 2.0 * p[1], 2.0 * p[2], 1.0], dot(*p, *p));
@@ -21,5 +20,5 @@ pub fn fit_sphere(s: &Sample<'_>) -> Result<Primitive, FitError> {
     }
     let model = PrimitiveModel { points: &pts, n_params: 4, at: |x| Primitive::Sphere { center: [x[0], x[1], x[2]], radius: x[3] }, normalise: |_| {} };
     let (x, _) = levenberg_marquardt(&model, vec![c[0], c[1], c[2], r2.sqrt()], 50);
-    Ok(Primitive::Sphere { center: add([x[0], x[1], x[2]], o), radius: x[3].abs() })
+    Ok(Primitive::Sphere { center: add(scale([x[0], x[1], x[2]], k), o), radius: k * x[3].abs() })
 }

@@ -6,7 +6,7 @@
 //! starts is kept.
 
 use super::levenberg_marquardt::levenberg_marquardt;
-use super::{axis_at, canonical_axis, centroid, circle_2d, normalise_axis, scatter_axes, FitError, Primitive, PrimitiveModel, Sample};
+use super::{axis_at, canonical_axis, centred_and_scaled, centroid, circle_2d, normalise_axis, scatter_axes, FitError, Primitive, PrimitiveModel, Sample};
 use crate::geom::vec3::*;
 
 /// Parameters: centre (3), axis (3), major radius, minor radius.
@@ -15,14 +15,14 @@ fn torus_at(x: &[f64]) -> Primitive {
 }
 
 pub fn fit_torus(s: &Sample<'_>) -> Result<Primitive, FitError> {
-    let o = centroid(s.points);
-    let pts: Vec<V3> = s.points.iter().map(|p| sub(*p, o)).collect();
+    let (o, k, pts) = centred_and_scaled(s.points);
     let mut ks: Vec<f64> = s.k1.iter().zip(s.k2).map(|(a, b)| a.abs().max(b.abs())).filter(|k| k.is_finite() && *k > 0.0).collect();
     if ks.is_empty() {
         return Err(FitError::Degenerate { kind: "torus", why: "no curvature to start the tube radius from" });
     }
     ks.sort_by(f64::total_cmp);
-    let r0 = 1.0 / ks[ks.len() / 2];
+    // The tube radius in the scaled points' unit.
+    let r0 = 1.0 / ks[ks.len() / 2] / k;
     let mut best: Option<(f64, Vec<f64>)> = None;
     for side in [1.0, -1.0] {
         let spine: Vec<V3> = pts.iter().zip(s.normals).map(|(p, n)| sub(*p, scale(*n, side * r0))).collect();
@@ -41,9 +41,9 @@ pub fn fit_torus(s: &Sample<'_>) -> Result<Primitive, FitError> {
     }
     let (_, x) = best.ok_or(FitError::Degenerate { kind: "torus", why: "the spine points do not lie on a circle" })?;
     Ok(Primitive::Torus {
-        center: add([x[0], x[1], x[2]], o),
+        center: add(scale([x[0], x[1], x[2]], k), o),
         axis_direction: canonical_axis([x[3], x[4], x[5]]),
-        major_radius: x[6].abs(),
-        minor_radius: x[7].abs(),
+        major_radius: k * x[6].abs(),
+        minor_radius: k * x[7].abs(),
     })
 }

@@ -119,41 +119,45 @@ impl Primitive {
     /// grows). None where the gradient is not defined: on a sphere's centre,
     /// a cylinder's or cone's axis, a torus' core circle or axis.
     pub fn distance_and_gradient(&self, q: V3) -> Option<(f64, V3)> {
-        // The unit radial direction of `v` away from the axis `u`, and its length.
-        let radial = |v: V3, u: V3| -> Option<(V3, f64)> {
+        // "On" the axis, centre or core circle: within 1e-12 of the
+        // primitive's own length (its radius, or for a cone the point's
+        // distance from the apex), so that the test is the same in any unit.
+        // The unit radial direction of `v` away from the axis `u`, and its
+        // length, unless that is within 1e-12 of `size`.
+        let radial = |v: V3, u: V3, size: f64| -> Option<(V3, f64)> {
             let r = sub(v, scale(u, dot(v, u)));
             let l = norm(r);
-            (l > 1e-12).then(|| (scale(r, 1.0 / l), l))
+            (l > 1e-12 * size.abs()).then(|| (scale(r, 1.0 / l), l))
         };
         let out = match *self {
             Primitive::Plane { point, normal } => (dot(sub(q, point), normal), normal),
             Primitive::Sphere { center, radius } => {
                 let v = sub(q, center);
                 let l = norm(v);
-                if !(l > 1e-12) {
+                if !(l > 1e-12 * radius.abs()) {
                     return None;
                 }
                 (l - radius, scale(v, 1.0 / l))
             }
             Primitive::Cylinder { axis_point, axis_direction, radius } => {
-                let (e, rho) = radial(sub(q, axis_point), axis_direction)?;
+                let (e, rho) = radial(sub(q, axis_point), axis_direction, radius)?;
                 (rho - radius, e)
             }
             Primitive::Cone { apex, axis_direction, half_angle_deg } => {
                 let t = half_angle_deg.to_radians();
                 let v = sub(q, apex);
                 let h = dot(v, axis_direction);
-                let (e, rho) = radial(v, axis_direction)?;
+                let (e, rho) = radial(v, axis_direction, norm(v))?;
                 (rho * t.cos() - h * t.sin(), sub(scale(e, t.cos()), scale(axis_direction, t.sin())))
             }
             Primitive::Torus { center, axis_direction, major_radius, minor_radius } => {
                 let v = sub(q, center);
                 let h = dot(v, axis_direction);
-                let (e, rho) = radial(v, axis_direction)?;
+                let (e, rho) = radial(v, axis_direction, major_radius)?;
                 // From the nearest point of the core circle to q.
                 let w = add(scale(e, rho - major_radius), scale(axis_direction, h));
                 let l = norm(w);
-                if !(l > 1e-12) {
+                if !(l > 1e-12 * minor_radius.abs()) {
                     return None;
                 }
                 (l - minor_radius, scale(w, 1.0 / l))
@@ -261,6 +265,19 @@ pub fn quality(primitive: Primitive, points: &[V3]) -> Fit {
     Fit { primitive, rms: (ss / points.len().max(1) as f64).sqrt(), form_deviation: hi - lo, points: points.len() }
 }
 
+/// `points` about their centroid `o` and in units of their RMS distance
+/// `s` from it: (o, s, (p − o) / s). The iterative fits work on these, so
+/// that a fit does not depend on the input's unit: Levenberg–Marquardt's
+/// difference step and damping floor are fixed numbers, and on a block
+/// scaled by 1e-9 the segmentation gave 34 regions where it gives 25 from
+/// 1e-6 to 1e15. A point lies at `o + s · p'`; lengths scale by `s`.
+pub(crate) fn centred_and_scaled(points: &[V3]) -> (V3, f64, Vec<V3>) {
+    let o = centroid(points);
+    let ms = points.iter().map(|p| { let d = sub(*p, o); dot(d, d) }).sum::<f64>() / points.len().max(1) as f64;
+    let s = if ms.sqrt() > 0.0 { ms.sqrt() } else { 1.0 };
+    (o, s, points.iter().map(|p| scale(sub(*p, o), 1.0 / s)).collect())
+}
+
 /// Mean of `points`.
 pub(crate) fn centroid(points: &[V3]) -> V3 {
     let mut c = [0.0; 3];
@@ -345,5 +362,23 @@ mod tests {
         let on_axis = add([1.0, 2.0, 3.0], scale(u, 0.7));
         assert_eq!(shapes[2].distance_and_gradient(on_axis), None);
         assert_eq!(shapes[1].distance_and_gradient([1.0, 2.0, 3.0]), None);
+        // In another unit: the distance scales, the gradient does not, and
+        // "on the axis" is the same test (it was an absolute 1e-12).
+        for k in [1e-15, 1e15] {
+            let scaled = |p: &Primitive| match *p {
+                Primitive::Plane { point, normal } => Primitive::Plane { point: scale(point, k), normal },
+                Primitive::Sphere { center, radius } => Primitive::Sphere { center: scale(center, k), radius: k * radius },
+                Primitive::Cylinder { axis_point, axis_direction, radius } => Primitive::Cylinder { axis_point: scale(axis_point, k), axis_direction, radius: k * radius },
+                Primitive::Cone { apex, axis_direction, half_angle_deg } => Primitive::Cone { apex: scale(apex, k), axis_direction, half_angle_deg },
+                Primitive::Torus { center, axis_direction, major_radius, minor_radius } => Primitive::Torus { center: scale(center, k), axis_direction, major_radius: k * major_radius, minor_radius: k * minor_radius },
+            };
+            for s in &shapes {
+                for q in [[4.0, -1.0, 2.5], [0.5, 3.0, 7.0]] {
+                    let ((d, g), (dk, gk)) = (s.distance_and_gradient(q).unwrap(), scaled(s).distance_and_gradient(scale(q, k)).unwrap());
+                    assert!((dk / k - d).abs() < 1e-9 && norm(sub(g, gk)) < 1e-9, "{s:?} × {k:e}");
+                }
+            }
+            assert_eq!(scaled(&shapes[2]).distance_and_gradient(scale(on_axis, k)), None, "× {k:e}");
+        }
     }
 }
