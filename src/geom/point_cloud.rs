@@ -159,7 +159,9 @@ pub const MIN_NEIGHBOURS: usize = 5;
 const MAX_COPY_SEARCH: usize = 8;
 
 /// Local shape of point `i` of `points` (indexed by `tree`) from its `k`
-/// nearest neighbours (k ≥ 6): a pure function of the set and `i`, so
+/// nearest neighbours (k ≥ 6), distinct positions other than its own (up
+/// to `MAX_COPY_SEARCH` × (k + 1) nearest points are searched past copies):
+/// a pure function of the set and `i`, so
 /// computing it point by point, in any order, gives [`local_shape`].
 pub fn point_shape(points: &[V3], tree: &KdTree, k: usize, i: usize, scratch: &mut ShapeScratch) -> PointShape {
     let k = k.max(6);
