@@ -261,3 +261,34 @@ fn geom_register_nominal_refuses_what_cannot_name_the_surfaces() {
         check(&store, &args, 2, &[], &["they need --model"]);
     }
 }
+
+/// An output file that is one of the inputs is refused before any work
+/// (exit 2), the input left as it was: `geom register --scene S --out S`
+/// replaced the raw scan with the moved one and exited 0, and its run
+/// record then hashed the output as the input. A hard link counts as the
+/// same file.
+#[test]
+fn an_output_over_an_input_is_refused_and_the_input_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("store");
+    let scan = dir.path().join("scan.ply");
+    std::fs::copy("tests/data/multisensor/pump_cover/scan_view1.ply", &scan).unwrap();
+    let mesh = dir.path().join("block.ply");
+    std::fs::copy("tests/data/cad/block_20k.ply", &mesh).unwrap();
+    let link = dir.path().join("link.ply");
+    std::fs::hard_link(&scan, &link).unwrap();
+    let before = (std::fs::read(&scan).unwrap(), std::fs::read(&mesh).unwrap());
+    let (s, m, l) = (scan.to_str().unwrap(), mesh.to_str().unwrap(), link.to_str().unwrap());
+    let view2 = "tests/data/multisensor/pump_cover/scan_view2.ply";
+    for args in [
+        vec!["geom", "register", "--scene", s, "--model", view2, "--out", s],
+        vec!["geom", "register", "--scene", view2, "--model", s, "--out", s],
+        vec!["geom", "register", "--scene", s, "--model", view2, "--out", l],
+        vec!["geom", "register-views", s, view2, "--out", s],
+        vec!["geom", "curvature", m, "--out", m],
+        vec!["geom", "segment", m, "--out", m],
+    ] {
+        check(&store, &args, 2, &[], &["would overwrite the data read"]);
+    }
+    assert!(before == (std::fs::read(&scan).unwrap(), std::fs::read(&mesh).unwrap()), "an input changed");
+}

@@ -87,6 +87,7 @@ fn stats(values: impl Iterator<Item = f64>) -> serde_json::Value {
 }
 
 pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, rings: Option<u32>, plane: Option<f64>, json: bool) -> Result<u8, Error> {
+    super::refuse_output_over_input(out, &[input])?;
     let method = match method {
         CurvatureMethod::ImplicitQuadric => Method::ImplicitQuadric,
         CurvatureMethod::Quadric => Method::Quadric,
@@ -534,6 +535,9 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
     use crate::geom::registration::Prepared;
     let options = register_options(method)?;
     check_model_options(model, onto)?;
+    let mut inputs = vec![scene, model];
+    inputs.extend(onto.nominal.as_deref());
+    super::refuse_output_over_input(out, &inputs)?;
     let progress = super::progress::Progress::start(format!("reading {} and {}", scene.display(), model.display()));
     let s = read_points(scene)?;
     let m = read_model(model, onto)?;
@@ -617,6 +621,10 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
             }
         }
     }
+    let mut inputs: Vec<&Path> = views.iter().map(|v| v.as_path()).collect();
+    inputs.extend(model);
+    inputs.extend(onto.nominal.as_deref());
+    super::refuse_output_over_input(out, &inputs)?;
     let progress = super::progress::Progress::start(format!("reading {} views", views.len()));
     let clouds = views.iter().map(|v| read_points(v)).collect::<Result<Vec<_>, _>>()?;
     let read = match model {
@@ -820,6 +828,9 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
     if o.regions == Some(0) {
         return Err(Error::Usage("--regions must be at least 1".into()));
     }
+    let mut inputs = vec![input];
+    inputs.extend(nominal);
+    super::refuse_output_over_input(out, &inputs)?;
     if !(o.crease_angle.is_finite() && (0.0..180.0).contains(&o.crease_angle)) || !o.edge_delta.is_none_or(|d| d.is_finite() && d >= 0.0) {
         return Err(Error::Usage("--crease-angle must be in [0, 180) degrees and --edge-delta ≥ 0".into()));
     }

@@ -173,6 +173,9 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
             inspect::inspect(&store, &dir, approved_by.as_deref(), json)
         }
         Command::Product(ProductCommand::Import { features, faces, overlay, cad, out }) => {
+            let mut inputs = vec![features.as_path(), faces.as_path(), overlay.as_path()];
+            inputs.extend(cad.as_deref());
+            refuse_output_over_input(out.as_deref(), &inputs)?;
             let text = import_product(&features, &faces, &overlay, cad.as_deref())?;
             match out {
                 Some(path) => std::fs::write(&path, text).map_err(|e| Error::Output(format!("{}: {e}", path.display())))?,
@@ -239,6 +242,34 @@ fn resolve_query(q: &str) -> Result<(String, String), Error> {
 }
 
 /// The bytes of an input file, or a bad-input error naming it.
+/// Refuses an output file that is one of the inputs (the same path, or a
+/// hard link to it): writing it would overwrite acquired data, and the run
+/// record, which hashes its inputs after the run, would name the output's
+/// hash as the input's. Before, `geom register --scene S --out S`
+/// replaced the raw scan with the moved one and exited 0.
+pub(super) fn refuse_output_over_input(out: Option<&Path>, inputs: &[&Path]) -> Result<(), Error> {
+    let Some(out) = out else { return Ok(()) };
+    let Ok(out_meta) = std::fs::metadata(out) else { return Ok(()) };
+    for input in inputs {
+        let Ok(in_meta) = std::fs::metadata(input) else { continue };
+        if same_file(&out_meta, &in_meta) || std::fs::canonicalize(out).ok().is_some_and(|o| std::fs::canonicalize(input).ok() == Some(o)) {
+            return Err(Error::Usage(format!("the output {} is the input {}: writing it would overwrite the data read; choose another file", out.display(), input.display())));
+        }
+    }
+    Ok(())
+}
+
+#[cfg(unix)]
+fn same_file(a: &std::fs::Metadata, b: &std::fs::Metadata) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    a.dev() == b.dev() && a.ino() == b.ino()
+}
+
+#[cfg(not(unix))]
+fn same_file(_: &std::fs::Metadata, _: &std::fs::Metadata) -> bool {
+    false
+}
+
 pub(super) fn read_input(path: &Path) -> Result<Vec<u8>, Error> {
     std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))
 }
