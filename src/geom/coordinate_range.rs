@@ -14,7 +14,7 @@
 //! a small extent (scan coordinates in a plant frame) is fine: only f64's
 //! own resolution limits it, and it degrades gracefully.
 
-use super::vec3::V3;
+use super::vec3::{bounding_size, V3};
 
 /// The largest coordinate magnitude accepted, in the input's unit.
 pub const MAX_COORDINATE: f64 = 1e30;
@@ -38,19 +38,8 @@ pub fn check_coordinate_range(points: &[V3]) -> Result<(), RangeError> {
     if let Some((index, value)) = points.iter().enumerate().find_map(|(i, p)| p.iter().find(|c| c.abs() > MAX_COORDINATE).map(|&c| (i, c))) {
         return Err(RangeError::TooLarge { index, value });
     }
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for p in points {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    if points.is_empty() {
-        return Ok(());
-    }
     // The largest side, not the diagonal: its squares would underflow first.
-    let extent = (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max);
+    let extent = bounding_size(points);
     if extent > 0.0 && extent < MIN_EXTENT {
         return Err(RangeError::TooSmall { extent });
     }

@@ -12,3 +12,22 @@ pub type V3 = [f64; 3];
 #[inline] pub fn normalize(a: V3) -> V3 { let n = norm(a); if n > 0.0 { scale(a, 1.0 / n) } else { [0.0; 3] } }
 /// Angle between two vectors, robust near 0 and π.
 #[inline] pub fn angle(a: V3, b: V3) -> f64 { norm(cross(a, b)).atan2(dot(a, b)) }
+
+/// The lowest and highest corners of the axis-aligned box around `points`
+/// (`#P`; for none, +∞ and −∞).
+pub fn bounding_box(points: &[V3]) -> (V3, V3) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    (lo, hi)
+}
+
+/// Largest side of the bounding box of `points` (0 for none).
+pub fn bounding_size(points: &[V3]) -> f64 {
+    let (lo, hi) = bounding_box(points);
+    (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max)
+}

@@ -67,14 +67,7 @@ fn norm(a: [f64; 3]) -> f64 {
 }
 
 fn bbox_diag(p: &[[f64; 3]]) -> f64 {
-    let mut lo = [f64::INFINITY; 3];
-    let mut hi = [f64::NEG_INFINITY; 3];
-    for q in p {
-        for k in 0..3 {
-            lo[k] = lo[k].min(q[k]);
-            hi[k] = hi[k].max(q[k]);
-        }
-    }
+    let (lo, hi) = crate::geom::vec3::bounding_box(p);
     norm(sub(hi, lo))
 }
 

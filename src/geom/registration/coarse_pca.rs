@@ -259,7 +259,7 @@ fn partial_candidates(scene: &Prepared, model: &Prepared, small: &[V3], facing: 
     // 0.219 exactly; from the truth itself 6.4° off). Exact costs about
     // 0.2 s more on the side whose starts are all wrong.
     let p = IcpParams { max_iterations: 30, approximate_iterations: 0, ..IcpParams::default() };
-    let cap = 2.0 * model.spacing.max(1e-12 * model.size);
+    let cap = 2.0 * model.spacing_floored();
     let mut scored: Vec<Candidate> = refine_in_rounds(&starts, small, facing, model, &p, 3.0, 0.0)
         .into_par_iter()
         .map(|(transform, rmse)| {
@@ -460,7 +460,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     let (small, large) = (sample_of(SAMPLE), sample_of(8 * SAMPLE));
     let (small_step, large_step) = (step_of(SAMPLE), step_of(8 * SAMPLE));
     let (small_facing, large_facing) = (facing_of(SAMPLE), facing_of(8 * SAMPLE));
-    let reach = 3.0 * model.spacing.max(1e-12 * model.size);
+    let reach = 3.0 * model.spacing_floored();
     // The starts and the twins pair with the k-d tree's approximate nearest
     // point: from poses tens of degrees off, an exact search backtracks
     // through much of the tree (views 1 -> 2: 24 starts 0.90 s exact, 0.08 s
@@ -649,7 +649,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         eprintln!("[shape] after the first tier: model {} of {} points", model.shapes_computed(), model.points.len());
     }
     let model = full_model;
-    let reach = 3.0 * model.spacing.max(1e-12 * model.size);
+    let reach = 3.0 * model.spacing_floored();
     let clock = std::time::Instant::now();
     // In two rounds too, with a tighter cut (`SECOND_CUT`). (Before the
     // first pairing was bounded, below, no cut was safe here: the true pose
@@ -666,7 +666,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     let large_curved = curved_points(scene, large_step).map(|(_, c)| c).unwrap_or_default();
     let finalist = |(transform, rmse): (Rigid, f64)| {
         let agree = curvature_agreement(&large_curved, scene, model, &transform, reach);
-        let (score, share) = plane_score(&large, model, &transform, 2.0 * model.spacing.max(1e-12 * model.size));
+        let (score, share) = plane_score(&large, model, &transform, 2.0 * model.spacing_floored());
         Candidate { transform, rmse, common: agree, score, share }
     };
     let mut finals: Vec<Candidate> = refine_in_rounds(&starts, &large, large_facing.as_deref(), model, &longer, SECOND_CUT, 0.0).into_par_iter().map(finalist).collect();

@@ -318,6 +318,15 @@ impl Prepared {
         out
     }
 
+    /// The point spacing, but at least 1e-12 of the set's size (the
+    /// spacing is 0 when most points have many copies): the unit the coarse
+    /// step's reaches are measured in. (An absolute floor of 1e-12 there
+    /// was ten thousand spacings with the pump-cover views in units 1e15
+    /// times larger, and gave the 180° twin.)
+    pub fn spacing_floored(&self) -> f64 {
+        self.spacing.max(1e-12 * self.size)
+    }
+
     /// Whether the set is (nearly) planar: its third principal variance
     /// vanishes, so a rotation about the plane normal and sliding in the
     /// plane are only fixed by the shape inside the plane.
@@ -531,17 +540,7 @@ fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(
     Ok((out, iterations))
 }
 
-/// Largest side of the bounding box of `points` (0 for none).
-pub(crate) fn bounding_size(points: &[V3]) -> f64 {
-    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for p in points {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k]);
-            hi[k] = hi[k].max(p[k]);
-        }
-    }
-    (0..3).map(|k| hi[k] - lo[k]).fold(0.0, f64::max)
-}
+pub(crate) use crate::geom::vec3::bounding_size;
 
 /// Median distance from a point of `points` to its nearest other point in
 /// `tree` (built on them), over about 1,000 of them picked by a fixed
