@@ -241,7 +241,6 @@ fn resolve_query(q: &str) -> Result<(String, String), Error> {
     }
 }
 
-/// The bytes of an input file, or a bad-input error naming it.
 /// Refuses an output file that is one of the inputs (the same path, or a
 /// hard link to it): writing it would overwrite acquired data, and the run
 /// record, which hashes its inputs after the run, would name the output's
@@ -250,9 +249,10 @@ fn resolve_query(q: &str) -> Result<(String, String), Error> {
 pub(super) fn refuse_output_over_input(out: Option<&Path>, inputs: &[&Path]) -> Result<(), Error> {
     let Some(out) = out else { return Ok(()) };
     let Ok(out_meta) = std::fs::metadata(out) else { return Ok(()) };
+    let out_path = std::fs::canonicalize(out).ok();
     for input in inputs {
         let Ok(in_meta) = std::fs::metadata(input) else { continue };
-        if same_file(&out_meta, &in_meta) || std::fs::canonicalize(out).ok().is_some_and(|o| std::fs::canonicalize(input).ok() == Some(o)) {
+        if same_file(&out_meta, &in_meta) || (out_path.is_some() && std::fs::canonicalize(input).ok() == out_path) {
             return Err(Error::Usage(format!("the output {} is the input {}: writing it would overwrite the data read; choose another file", out.display(), input.display())));
         }
     }
@@ -270,6 +270,7 @@ fn same_file(_: &std::fs::Metadata, _: &std::fs::Metadata) -> bool {
     false
 }
 
+/// The bytes of an input file, or a bad-input error naming it.
 pub(super) fn read_input(path: &Path) -> Result<Vec<u8>, Error> {
     std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))
 }
