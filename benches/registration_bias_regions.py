@@ -31,7 +31,7 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from pump_cover_views import DATA, compose_small_motion, ground_truth, rotation_angle_deg, surface_distance, view_in_part_frame
-from registration_bias_segmented import primitives_by_region, tangent_planes
+from registration_bias_segmented import nearest_candidate_surface, primitives_by_region, tangent_planes
 from registration_noise_bound import surface
 
 ASSIGN = float(os.environ.get('ASSIGN', '0.05'))
@@ -100,16 +100,8 @@ def main():
         dist, j = tree.query(p)
         _, jk = tree.query(p, KN)
         cand = label[jk][:, :1] if nearest else label[jk]
-        best = np.full(len(p), np.inf)
         r, n = np.zeros(len(p)), normals[j].copy()
-        for k in range(len(ids)):
-            sel = np.where((cand == k).any(1))[0]
-            if len(sel) == 0:
-                continue
-            dd, g = dist_to(k, p[sel])
-            better = np.abs(dd) < best[sel]
-            idx = sel[better]
-            best[idx], r[idx], n[idx] = np.abs(dd[better]), dd[better], g[better]
+        best = nearest_candidate_surface(p, cand, len(ids), dist_to, r, n)
         keep = ~border[j] & np.isfinite(best)
         keep &= dist < max(3 * np.sqrt(np.mean(dist[keep] ** 2)), 0.6)
         if RCUT > 0:

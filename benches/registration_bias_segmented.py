@@ -63,6 +63,24 @@ def distance(pr, p):
     return surface_distance(*pr, p)
 
 
+def nearest_candidate_surface(p, cand, count, dist_of, r, n):
+    """For each point of `p`, the surface k < `count` nearest to it among
+    those its row of `cand` lists: where there is one, its signed distance
+    and unit gradient overwrite `r` and `n`. Returns |distance| per point
+    (inf where no candidate). `dist_of(k, q)` gives surface k's signed
+    distance and gradient at the points `q`."""
+    best = np.full(len(p), np.inf)
+    for k in range(count):
+        sel = np.where((cand == k).any(1))[0]
+        if len(sel) == 0:
+            continue
+        dd, g = dist_of(k, p[sel])
+        better = np.abs(dd) < best[sel]
+        idx = sel[better]
+        best[idx], r[idx], n[idx] = np.abs(dd[better]), dd[better], g[better]
+    return best
+
+
 def tangent_planes(m):
     """k-NN normals and the border flag (angular gap > 135 deg), as built."""
     tree = cKDTree(m)
@@ -99,16 +117,7 @@ def main():
         r = np.einsum('ni,ni->n', p - m[j], n)
         if not knn_only:
             _, jk = tree.query(p, KN)
-            cand = label[jk]
-            best = np.full(len(p), np.inf)
-            for ip, pr in enumerate(prims):
-                sel = np.where((cand == ip).any(1))[0]
-                if len(sel) == 0:
-                    continue
-                dd, g = distance(pr, p[sel])
-                better = np.abs(dd) < best[sel]
-                idx = sel[better]
-                best[idx], r[idx], n[idx] = np.abs(dd[better]), dd[better], g[better]
+            nearest_candidate_surface(p, label[jk], len(prims), lambda k, q: distance(prims[k], q), r, n)
         keep &= dist < max(3 * np.sqrt(np.mean(dist[keep] ** 2)), 0.6)
         jac = np.hstack([np.cross(p - c, n), n])[keep]
         x = np.linalg.solve(jac.T @ jac, -jac.T @ r[keep])
