@@ -6,7 +6,7 @@ use metrograph::geom::io::ply::read_ply;
 use metrograph::geom::point_cloud::PointCloud;
 use metrograph::geom::registration::icp::Fine;
 use metrograph::geom::registration::rigid::Rigid;
-use metrograph::geom::registration::{register, Coarse, Options, RegistrationError};
+use metrograph::geom::registration::{register, Coarse, Options, RegistrationError, Undetermined};
 
 fn data(name: &str) -> std::path::PathBuf {
     std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/multisensor/pump_cover").join(name)
@@ -180,8 +180,16 @@ fn degenerate_input_is_refused_with_a_reason() {
     let three = PointCloud::new(blob.positions()[..3 * 997].iter().step_by(997).copied().collect()).unwrap();
     assert_eq!(three.len(), 3);
     for coarse in [Coarse::None, Coarse::Overlap] {
-        let r = register(&three, &three, &Options { coarse, ..Options::default() });
+        let r = register(&blob, &three, &Options { coarse, ..Options::default() });
         assert!(matches!(r, Err(RegistrationError::TooFewPoints { what: "model", n: 3, min: 6 })), "{:?}", r.map(|r| r.rmse));
+    }
+    // Three to five scene points cannot fix six motions: said so, not "no
+    // overlap" (each ended in `NoOverlap`).
+    for n in 3..6 {
+        let few = PointCloud::new(blob.positions().iter().step_by(4999).take(n).copied().collect()).unwrap();
+        assert_eq!(few.len(), n);
+        let r = register(&few, &blob, &Options::default());
+        assert!(matches!(r, Err(RegistrationError::TooFewPoints { what: "scene", n: got, min: 6 }) if got == n), "{n}: {:?}", r.map(|r| r.rmse));
     }
     // Far apart and no coarse step: nothing within reach is still an answer
     // only if pairs exist; a scene moved 10 km off keeps pairs (nearest
@@ -249,7 +257,14 @@ fn a_full_sphere_leaves_its_rotation_undetermined() {
     let scene = PointCloud::new(pts.iter().map(|p| motion.apply(*p)).collect()).unwrap();
     let r = register(&scene, &model, &Options::default()).unwrap();
     let a = r.ambiguity.unwrap_or_default();
-    assert!(a.contains("3 motions are not determined"), "{a}");
+    // Named: any turn about its centre, the model's origin (to the k-NN
+    // normals' accuracy: measured 0.005 mm off on this 20 mm sphere).
+    let head = "3 motions are not determined by the data (model frame): rotation about any axis through (";
+    assert!(a.contains(head), "{a}");
+    let at = &a[a.find(head).unwrap() + head.len()..];
+    let centre: Vec<f64> = at[..at.find(')').unwrap()].split(',').map(|v| v.trim().parse().unwrap()).collect();
+    assert!(centre.iter().map(|c| c * c).sum::<f64>().sqrt() < 0.02, "{a}");
+    assert!(r.undetermined.iter().all(|m| matches!(m, Undetermined::Rotation { .. })), "{:?}", r.undetermined);
     // Nor an uncertainty: an exact copy's residuals are rounding, and they
     // would report the free rotations as known to 1e-14° (measured before
     // the flat directions were checked).
@@ -266,6 +281,74 @@ fn a_plane_leaves_rotation_about_its_normal_undetermined() {
     let a = r.ambiguity.expect("a plane cannot fix an in-plane motion");
     assert!(a.contains("not determined"), "{a}");
     // Nor a variance for the motions it leaves free.
+    assert_eq!(r.uncertainty, None);
+}
+
+/// A plane onto a turned copy of itself with the default coarse step: its
+/// spin about its normal and its two slides are free, and said so. (Before,
+/// every exact-plane point fell into a surface class by its curvature's
+/// rounding, the overlapping alignment found no feature match, and the run
+/// failed with "no pairs within reach: the scene does not overlap".)
+#[test]
+fn issue_4_a_plane_onto_a_turned_copy_of_itself_names_its_free_motions() {
+    let mut rng = metrograph::geom::mesh::generate::SplitMix(5);
+    let pts: Vec<[f64; 3]> = (0..4000).map(|_| [50.0 * rng.symmetric(), 30.0 * rng.symmetric(), 0.0]).collect();
+    let model = PointCloud::new(pts.clone()).unwrap();
+    let mut motion = Rigid::rotation([1.0, 2.0, 3.0], 0.7);
+    motion.t = [5.0, -3.0, 2.0];
+    let scene = PointCloud::new(pts.iter().map(|p| motion.apply(*p)).collect()).unwrap();
+    let r = register(&scene, &model, &Options::default()).unwrap();
+    let a = r.ambiguity.clone().unwrap_or_default();
+    assert_eq!(r.undetermined.len(), 3, "{a}");
+    match r.undetermined[0] {
+        Undetermined::Rotation { axis, .. } => assert!(axis[2].abs() > 0.9999, "{a}"),
+        _ => panic!("no spin: {a}"),
+    }
+    assert!(r.undetermined[1..].iter().all(|m| matches!(m, Undetermined::Translation { direction } if direction[2].abs() < 1e-4)), "{a}");
+    // The scene lies in the model's plane.
+    let on = scene.positions().iter().all(|p| r.transform.apply(*p)[2].abs() < 1e-6);
+    assert!(on, "{:?}", r.transform);
+}
+
+/// Issue 4, symmetric parts: two noisy scans (σ = 0.01 mm on every
+/// coordinate) of half a cylinder, radius 10 mm about the line x = 3,
+/// y = −2, 40 mm long, leave its turn about that line and its slide along it
+/// free. The slide's eigenvalue is not zero: the normals' noise sees it
+/// (1.9e-4 of the largest, above `FLAT_SHARE`), so before the noise test
+/// only the turn was reported, with a pose uncertainty along the slide that
+/// the data do not have. Both are named, the axis located.
+#[test]
+fn issue_4_a_noisy_half_cylinder_reports_its_located_axis_and_its_slide() {
+    use metrograph::geom::mesh::generate::SplitMix;
+    // Sums of twelve uniforms: near enough to Gaussian for a noise level.
+    fn gauss(rng: &mut SplitMix, s: f64) -> f64 {
+        (0..12).map(|_| 0.5 * rng.symmetric()).sum::<f64>() / 2.0f64.sqrt() * s
+    }
+    let mut rng = SplitMix(21);
+    let mut scan = |n: usize| -> Vec<[f64; 3]> {
+        (0..n)
+            .map(|_| {
+                let th = std::f64::consts::FRAC_PI_2 * (rng.symmetric() + 1.0);
+                let z = 20.0 + 20.0 * rng.symmetric();
+                let p = [3.0 + 10.0 * th.cos(), -2.0 + 10.0 * th.sin(), z];
+                [p[0] + gauss(&mut rng, 0.01), p[1] + gauss(&mut rng, 0.01), p[2] + gauss(&mut rng, 0.01)]
+            })
+            .collect()
+    };
+    let model = PointCloud::new(scan(20_000)).unwrap();
+    let mut motion = Rigid::rotation([1.0, 2.0, 3.0], 0.4);
+    motion.t = [5.0, -3.0, 2.0];
+    let scene = PointCloud::new(scan(20_000).iter().map(|p| motion.apply(*p)).collect()).unwrap();
+    let r = register(&scene, &model, &Options::default()).unwrap();
+    let a = r.ambiguity.clone().unwrap_or_default();
+    let rotation = r.undetermined.iter().find_map(|m| match m { Undetermined::Rotation { axis, through, .. } => Some((*axis, *through)), _ => None });
+    let slide = r.undetermined.iter().find_map(|m| match m { Undetermined::Translation { direction } => Some(*direction), _ => None });
+    assert_eq!(r.undetermined.len(), 2, "{a}");
+    let (axis, through) = rotation.unwrap_or_else(|| panic!("no turn: {a}"));
+    assert!(axis[2].abs() > 0.9999, "{axis:?}: {a}");
+    assert!((through[0] - 3.0).hypot(through[1] + 2.0) < 0.05, "{through:?}: {a}");
+    assert!(slide.unwrap_or_else(|| panic!("no slide: {a}"))[2].abs() > 0.9999, "{a}");
+    assert!(a.contains("2 motions are not determined by the data (model frame): rotation about the axis ["), "{a}");
     assert_eq!(r.uncertainty, None);
 }
 
@@ -340,12 +423,14 @@ fn geom_register_command_prints_the_documented_json() {
             assert!((got - inv[i][j]).abs() < 1e-6, "matrix[{i}][{j}] {got} vs {}", inv[i][j]);
         }
     }
-    for key in ["iterations", "rmse", "overlap", "pairs", "seconds", "ambiguity", "partial_scene"] {
+    for key in ["iterations", "rmse", "overlap", "pairs", "seconds", "ambiguity", "undetermined", "partial_scene"] {
         assert!(v.get(key).is_some(), "{key} missing: {v}");
     }
     // A cloud model: no partial-scene retry, and the option is recorded.
     assert!(v["partial_scene"].is_null(), "{}", v["partial_scene"]);
     assert_eq!(v["options"]["partial_scene"], false, "{}", v["options"]);
+    // A view of the pump cover leaves nothing free.
+    assert_eq!(v["undetermined"], serde_json::json!([]), "{}", v["undetermined"]);
     // A copy of the model: the residuals are rounding, so is the uncertainty.
     let u = &v["uncertainty"];
     for key in ["rotation_std_deg", "translation_std", "residual_sigma"] {

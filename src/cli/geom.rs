@@ -471,9 +471,11 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
             let shift = norm(sub(fit.transform.apply(c), r.transform.apply(c)));
             let turn = fit.transform.after(&r.transform.inverse()).angle_deg();
             let before = serde_json::json!({ "rmse": r.rmse, "pairs": r.pairs, "iterations": r.iterations });
-            if let Some(note) = crate::geom::registration::flat_note(fit.flat_count, fit.flattest) {
+            if let Some(note) = crate::geom::registration::undetermined_note(&fit.undetermined, surfaces.size()) {
                 crate::geom::registration::add_note(&mut r.ambiguity, format!("nominal fit: {note}"));
             }
+            // The pose is the nominal fit's, and so are its free motions.
+            r.undetermined = fit.undetermined.clone();
             r.transform = fit.transform;
             r.rmse = fit.rmse;
             r.pairs = fit.pairs;
@@ -563,7 +565,7 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
         "run": run_record("geom register", &inputs, &outputs),
         "scene": scene.display().to_string(), "model": model.display().to_string(), "model_points": m.points,
         "matrix": r.transform.matrix(), "iterations": r.iterations, "rmse": r.rmse, "overlap": r.overlap,
-        "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "options": options, "toward_sensor": toward_sensor_record(onto.toward_sensor, side),
+        "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "undetermined": r.undetermined, "options": options, "toward_sensor": toward_sensor_record(onto.toward_sensor, side),
         "coarse_overlap": r.coarse_overlap.map(|(xi0, xi1)| serde_json::json!({"xi0": xi0, "xi1": xi1})),
         "uncertainty": r.uncertainty.as_ref().map(|u| uncertainty_record(u, uncertainty_basis(m.nominal.is_some()))),
         "nominal": nominal,

@@ -132,7 +132,16 @@ impl ClassIndex {
 }
 
 /// The plane level of two clouds: 1.5 × the smaller median curvedness (the
-/// k-NN curvature noise of the flat majority on a machined part).
+/// k-NN curvature noise of the flat majority on a machined part); when
+/// both medians are below a radius of a million times the larger cloud's
+/// size, that radius. (Two exact planes have medians of rounding, 1e-17 or
+/// 0: no point was below 1.5 × it, each fell into a shape-index bin by its
+/// rounding, and none matched another's curvedness within 0.3 × 1e-17, so a
+/// plane onto a turned copy of itself found no pairs and failed with "no
+/// overlap". The floor is for that case only: a scan onto exact CAD samples
+/// keeps 1.5 × the samples' median, as the partial-scene starts were
+/// measured with; the floor there put three of the nine CAD halves on
+/// their twin with no note.)
 pub fn plane_level(a: &Prepared, b: &Prepared) -> f64 {
     let median = |p: &Prepared| {
         let step = (p.points.len() / 2000).max(1);
@@ -144,7 +153,12 @@ pub fn plane_level(a: &Prepared, b: &Prepared) -> f64 {
         let mid = v.len() / 2;
         *v.select_nth_unstable_by(mid, f64::total_cmp).1
     };
-    1.5 * median(a).min(median(b))
+    let (ma, mb) = (median(a), median(b));
+    let flat = 1e-6 / a.size.max(b.size).max(1e-300);
+    if 1.5 * ma.max(mb) < flat {
+        return flat;
+    }
+    1.5 * ma.min(mb)
 }
 
 /// Result of the overlapping alignment.

@@ -37,6 +37,7 @@ use rayon::prelude::*;
 
 use super::accelerate_besl_mckay::Accelerator;
 use super::rigid::{fit_point_to_plane, fit_rigid_quaternion, Rigid};
+use super::undetermined_motions::{noise_level_directions, undetermined_motions, Undetermined};
 use super::{Prepared, RegistrationError};
 use crate::geom::morton_order::morton_order;
 use crate::geom::point_cloud::{LocalShape, PointShape};
@@ -125,16 +126,19 @@ pub struct Outcome {
     /// Unit eigenvector (ω·L, t) and relative eigenvalue of the flattest
     /// direction of the point-to-plane normal matrix at the final pairs.
     pub flattest: Option<([f64; 6], f64)>,
-    /// Eigenvalues of that matrix below `FLAT_SHARE` of the largest: the
-    /// number of motions the data leave undetermined (3 rotations on a sphere).
-    pub flat_count: usize,
+    /// The motions the data leave undetermined: those of the flat directions
+    /// of that matrix, eigenvalues below `FLAT_SHARE` of the largest (three
+    /// rotations about its centre on a sphere).
+    pub undetermined: Vec<Undetermined>,
     /// The pose's covariance from the final pairs (see
     /// [`pose_covariance`](super::pose_covariance)); None from
     /// [`icp_unmeasured`].
     pub covariance: Option<super::pose_covariance::PoseCovariance>,
 }
 
-/// See [`Outcome::flat_count`].
+/// See [`Outcome::undetermined`]: flat directions below this eigenvalue
+/// over the largest are undetermined motions (measured: 1.6e-5 for half the
+/// turned part onto itself, 1.2e-4 to 4.5e-4 for the pump-cover view pairs).
 pub const FLAT_SHARE: f64 = 5e-5;
 
 /// Principal-curvature radii (ρ_max-curvature, ρ_min-curvature) capped at `cap`.
@@ -462,16 +466,24 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
     }
     // The point-to-plane normal matrix at the final pairs tells which motions
     // the data leave undetermined, whatever the pairing used.
-    let (flattest, flat_count) = match fit_point_to_plane(&last.0, &last.1, &last.2, model.size.max(1e-300)) {
+    let length = model.size.max(1e-300);
+    let (flattest, undetermined) = match fit_point_to_plane(&last.0, &last.1, &last.2, length) {
         Some((_, m)) => {
-            let (v, rel, flat) = flattest_direction(&m);
-            (Some((v, rel)), flat)
+            let (v, rel, mut flat) = flattest_direction(&m);
+            // About the moved scene's centroid, as the fit linearises.
+            let centre = scale(last.0.iter().fold([0.0; 3], |a, q| add(a, *q)), 1.0 / last.0.len().max(1) as f64);
+            // A result's, not a proposal's: the directions that only the
+            // normals' noise sees are free too.
+            if measure_overlap {
+                flat.extend(noise_level_directions(&m, &last.0, &last.2, centre, length, model.spacing, FLAT_SHARE).into_iter().map(|d| d.0));
+            }
+            (Some((v, rel)), undetermined_motions(&flat, centre, length))
         }
-        None => (None, 0),
+        None => (None, Vec::new()),
     };
-    // None where a motion is undetermined (`flat_count`, the same test
-    // as the ambiguity notes): its variance would be a figure of rounding.
-    let covariance = (measure_overlap && flat_count == 0).then(|| super::pose_covariance::pose_covariance(&last.0, &last.1, &last.2)).flatten();
+    // None where a motion is undetermined (the same test as the ambiguity
+    // notes): its variance would be a figure of rounding.
+    let covariance = (measure_overlap && undetermined.is_empty()).then(|| super::pose_covariance::pose_covariance(&last.0, &last.1, &last.2)).flatten();
     // Measured overlap: scene points with a model point within 3 rmse (at
     // least a billionth of the model's size: an exact fit's rmse is
     // rounding, and so is whether a point lies within 3 × rounding).
@@ -484,7 +496,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         let cycle = if cycled { ", stopped on a repeated pair set" } else { "" };
         eprintln!("[icp] {} points, {} iterations ({jumps} accelerated{cycle}), {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
     }
-    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap, flattest, flat_count, covariance })
+    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap, flattest, undetermined, covariance })
 }
 
 /// How many past pair sets a pair set is compared with: cycles of up to
@@ -505,9 +517,10 @@ fn pair_set_hash(pairs: &[(u32, u32, f64, f64)]) -> u64 {
 }
 
 /// The flattest direction of a 6×6 point-to-plane normal matrix, its
-/// eigenvalue relative to the largest, and how many eigenvalues are below
-/// `FLAT_SHARE` of the largest.
-pub(crate) fn flattest_direction(m: &[[f64; 6]; 6]) -> ([f64; 6], f64, usize) {
+/// eigenvalue relative to the largest, and the eigenvectors whose
+/// eigenvalues are below `FLAT_SHARE` of the largest (the undetermined
+/// motions' basis, unit (ω·L, t)).
+pub(crate) fn flattest_direction(m: &[[f64; 6]; 6]) -> ([f64; 6], f64, Vec<[f64; 6]>) {
     let eig = SymmetricEigen::new(Matrix6::from_fn(|i, j| m[i][j]));
     let (mut lo, mut hi) = (0usize, 0usize);
     for i in 0..6 {
@@ -518,9 +531,12 @@ pub(crate) fn flattest_direction(m: &[[f64; 6]; 6]) -> ([f64; 6], f64, usize) {
             hi = i;
         }
     }
-    let v = eig.eigenvectors.column(lo);
+    let column = |i: usize| {
+        let v = eig.eigenvectors.column(i);
+        [v[0], v[1], v[2], v[3], v[4], v[5]]
+    };
     let top = eig.eigenvalues[hi];
     let rel = eig.eigenvalues[lo] / top.max(1e-300);
-    let flat = eig.eigenvalues.iter().filter(|&&e| e < FLAT_SHARE * top.max(0.0)).count();
-    ([v[0], v[1], v[2], v[3], v[4], v[5]], rel, flat)
+    let flat = (0..6).filter(|&i| eig.eigenvalues[i] < FLAT_SHARE * top.max(0.0)).map(column).collect();
+    (column(lo), rel, flat)
 }

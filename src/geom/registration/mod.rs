@@ -10,6 +10,8 @@
 //!   point-to-plane onto the model's IMLS surface;
 //! - [`pose_covariance`]: the result's standard uncertainty from its final
 //!   pairs;
+//! - [`undetermined_motions`]: what the final pairs leave free (a located
+//!   rotation axis, a screw, a slide), named;
 //! - [`accelerate_besl_mckay`]: Besl–McKay's line/parabola extrapolation
 //!   of steady point-to-point and CFR steps;
 //! - [`rigid`]: the transform and its estimators (SVD with the reflection
@@ -29,12 +31,14 @@ pub mod pose_covariance;
 pub mod refine_onto_nominal;
 pub mod rigid;
 pub mod scan_view_axis;
+pub mod undetermined_motions;
 
 use std::sync::OnceLock;
 
 use rayon::prelude::*;
 
 pub use coarse_pca::CoarseMemo;
+pub use undetermined_motions::{undetermined_note, Undetermined};
 
 use crate::geom::kdtree::KdTree;
 use crate::geom::morton_order::morton_order;
@@ -272,8 +276,11 @@ impl Prepared {
     }
 
     fn check(points: &[V3], what: &'static str) -> Result<(), RegistrationError> {
-        if points.len() < 3 {
-            return Err(RegistrationError::TooFewPoints { what, n: points.len(), min: 3 });
+        // Both roles' minimum, so that a set one point short and one three
+        // short are told the same figure.
+        let min = MIN_SCENE_POINTS.max(MIN_MODEL_POINTS);
+        if points.len() < min {
+            return Err(RegistrationError::TooFewPoints { what, n: points.len(), min });
         }
         if bounding_size(points) == 0.0 {
             return Err(RegistrationError::Coincident { what });
@@ -398,16 +405,16 @@ pub struct Registration {
     /// at the final pairs (rotations scaled by the model size): how well the
     /// data pin the least constrained motion.
     pub conditioning: f64,
+    /// The motions the final pairs leave undetermined (model frame): a
+    /// turned part's rotation about its located axis, a plane's spin and
+    /// slides; empty when the pose is determined. Named in `ambiguity` too.
+    pub undetermined: Vec<Undetermined>,
     /// The pose's standard uncertainty from the final pairs (what the noise
     /// alone allows: a lower bound, see [`pose_covariance`]); None when a
     /// motion is undetermined. With `--symmetric`, the forward run's.
     pub uncertainty: Option<pose_covariance::PoseCovariance>,
 }
 
-/// Flat directions below this relative eigenvalue are undetermined motions
-/// (measured: 1.6e-5 for half the turned part onto itself, 1.2e-4 to 4.5e-4
-/// for the pump-cover view pairs).
-const FLAT: f64 = icp::FLAT_SHARE;
 /// Final rmse above this many model point spacings is reported as a poor fit.
 pub const POOR_FIT: f64 = 3.0;
 
@@ -493,6 +500,10 @@ pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<R
 /// a point and its `MIN_NEIGHBOURS` others.
 pub const MIN_MODEL_POINTS: usize = crate::geom::point_cloud::MIN_NEIGHBOURS + 1;
 
+/// Fewest scene points a registration takes: a rigid motion has six
+/// degrees of freedom, and each fit needs six pairs.
+pub const MIN_SCENE_POINTS: usize = 6;
+
 /// Scenes with fewer points are sparse (probe points): `coarse_pca` searches
 /// them differently and the symmetric fine step skips them.
 pub const SPARSE_SCENE: usize = 1000;
@@ -563,27 +574,6 @@ pub(crate) fn median_spacing(tree: &KdTree, points: &[V3]) -> f64 {
         .collect();
     nn.sort_by(f64::total_cmp);
     nn.get(nn.len() / 2).copied().unwrap_or(0.0)
-}
-
-/// What a fit's normal matrix leaves undetermined, in words: `flat_count`
-/// flat directions, or the flattest one (unit (ω·L, t), its eigenvalue over
-/// the largest) when below `icp::FLAT_SHARE`; None when every motion is
-/// determined.
-pub fn flat_note(flat_count: usize, flattest: Option<([f64; 6], f64)>) -> Option<String> {
-    if flat_count >= 2 {
-        return Some(format!("{flat_count} motions are not determined by the data (the shape maps onto itself under more than one motion: a plane, a sphere, or too little of it)"));
-    }
-    let (v, rel) = flattest?;
-    if rel >= FLAT {
-        return None;
-    }
-    Some(if norm([v[0], v[1], v[2]]) >= norm([v[3], v[4], v[5]]) {
-        let a = normalize([v[0], v[1], v[2]]);
-        format!("rotation about the axis [{:.4}, {:.4}, {:.4}] (model frame) is not determined by the data", a[0], a[1], a[2])
-    } else {
-        let a = normalize([v[3], v[4], v[5]]);
-        format!("translation along [{:.4}, {:.4}, {:.4}] (model frame) is not determined by the data", a[0], a[1], a[2])
-    })
 }
 
 /// Appends `what` to an ambiguity report ("; "-separated).
@@ -748,6 +738,12 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
     if m.points.len() < MIN_MODEL_POINTS {
         return Err(RegistrationError::TooFewPoints { what: "model", n: m.points.len(), min: MIN_MODEL_POINTS });
     }
+    // Every fit solves for six motions from at least six pairs: three to
+    // five scene points ended in `NoOverlap` ("the scene does not overlap
+    // the model"), which misnames it too.
+    if s.points.len() < MIN_SCENE_POINTS {
+        return Err(RegistrationError::TooFewPoints { what: "scene", n: s.points.len(), min: MIN_SCENE_POINTS });
+    }
     let mut ambiguity = None;
     let t0 = std::time::Instant::now();
     let mut xi = None;
@@ -798,7 +794,7 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
     if timing_level() >= 2 {
         eprintln!("[shape] computed for scene {} of {} points, model {} of {}", s.shapes_computed(), s.points.len(), m.shapes_computed(), m.points.len());
     }
-    if let Some(what) = flat_note(out.flat_count, out.flattest) {
+    if let Some(what) = undetermined_note(&out.undetermined, m.size) {
         add_note(&mut ambiguity, what);
     }
     // A converged fit has its point-to-point rmse near half the sampling
@@ -808,7 +804,7 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
         let what = format!("poor fit: rmse {:.4} is {:.1} × the model's point spacing; the alignment is unreliable", out.rmse, out.rmse / m.spacing.max(1e-300));
         add_note(&mut ambiguity, what);
     }
-    Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands, coarse_overlap: xi, conditioning: out.flattest.map_or(0.0, |f| f.1), uncertainty: out.covariance })
+    Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands, coarse_overlap: xi, conditioning: out.flattest.map_or(0.0, |f| f.1), undetermined: out.undetermined, uncertainty: out.covariance })
 }
 
 #[cfg(test)]
@@ -844,7 +840,7 @@ mod tests {
     /// then rmse.
     #[test]
     fn better_registration_puts_a_poor_fit_last() {
-        let r = |overlap: f64, rmse: f64| Registration { transform: rigid::Rigid::IDENTITY, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, uncertainty: None };
+        let r = |overlap: f64, rmse: f64| Registration { transform: rigid::Rigid::IDENTITY, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, undetermined: Vec::new(), uncertainty: None };
         let spacing = 0.187;
         let check = |a: Registration, b: Registration, expected: bool| assert_eq!(better_registration(&a, &b, spacing), expected, "{a:?} against {b:?}");
         check(r(0.948, 0.2311), r(1.000, 2.1100), true);
@@ -875,7 +871,7 @@ mod tests {
     /// pose is not determined.
     #[test]
     fn rival_pose_needs_two_distinct_equal_fits() {
-        let r = |transform: Rigid, overlap: f64, rmse: f64| Registration { transform, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, uncertainty: None };
+        let r = |transform: Rigid, overlap: f64, rmse: f64| Registration { transform, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, undetermined: Vec::new(), uncertainty: None };
         let half_turn = Rigid::rotation([0.0, 0.0, 1.0], std::f64::consts::PI);
         let (spacing, size, centroid) = (0.3, 120.0, [30.0, 0.0, 0.0]);
         let check = |a: Registration, b: Registration, expected: Option<&str>| assert_eq!(rival_pose(&a, &b, centroid, size, spacing).as_deref(), expected);

@@ -20,6 +20,7 @@ use rayon::prelude::*;
 use super::icp::flattest_direction;
 use super::pose_covariance::{pose_covariance, PoseCovariance};
 use super::rigid::{fit_point_to_plane, Rigid};
+use super::undetermined_motions::{undetermined_motions, Undetermined};
 use super::{bounding_size, median_spacing, RegistrationError};
 use crate::geom::fit::Primitive;
 use crate::geom::kdtree::KdTree;
@@ -69,6 +70,11 @@ pub enum NominalError {
 }
 
 impl NominalSurfaces {
+    /// Largest side of the samples' bounding box (input units).
+    pub fn size(&self) -> f64 {
+        self.size
+    }
+
     /// From a CAD mesh whose triangles carry a face label (`positions` #V × 3,
     /// `faces` #F × 3, `face_labels` #F, e.g. PLY `face_id`) and the nominal
     /// surfaces keyed by that label: `n` area-uniform samples (seeded as
@@ -198,10 +204,11 @@ pub struct NominalFit {
     /// How many of the surfaces hold at least one kept point.
     pub surfaces: usize,
     /// The flattest direction of the final normal matrix (unit (ω·L, t))
-    /// and its eigenvalue over the largest; `flat_count` eigenvalues are
-    /// below `icp::FLAT_SHARE` of the largest (undetermined motions).
+    /// and its eigenvalue over the largest.
     pub flattest: Option<([f64; 6], f64)>,
-    pub flat_count: usize,
+    /// The motions of its eigenvalues below `icp::FLAT_SHARE` of the
+    /// largest: what the surfaces leave undetermined.
+    pub undetermined: Vec<Undetermined>,
     /// None when a motion is undetermined.
     pub covariance: Option<PoseCovariance>,
 }
@@ -264,19 +271,19 @@ pub fn refine_onto_nominal(scene: &[V3], nominal: &NominalSurfaces, init: Rigid,
         return Err(RegistrationError::NoOverlap);
     }
     let rmse = rms(&src, &dst);
-    let (flattest, flat_count) = match fit_point_to_plane(&src, &dst, &normals, size) {
+    let (flattest, undetermined) = match fit_point_to_plane(&src, &dst, &normals, size) {
         Some((_, m)) => {
             let (v, rel, flat) = flattest_direction(&m);
-            (Some((v, rel)), flat)
+            (Some((v, rel)), undetermined_motions(&flat, crate::geom::fit::centroid(&src), size))
         }
-        None => (None, 0),
+        None => (None, Vec::new()),
     };
-    let covariance = (flat_count == 0).then(|| pose_covariance(&src, &dst, &normals)).flatten();
+    let covariance = undetermined.is_empty().then(|| pose_covariance(&src, &dst, &normals)).flatten();
     let mut used = vec![false; nominal.surfaces.len()];
     for l in labels {
         used[l as usize] = true;
     }
-    Ok(NominalFit { transform: t, rmse, pairs: src.len(), iterations, surfaces: used.iter().filter(|&&u| u).count(), flattest, flat_count, covariance })
+    Ok(NominalFit { transform: t, rmse, pairs: src.len(), iterations, surfaces: used.iter().filter(|&&u| u).count(), flattest, undetermined, covariance })
 }
 
 #[cfg(test)]
@@ -368,7 +375,7 @@ mod tests {
         // Five faces measured; points within a noise width of the bottom's
         // edges may take the bottom's plane, which passes through them too.
         assert!((5..=6).contains(&fit.surfaces), "{}", fit.surfaces);
-        assert_eq!(fit.flat_count, 0);
+        assert!(fit.undetermined.is_empty(), "{:?}", fit.undetermined);
         assert!(fit.covariance.is_some());
     }
 
@@ -406,7 +413,7 @@ mod tests {
         let nominal = NominalSurfaces::new(samples, labels, planes).unwrap();
         let scene: Vec<V3> = (0..2000).map(|i| [5.0 + (i % 40) as f64 * 0.5, 5.0 + (i / 40) as f64 * 0.4, 20.0]).collect();
         let fit = refine_onto_nominal(&scene, &nominal, Rigid::IDENTITY, &NominalParams::default()).unwrap();
-        assert_eq!(fit.flat_count, 3);
+        assert_eq!(fit.undetermined.len(), 3, "{:?}", fit.undetermined);
         assert!(fit.covariance.is_none());
         assert!(fit.rmse < 1e-9);
     }
