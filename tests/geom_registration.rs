@@ -845,6 +845,10 @@ fn geom_register_views_command_prints_one_pose_per_view() {
     // of the size its registration measures (0.0018° / 0.0040 mm for this
     // pair alone, session 14).
     assert!(views[0]["uncertainty"].is_null());
+    // And nothing left free (a list, empty).
+    for v in views {
+        assert_eq!(v["undetermined"], serde_json::json!([]), "{v}");
+    }
     let rot = views[1]["uncertainty"]["rotation_std_deg"].as_f64().unwrap_or(f64::NAN);
     let tr = views[1]["uncertainty"]["translation_std"].as_f64().unwrap_or(f64::NAN);
     assert!((1e-4..0.01).contains(&rot) && (1e-4..0.01).contains(&tr), "{rot}° {tr}");

@@ -646,6 +646,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
         pairs: usize,
         overlap: f64,
         ambiguity: Option<String>,
+        undetermined: Vec<crate::geom::registration::Undetermined>,
         uncertainty: Option<crate::geom::registration::pose_covariance::PoseCovariance>,
         extra: serde_json::Value,
     }
@@ -661,7 +662,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                 .views
                 .iter()
                 .zip(&r.sequential)
-                .map(|(v, seq)| ViewPose { transform: v.transform, sequential: Some(*seq), rmse: v.rmse, pairs: v.pairs, overlap: v.overlap, ambiguity: v.ambiguity.clone(), uncertainty: v.uncertainty.clone(), extra: serde_json::json!({}) })
+                .map(|(v, seq)| ViewPose { transform: v.transform, sequential: Some(*seq), rmse: v.rmse, pairs: v.pairs, overlap: v.overlap, ambiguity: v.ambiguity.clone(), undetermined: v.undetermined.clone(), uncertainty: v.uncertainty.clone(), extra: serde_json::json!({}) })
                 .collect();
             (poses, r.rounds, Some(r.last_change), serde_json::Value::Null)
         }
@@ -674,7 +675,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                 let sp = crate::geom::registration::Prepared::new(s, "scene").map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
                 let Placed { r, side, nominal, partial } = place_onto_model(path, s, sp, m, &mp, onto.toward_sensor, method.partial_scene, &options, &progress)?;
                 let extra = serde_json::json!({ "iterations": r.iterations, "toward_sensor": toward_sensor_record(onto.toward_sensor, side), "nominal": nominal, "partial_scene": partial });
-                poses.push(ViewPose { transform: r.transform, sequential: None, rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: r.ambiguity, uncertainty: r.uncertainty, extra });
+                poses.push(ViewPose { transform: r.transform, sequential: None, rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: r.ambiguity, undetermined: r.undetermined, uncertainty: r.uncertainty, extra });
             }
             let record = serde_json::json!({ "file": model.display().to_string(), "points": m.points });
             (poses, 0, None, record)
@@ -702,7 +703,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
         .map(|(path, v)| {
             let mut record = serde_json::json!({
                 "file": path.display().to_string(), "matrix": v.transform.matrix(), "sequential_matrix": v.sequential.map(|q| q.matrix()),
-                "rmse": v.rmse, "pairs": v.pairs, "overlap": v.overlap, "ambiguity": v.ambiguity,
+                "rmse": v.rmse, "pairs": v.pairs, "overlap": v.overlap, "ambiguity": v.ambiguity, "undetermined": v.undetermined,
                 "uncertainty": v.uncertainty.as_ref().map(|u| uncertainty_record(u, basis)),
             });
             if let (Some(o), Some(extra)) = (record.as_object_mut(), v.extra.as_object()) {

@@ -39,6 +39,9 @@ pub struct ViewPose {
     pub pairs: usize,
     pub overlap: f64,
     pub ambiguity: Option<String>,
+    /// The motions that registration leaves free (view 0's frame: it is
+    /// onto the union of the placed views); empty for view 0.
+    pub undetermined: Vec<super::Undetermined>,
     /// The pose's standard uncertainty from that registration (view 0's
     /// frame; None for view 0 and where a motion is undetermined).
     pub uncertainty: Option<super::pose_covariance::PoseCovariance>,
@@ -151,7 +154,7 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
         .collect();
     let mut poses = vec![Rigid::IDENTITY; n];
     let mut out: Vec<Option<ViewPose>> = (0..n).map(|_| None).collect();
-    out[0] = Some(ViewPose { transform: Rigid::IDENTITY, rmse: 0.0, pairs: 0, overlap: 1.0, ambiguity: None, uncertainty: None });
+    out[0] = Some(ViewPose { transform: Rigid::IDENTITY, rmse: 0.0, pairs: 0, overlap: 1.0, ambiguity: None, undetermined: Vec::new(), uncertainty: None });
     let mut placed = vec![false; n];
     placed[0] = true;
     let fine_only = Options { coarse: Coarse::None, ..*o };
@@ -234,7 +237,7 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
             let note = format!("placed through view {via}, whose registration with it fits poorly (rmse {:.4} = {:.1} model spacings): no pair of it with a placed view fits better", edge.fit.rmse, edge.fit.rmse / spacing);
             super::add_note(&mut ambiguity, note);
         }
-        out[k] = Some(ViewPose { transform: poses[k], rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity, uncertainty: r.uncertainty });
+        out[k] = Some(ViewPose { transform: poses[k], rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity, undetermined: r.undetermined, uncertainty: r.uncertainty });
     }
     // (Each pass above placed one more view or returned.)
     let mut out: Vec<ViewPose> = out.into_iter().enumerate().map(|(k, v)| v.ok_or(ViewError { index: k, source: RegistrationError::NoOverlap })).collect::<Result<_, _>>()?;
@@ -253,7 +256,7 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
             last_change.1 = last_change.1.max(norm(sub(r.transform.apply(c), c)));
             poses[k] = r.transform.after(&poses[k]);
             let amb = r.ambiguity.or(out[k].ambiguity.take());
-            out[k] = ViewPose { transform: poses[k], rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: amb, uncertainty: r.uncertainty };
+            out[k] = ViewPose { transform: poses[k], rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: amb, undetermined: r.undetermined, uncertainty: r.uncertainty };
         }
         // No view moved by more than a thousandth of the sampling: converged.
         let spacing = parts.iter().map(|p| p.spacing).fold(f64::INFINITY, f64::min);
