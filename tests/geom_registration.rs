@@ -631,6 +631,37 @@ fn issue_4_probe_points_register_onto_the_cad_model() {
     assert!(de <= 0.05 && mm <= 0.05, "{de}° {mm} mm");
 }
 
+/// Probe points on one face leave that face's spin and slides free: the
+/// 80 points on the plate's bottom face (face 18; the file's `face_id`
+/// picks them here, the registration reads coordinates only) onto the CAD
+/// mesh. Before, the pairs near the face's rim, whose k-NN normals blend
+/// with the walls', read as the in-plane position known: no note and an
+/// uncertainty of 0.0116° / 0.0128 mm. The whole probe stays determined.
+#[test]
+fn issue_4_probe_points_on_one_face_leave_its_spin_and_slides_free() {
+    let text = std::fs::read_to_string(data("probe.ply")).unwrap();
+    let body = &text[text.find("end_header\n").unwrap() + "end_header\n".len()..];
+    let rows: Vec<Vec<f64>> = body.lines().filter(|l| !l.trim().is_empty()).map(|l| l.split_whitespace().map(|v| v.parse().unwrap()).collect()).collect();
+    let face: Vec<[f64; 3]> = rows.iter().filter(|r| r[6] == 18.0).map(|r| [r[0], r[1], r[2]]).collect();
+    assert_eq!(face.len(), 80);
+    let dir = tempfile::tempdir().unwrap();
+    let scene = dir.path().join("face18.ply");
+    write_cloud(&scene, &face);
+    let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
+    let v = register_json(&scene, &cad, &[]);
+    let a = v["ambiguity"].as_str().unwrap_or_default();
+    assert!(a.contains("3 motions are not determined by the data") && a.contains("the scene is planar and lies on a plane of the model"), "{a}");
+    let free = v["undetermined"].as_array().unwrap();
+    assert_eq!(free.len(), 3, "{a}");
+    // The spin is about the face's normal, the part's z axis.
+    assert_eq!(free[0]["motion"], "rotation");
+    assert!(free[0]["axis"][2].as_f64().unwrap().abs() > 0.9999, "{a}");
+    assert!(v["uncertainty"].is_null(), "{}", v["uncertainty"]);
+    let all = register_json(&data("probe.ply"), &cad, &[]);
+    assert_eq!(all["undetermined"], serde_json::json!([]), "{}", all["ambiguity"]);
+    assert!(!all["uncertainty"].is_null());
+}
+
 /// Issue 4, `geom register --model-samples` (default 200,000): a mesh model
 /// is registered onto area-uniform samples of its surface, not onto its
 /// vertices, which are sparse on the CAD mesh's planes. The probe onto the

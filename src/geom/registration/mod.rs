@@ -576,6 +576,49 @@ pub(crate) fn median_spacing(tree: &KdTree, points: &[V3]) -> f64 {
     nn.get(nn.len() / 2).copied().unwrap_or(0.0)
 }
 
+/// A scene thinner than this (its third principal variance over its
+/// first, 1 % of its extent at 1e-4) is planar for
+/// [`planar_scene_on_a_plane`].
+const PLANAR_SCENE: f64 = 1e-4;
+/// The share of a planar scene's points whose nearest model point's normal
+/// is within 5° of the scene's plane normal for it to lie on a plane.
+const ON_A_PLANE: f64 = 0.9;
+const PARALLEL_COS: f64 = 0.996_194_698; // cos 5°
+
+/// When the planar scene `s`, at the pose `t`, lies on a plane of the
+/// model `m` (its points within `reach` of a model point): its spin and slides in that plane, which nothing but where
+/// the model's face ends can fix. Why not the normal matrix alone: the
+/// pairs near the face's rim pair with model points whose k-NN normals
+/// blend with the neighbouring walls', and a handful of those reads as the
+/// in-plane position known (80 probe points on the pump cover's bottom face
+/// onto its CAD mesh: no flat direction and an uncertainty of 0.0128 mm,
+/// while they could slide by millimetres on the face); a dense scene's
+/// noise test cannot see it either when the rim pairs are real points.
+/// A planar scene on curved model surfaces (a laser profile across a
+/// cylinder) has the model's normals across its plane, and is left alone.
+fn planar_scene_on_a_plane(s: &Prepared, m: &Prepared, t: &rigid::Rigid, reach: f64) -> Option<Vec<Undetermined>> {
+    if !(s.variances[2] <= PLANAR_SCENE * s.variances[0]) {
+        return None;
+    }
+    let normal = normalize(t.rotate(s.axes[2]));
+    let step = (s.points.len() / 2000).max(1);
+    let idx: Vec<usize> = s.input_strided(step).collect();
+    // Over the points on the model (within `reach`): the others, off a
+    // scan model's edge, pair with nothing of the plane they lie on.
+    let reach2 = reach * reach;
+    let (near, on) = idx
+        .par_iter()
+        .map(|&i| match m.tree.nearest_within(&t.apply(s.points[i]), reach2) {
+            Some((j, _)) => (1usize, usize::from(dot(m.shape_at(j as usize).normal, normal).abs() >= PARALLEL_COS)),
+            None => (0, 0),
+        })
+        .reduce(|| (0, 0), |a, b| (a.0 + b.0, a.1 + b.1));
+    if near < MIN_SCENE_POINTS || (on as f64) < ON_A_PLANE * near as f64 {
+        return None;
+    }
+    Some(undetermined_motions::in_plane_motions(normal, t.rotate(s.axes[0]), t.rotate(s.axes[1]), t.apply(s.centroid)))
+}
+
 /// Appends `what` to an ambiguity report ("; "-separated).
 pub(crate) fn add_note(ambiguity: &mut Option<String>, what: String) {
     *ambiguity = Some(match ambiguity.take() {
@@ -794,7 +837,13 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
     if timing_level() >= 2 {
         eprintln!("[shape] computed for scene {} of {} points, model {} of {}", s.shapes_computed(), s.points.len(), m.shapes_computed(), m.points.len());
     }
-    if let Some(what) = undetermined_note(&out.undetermined, m.size) {
+    if let Some(free) = planar_scene_on_a_plane(s, m, &out.transform, (3.0 * out.rmse).max(2.0 * m.spacing_floored())).filter(|_| out.undetermined.len() < 3) {
+        out.undetermined = free;
+        out.covariance = None;
+        if let Some(what) = undetermined_note(&out.undetermined, m.size) {
+            add_note(&mut ambiguity, format!("{what} (the scene is planar and lies on a plane of the model: only where that face ends fixes them)"));
+        }
+    } else if let Some(what) = undetermined_note(&out.undetermined, m.size) {
         add_note(&mut ambiguity, what);
     }
     // A converged fit has its point-to-point rmse near half the sampling

@@ -197,6 +197,17 @@ pub fn undetermined_motions(flat: &[[f64; 6]], centre: V3, length: f64) -> Vec<U
     out
 }
 
+/// The free motions of a set lying on a plane: the spin about the unit
+/// `normal` through `through`, and the slides along the unit in-plane
+/// directions `in1`, `in2` (model frame), signed as everywhere here.
+pub fn in_plane_motions(normal: V3, in1: V3, in2: V3, through: V3) -> Vec<Undetermined> {
+    vec![
+        Undetermined::Rotation { axis: signed(normalize(normal)).0, through, pitch: 0.0 },
+        Undetermined::Translation { direction: signed(normalize(in1)).0 },
+        Undetermined::Translation { direction: signed(normalize(in2)).0 },
+    ]
+}
+
 /// `v` or `−v`, whichever has its largest component positive, and whether
 /// it was flipped.
 fn signed(v: V3) -> (V3, bool) {
