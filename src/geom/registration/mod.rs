@@ -586,16 +586,18 @@ const ON_A_PLANE: f64 = 0.9;
 const PARALLEL_COS: f64 = 0.996_194_698; // cos 5°
 
 /// When the planar scene `s`, at the pose `t`, lies on a plane of the
-/// model `m` (its points within `reach` of a model point): its spin and slides in that plane, which nothing but where
-/// the model's face ends can fix. Why not the normal matrix alone: the
-/// pairs near the face's rim pair with model points whose k-NN normals
-/// blend with the neighbouring walls', and a handful of those reads as the
-/// in-plane position known (80 probe points on the pump cover's bottom face
-/// onto its CAD mesh: no flat direction and an uncertainty of 0.0128 mm,
-/// while they could slide by millimetres on the face); a dense scene's
-/// noise test cannot see it either when the rim pairs are real points.
-/// A planar scene on curved model surfaces (a laser profile across a
-/// cylinder) has the model's normals across its plane, and is left alone.
+/// model `m` (judged on its points within `reach` of a model point): its
+/// spin and slides in that plane, which nothing but where the model's face
+/// ends can fix. Why not the normal matrix alone: the pairs near the face's
+/// rim pair with model points whose k-NN normals blend with the
+/// neighbouring walls', and a handful of those reads as the in-plane
+/// position known (80 probe points on the pump cover's bottom face onto its
+/// CAD mesh: no flat direction and an uncertainty of 0.0128 mm, while they
+/// could slide by millimetres on the face). The noise test does not help:
+/// the blend is the same from sample to sample, not noise, and probe points
+/// are too sparse for it. A planar scene on curved model surfaces (a laser
+/// profile across a cylinder) has the model's normals across its plane,
+/// and is left alone.
 fn planar_scene_on_a_plane(s: &Prepared, m: &Prepared, t: &rigid::Rigid, reach: f64) -> Option<Vec<Undetermined>> {
     if !(s.variances[2] <= PLANAR_SCENE * s.variances[0]) {
         return None;
