@@ -310,6 +310,69 @@ fn issue_4_a_plane_onto_a_turned_copy_of_itself_names_its_free_motions() {
     assert!(on, "{:?}", r.transform);
 }
 
+/// Issue 4, symmetric parts: "a plate with symmetric holes". A 100 × 60 ×
+/// 10 plate with four holes of radius 6 at (±30, ±15), sampled on every
+/// face, is the model; a noisy view of its top, sides and holes (no
+/// bottom, its left half sampled at 40 % of the right's density), moved, is
+/// the scene. The plate maps onto itself turned half about each of its
+/// axes, so a half turn of the pose fits the view alike: said so, whichever
+/// pose is kept. (Before, the plane residuals of the pose and its twin,
+/// 0.0389 and 0.0401, differed by 3.1 %, beyond the 2 % of "fit equally
+/// well", and the pose came with no note.)
+#[test]
+fn issue_4_a_plate_with_symmetric_holes_reports_its_symmetry() {
+    use metrograph::geom::mesh::generate::SplitMix;
+    // `left`: the share of the points with x < 0 that are kept (a scan's
+    // density varies with the distance and angle to the sensor).
+    fn plate(rng: &mut SplitMix, n: usize, bottom: bool, noise: f64, left: f64) -> Vec<[f64; 3]> {
+        let holes = [(30.0, 15.0), (-30.0, 15.0), (30.0, -15.0), (-30.0, -15.0)];
+        let in_hole = |x: f64, y: f64| holes.iter().any(|(a, b)| (x - a) * (x - a) + (y - b) * (y - b) < 36.0);
+        let mut u = |lo: f64, hi: f64| lo + (hi - lo) * 0.5 * (rng.symmetric() + 1.0);
+        let areas = [6000.0, 6000.0, 2000.0, 1200.0, 4.0 * std::f64::consts::TAU * 60.0];
+        let total: f64 = areas.iter().sum();
+        let mut out = Vec::with_capacity(n);
+        while out.len() < n {
+            let pick = u(0.0, total);
+            let p = if pick < areas[0] {
+                let (x, y) = (u(-50.0, 50.0), u(-30.0, 30.0));
+                if in_hole(x, y) { continue; }
+                [x, y, 10.0]
+            } else if pick < areas[0] + areas[1] {
+                let (x, y) = (u(-50.0, 50.0), u(-30.0, 30.0));
+                if in_hole(x, y) || !bottom { continue; }
+                [x, y, 0.0]
+            } else if pick < areas[0] + areas[1] + areas[2] {
+                [u(-50.0, 50.0), if u(0.0, 1.0) < 0.5 { 30.0 } else { -30.0 }, u(0.0, 10.0)]
+            } else if pick < total - areas[4] {
+                [if u(0.0, 1.0) < 0.5 { 50.0 } else { -50.0 }, u(-30.0, 30.0), u(0.0, 10.0)]
+            } else {
+                let (a, b) = holes[(u(0.0, 4.0) as usize).min(3)];
+                let t = u(0.0, std::f64::consts::TAU);
+                [a + 6.0 * t.cos(), b + 6.0 * t.sin(), u(0.0, 10.0)]
+            };
+            if p[0] < 0.0 && u(0.0, 1.0) > left {
+                continue;
+            }
+            out.push([p[0] + noise * u(-1.7, 1.7), p[1] + noise * u(-1.7, 1.7), p[2] + noise * u(-1.7, 1.7)]);
+        }
+        out
+    }
+    let mut rng = SplitMix(17);
+    let model = PointCloud::new(plate(&mut rng, 40_000, true, 0.0, 1.0)).unwrap();
+    let mut motion = Rigid::rotation([0.3, -0.5, 0.8], 1.2);
+    motion.t = [12.0, -7.0, 30.0];
+    // Its left half at 40 % of the right's density.
+    let view: Vec<[f64; 3]> = plate(&mut rng, 30_000, false, 0.01, 0.4).iter().map(|p| motion.apply(*p)).collect();
+    let scene = PointCloud::new(view).unwrap();
+    let r = register(&scene, &model, &Options::default()).unwrap();
+    let a = r.ambiguity.clone().unwrap_or_default();
+    eprintln!("plate view: {a}");
+    assert!(a.contains("180.0° apart about the axis") && a.contains("symmetric"), "{a}");
+    // And the kept pose is one of the plate's symmetric poses.
+    let (de, _) = errors(&r.transform, &motion.inverse(), &scene);
+    assert!(de < 0.05 || (de - 180.0).abs() < 0.05, "{de}°");
+}
+
 /// Issue 4, symmetric parts: two noisy scans (σ = 0.01 mm on every
 /// coordinate) of half a cylinder, radius 10 mm about the line x = 3,
 /// y = −2, 40 mm long, leave its turn about that line and its slide along it

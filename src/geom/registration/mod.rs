@@ -455,6 +455,42 @@ fn coarse_ambiguity(finals: &[coarse_pca::Candidate], centroid: V3, size: f64) -
     })
 }
 
+/// Model points (about this many) moved by a candidate's turn relative to
+/// the best, for [`model_symmetry`].
+const SYMMETRY_SAMPLE: usize = 8000;
+/// Share of them that must land on the model for it to map onto itself.
+const SYMMETRY_SHARE: f64 = 0.9;
+
+/// A distinct coarse candidate (`finals`, best first) whose turn relative
+/// to the best maps the model `m` onto itself: the moved model points lie
+/// on the model (`SYMMETRY_SHARE` of them within two spacings) no farther
+/// from its tangent planes than the scene lies at the best pose. Then the
+/// two poses are equally valid whatever their scores say, and the pose
+/// about that turn's axis is not determined; in words, as
+/// [`coarse_ambiguity`]. Why both: the scores of two poses of a symmetric
+/// part differ by how the model's samples fall (a noisy top view of a
+/// plate with four symmetric holes: plane residuals 0.0367 and 0.0379,
+/// 3.4 % apart, beyond `AMBIGUOUS`, so the pose was given with no note
+/// and an uncertainty of 0.0012°), while the model's own symmetry does not.
+/// A partial model (a scan view) seldom maps onto itself over 90 % of its
+/// points; its near-twins are `coarse_ambiguity`'s.
+fn model_symmetry(finals: &[coarse_pca::Candidate], m: &Prepared, centroid: V3) -> Option<String> {
+    let best = finals.first()?;
+    if !(best.score > 0.0) {
+        return None;
+    }
+    let sample = m.points_strided((m.points.len() / SYMMETRY_SAMPLE).max(1));
+    let cap = 2.0 * m.spacing_floored();
+    finals.iter().skip(1).find_map(|k| {
+        let (words, true) = poses_apart(&best.transform, &k.transform, centroid, m.size)? else { return None };
+        let turn = k.transform.after(&best.transform.inverse());
+        let (rms, share) = coarse_pca::plane_score(&sample, m, &turn, cap);
+        (share >= SYMMETRY_SHARE && rms <= best.score).then(|| {
+            format!("coarse: {words} fit the scene alike (plane residual {:.4} vs {:.4}): the model maps onto itself under that turn ({:.1} % of it within two spacings, plane residual {rms:.4}), so the shape is symmetric and the pose about that axis is not determined", best.score, k.score, 100.0 * share)
+        })
+    })
+}
+
 /// How pose `other` differs from pose `best`, in words, when the two are
 /// clearly different: "poses A° apart about the axis [..] (model frame)"
 /// for a turn of more than 1°, else "poses L apart by a shift along [..]
@@ -806,7 +842,7 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
                 let at = coarse_overlap::OverlapParams { iterations: 1, ..o.overlap };
                 xi = coarse_overlap::overlap_alignment(s, fs, m, fm, c[0].transform, step, &at).map(|r| (r.xi0, r.xi1));
             }
-            if let Some(a) = coarse_ambiguity(&c, s.centroid, m.size) {
+            if let Some(a) = coarse_ambiguity(&c, s.centroid, m.size).or_else(|| model_symmetry(&c, m, s.centroid)) {
                 ambiguity = Some(a);
             }
             (c[0].transform, c.len(), c[0].rmse)
