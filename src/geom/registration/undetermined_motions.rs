@@ -190,10 +190,10 @@ pub fn undetermined_motions(flat: &[[f64; 6]], centre: V3, length: f64) -> Vec<U
         let t = free([v[3], v[4], v[5]]);
         let pitch = dot(omega, t) / w2;
         let through = add(centre, scale(cross(omega, t), 1.0 / w2));
-        let (axis, _) = signed(normalize(omega));
+        let axis = signed(normalize(omega));
         out.push(Undetermined::Rotation { axis, through, pitch });
     }
-    out.extend(directions.into_iter().map(|d| Undetermined::Translation { direction: signed(d).0 }));
+    out.extend(directions.into_iter().map(|d| Undetermined::Translation { direction: signed(d) }));
     out
 }
 
@@ -202,20 +202,20 @@ pub fn undetermined_motions(flat: &[[f64; 6]], centre: V3, length: f64) -> Vec<U
 /// directions `in1`, `in2` (model frame), signed as everywhere here.
 pub fn in_plane_motions(normal: V3, in1: V3, in2: V3, through: V3) -> Vec<Undetermined> {
     vec![
-        Undetermined::Rotation { axis: signed(normalize(normal)).0, through, pitch: 0.0 },
-        Undetermined::Translation { direction: signed(normalize(in1)).0 },
-        Undetermined::Translation { direction: signed(normalize(in2)).0 },
+        Undetermined::Rotation { axis: signed(normalize(normal)), through, pitch: 0.0 },
+        Undetermined::Translation { direction: signed(normalize(in1)) },
+        Undetermined::Translation { direction: signed(normalize(in2)) },
     ]
 }
 
-/// `v` or `−v`, whichever has its largest component positive, and whether
-/// it was flipped.
-fn signed(v: V3) -> (V3, bool) {
+/// `v` or `−v`, whichever has its largest component positive: one sign
+/// for a line's direction, so that runs and tests read the same axis.
+fn signed(v: V3) -> V3 {
     let big = (0..3).max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs())).unwrap_or(0);
     if v[big] < 0.0 {
-        (scale(v, -1.0), true)
+        scale(v, -1.0)
     } else {
-        (v, false)
+        v
     }
 }
 
@@ -282,7 +282,7 @@ pub fn undetermined_note(motions: &[Undetermined], length: f64) -> Option<String
     match (rotations.len(), pure.then(|| common_point(&lines, 1e-2 * length)).flatten()) {
         (0, _) => {}
         (3, Some(c)) => parts.push(format!("rotation about any axis through {}", p(c))),
-        (2, Some(c)) => parts.push(format!("rotation about any axis through {} normal to {}", p(c), v(signed(normalize(cross(lines[0].1, lines[1].1))).0))),
+        (2, Some(c)) => parts.push(format!("rotation about any axis through {} normal to {}", p(c), v(signed(normalize(cross(lines[0].1, lines[1].1)))))),
         _ => {
             for &(through, axis, pitch) in &rotations {
                 let mut s = format!("rotation about the axis {} through {}", v(axis), p(through));
@@ -296,7 +296,7 @@ pub fn undetermined_note(motions: &[Undetermined], length: f64) -> Option<String
     match directions.len() {
         0 => {}
         1 => parts.push(format!("translation along {}", v(directions[0]))),
-        2 => parts.push(format!("translation in the plane normal to {}", v(signed(normalize(cross(directions[0], directions[1]))).0))),
+        2 => parts.push(format!("translation in the plane normal to {}", v(signed(normalize(cross(directions[0], directions[1])))))),
         _ => parts.push("translation in any direction".to_string()),
     }
     Some(match motions.len() {
