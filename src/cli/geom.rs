@@ -537,6 +537,7 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
     use crate::geom::registration::Prepared;
     let options = register_options(method)?;
     check_model_options(model, onto)?;
+    // The inputs, for the output check here and the run record at the end.
     let mut inputs = vec![scene, model];
     inputs.extend(onto.nominal.as_deref());
     super::refuse_output_over_input(out, &inputs)?;
@@ -559,8 +560,6 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
     }
     progress.finish();
     let outputs: Vec<&Path> = out.into_iter().collect();
-    let mut inputs = vec![scene, model];
-    inputs.extend(onto.nominal.as_deref());
     let summary = serde_json::json!({
         "run": run_record("geom register", &inputs, &outputs),
         "scene": scene.display().to_string(), "model": model.display().to_string(), "model_points": m.points,
@@ -623,6 +622,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
             }
         }
     }
+    // The inputs, for the output check here and the run record at the end.
     let mut inputs: Vec<&Path> = views.iter().map(|v| v.as_path()).collect();
     inputs.extend(model);
     inputs.extend(onto.nominal.as_deref());
@@ -713,9 +713,6 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
         })
         .collect();
     let outputs: Vec<&Path> = out.into_iter().collect();
-    let mut inputs: Vec<&Path> = views.iter().map(|p| p.as_path()).collect();
-    inputs.extend(model);
-    inputs.extend(onto.nominal.as_deref());
     let frame = if model.is_some() { "model" } else { "first view" };
     let summary = serde_json::json!({
         "run": run_record("geom register-views", &inputs, &outputs),
@@ -831,6 +828,7 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
     if o.regions == Some(0) {
         return Err(Error::Usage("--regions must be at least 1".into()));
     }
+    // The inputs, for the output check here and the run record at the end.
     let mut inputs = vec![input];
     inputs.extend(nominal);
     super::refuse_output_over_input(out, &inputs)?;
@@ -896,8 +894,6 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
         nominals.as_ref().unwrap().iter().enumerate().filter(|(i, _)| !hit.contains(i)).map(|(_, n)| n.id.clone()).collect()
     });
     if json {
-        let mut inputs = vec![input];
-        inputs.extend(nominal);
         let outputs: Vec<&Path> = out.into_iter().collect();
         super::print_json(&serde_json::json!({
             "run": run_record("geom segment", &inputs, &outputs),
