@@ -469,15 +469,16 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
     let length = model.size.max(1e-300);
     let (flattest, undetermined) = match fit_point_to_plane(&last.0, &last.1, &last.2, length) {
         Some((_, m)) => {
-            let (v, rel, mut flat) = flattest_direction(&m);
+            let directions = normal_matrix_directions(&m);
+            let mut flat = flat_directions(&directions);
             // About the moved scene's centroid, as the fit linearises.
-            let centre = scale(last.0.iter().fold([0.0; 3], |a, q| add(a, *q)), 1.0 / last.0.len().max(1) as f64);
+            let centre = crate::geom::fit::centroid(&last.0);
             // A result's, not a proposal's: the directions that only the
             // normals' noise sees are free too.
             if measure_overlap {
-                flat.extend(noise_level_directions(&m, &last.0, &last.2, centre, length, model.spacing, FLAT_SHARE).into_iter().map(|d| d.0));
+                flat.extend(noise_level_directions(&directions, &last.0, &last.2, centre, length, model.spacing, FLAT_SHARE).into_iter().map(|d| d.0));
             }
-            (Some((v, rel)), undetermined_motions(&flat, centre, length))
+            (Some(directions[0]), undetermined_motions(&flat, centre, length))
         }
         None => (None, Vec::new()),
     };
@@ -516,27 +517,27 @@ fn pair_set_hash(pairs: &[(u32, u32, f64, f64)]) -> u64 {
     sum ^ mix(pairs.len() as u64)
 }
 
-/// The flattest direction of a 6×6 point-to-plane normal matrix, its
-/// eigenvalue relative to the largest, and the eigenvectors whose
-/// eigenvalues are below `FLAT_SHARE` of the largest (the undetermined
-/// motions' basis, unit (ω·L, t)).
-pub(crate) fn flattest_direction(m: &[[f64; 6]; 6]) -> ([f64; 6], f64, Vec<[f64; 6]>) {
+/// The unit eigenvectors (ω·L, t) of a 6×6 point-to-plane normal matrix,
+/// each with its eigenvalue over the largest, flattest first: the flattest
+/// is the conditioning, those below `FLAT_SHARE` the undetermined motions'
+/// basis ([`flat_directions`]), and the noise test reads the rest
+/// (`undetermined_motions::noise_level_directions`), from one
+/// decomposition.
+pub(crate) fn normal_matrix_directions(m: &[[f64; 6]; 6]) -> Vec<([f64; 6], f64)> {
     let eig = SymmetricEigen::new(Matrix6::from_fn(|i, j| m[i][j]));
-    let (mut lo, mut hi) = (0usize, 0usize);
-    for i in 0..6 {
-        if eig.eigenvalues[i] < eig.eigenvalues[lo] {
-            lo = i;
-        }
-        if eig.eigenvalues[i] > eig.eigenvalues[hi] {
-            hi = i;
-        }
-    }
-    let column = |i: usize| {
-        let v = eig.eigenvectors.column(i);
-        [v[0], v[1], v[2], v[3], v[4], v[5]]
-    };
-    let top = eig.eigenvalues[hi];
-    let rel = eig.eigenvalues[lo] / top.max(1e-300);
-    let flat = (0..6).filter(|&i| eig.eigenvalues[i] < FLAT_SHARE * top.max(0.0)).map(column).collect();
-    (column(lo), rel, flat)
+    let top = eig.eigenvalues.iter().copied().fold(f64::NEG_INFINITY, f64::max).max(1e-300);
+    let mut out: Vec<([f64; 6], f64)> = (0..6)
+        .map(|i| {
+            let v = eig.eigenvectors.column(i);
+            ([v[0], v[1], v[2], v[3], v[4], v[5]], eig.eigenvalues[i] / top)
+        })
+        .collect();
+    out.sort_by(|a, b| a.1.total_cmp(&b.1));
+    out
+}
+
+/// The directions of `directions` ([`normal_matrix_directions`]) below
+/// `FLAT_SHARE` of the largest eigenvalue.
+pub(crate) fn flat_directions(directions: &[([f64; 6], f64)]) -> Vec<[f64; 6]> {
+    directions.iter().filter(|d| d.1 < FLAT_SHARE).map(|d| d.0).collect()
 }

@@ -17,7 +17,7 @@
 
 use rayon::prelude::*;
 
-use super::icp::flattest_direction;
+use super::icp::{flat_directions, normal_matrix_directions};
 use super::pose_covariance::{pose_covariance, PoseCovariance};
 use super::rigid::{fit_point_to_plane, Rigid};
 use super::undetermined_motions::{undetermined_motions, Undetermined};
@@ -273,8 +273,8 @@ pub fn refine_onto_nominal(scene: &[V3], nominal: &NominalSurfaces, init: Rigid,
     let rmse = rms(&src, &dst);
     let (flattest, undetermined) = match fit_point_to_plane(&src, &dst, &normals, size) {
         Some((_, m)) => {
-            let (v, rel, flat) = flattest_direction(&m);
-            (Some((v, rel)), undetermined_motions(&flat, crate::geom::fit::centroid(&src), size))
+            let directions = normal_matrix_directions(&m);
+            (Some(directions[0]), undetermined_motions(&flat_directions(&directions), crate::geom::fit::centroid(&src), size))
         }
         None => (None, Vec::new()),
     };

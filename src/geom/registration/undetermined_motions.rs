@@ -16,7 +16,7 @@
 //! part, and each rotation part, once the free translations are taken out
 //! of it, fixes a line (`through`) and a pitch.
 
-use nalgebra::{DMatrix, Matrix6, SymmetricEigen};
+use nalgebra::{DMatrix, SymmetricEigen};
 
 use crate::geom::vec3::*;
 
@@ -67,13 +67,14 @@ const COMPARED_SPACINGS: (f64, f64) = (4.0, 12.0);
 const MIN_COMPARED: usize = 100;
 const COMPARED_SHARE: f64 = 0.05;
 
-/// The eigenvectors of the point-to-plane normal matrix `m` (unit (ω·L,
-/// t)) above `flat_share` of the largest eigenvalue that the pairs determine
-/// no better than their normals' noise, each with its ratio (see
-/// [`NOISE_RATIO`]). `points` are the moved scene points (#P, model frame,
+/// Of the eigenvectors of the point-to-plane normal matrix (`directions`,
+/// unit (ω·L, t) with their eigenvalues over the largest, as
+/// `icp::normal_matrix_directions` gives them), those above `flat_share`
+/// that the pairs determine no better than their normals' noise, each with
+/// its ratio (see [`NOISE_RATIO`]). `points` are the moved scene points (#P, model frame,
 /// in stored order so that consecutive ones are mostly neighbours),
 /// `normals` the model normals they pair with (#P), `centre` and `length`
-/// those `m` was built with, `spacing` the model's point spacing.
+/// those the matrix was built with, `spacing` the model's point spacing.
 ///
 /// Why: on noisy data a free motion's eigenvalue is not zero. A plane's
 /// slide moves its points along their surface, but the k-NN normals tilt by
@@ -86,7 +87,7 @@ const COMPARED_SHARE: f64 = 0.05;
 /// from the differences of its residual gradient between nearby pairs with
 /// independent normals (robustly: their median), and compared with the
 /// gradient's mean square.
-pub fn noise_level_directions(m: &[[f64; 6]; 6], points: &[V3], normals: &[V3], centre: V3, length: f64, spacing: f64, flat_share: f64) -> Vec<([f64; 6], f64)> {
+pub fn noise_level_directions(directions: &[([f64; 6], f64)], points: &[V3], normals: &[V3], centre: V3, length: f64, spacing: f64, flat_share: f64) -> Vec<([f64; 6], f64)> {
     let n = points.len().min(normals.len());
     let (near2, far2) = ((COMPARED_SPACINGS.0 * spacing).powi(2), (COMPARED_SPACINGS.1 * spacing).powi(2));
     let compared: Vec<usize> = (COMPARED_OFFSET..n)
@@ -102,17 +103,12 @@ pub fn noise_level_directions(m: &[[f64; 6]; 6], points: &[V3], normals: &[V3], 
     if compared.len() < MIN_COMPARED.max((COMPARED_SHARE * n as f64) as usize) {
         return Vec::new();
     }
-    let eig = SymmetricEigen::new(Matrix6::from_fn(|i, j| m[i][j]));
-    let top = eig.eigenvalues.iter().copied().fold(0.0, f64::max);
     let inv_l = 1.0 / length;
     let mut out = Vec::new();
-    for col in 0..6 {
-        let lam = eig.eigenvalues[col];
-        if !(lam >= flat_share * top && lam <= NOISE_SCREEN * top) {
+    for &(v, rel) in directions {
+        if !(rel >= flat_share && rel <= NOISE_SCREEN) {
             continue;
         }
-        let e = eig.eigenvectors.column(col);
-        let v = [e[0], e[1], e[2], e[3], e[4], e[5]];
         let g: Vec<f64> = points[..n]
             .iter()
             .zip(normals)
@@ -131,7 +127,7 @@ pub fn noise_level_directions(m: &[[f64; 6]; 6], points: &[V3], normals: &[V3], 
         }
         let ratio = mean_square / (sigma * sigma);
         if crate::util::timing_level() >= 2 {
-            eprintln!("[flat] eigenvalue {:.3e} of the largest, (ω·L, t) [{:.3}, {:.3}, {:.3} | {:.3}, {:.3}, {:.3}]: {ratio:.1} × its noise", lam / top, v[0], v[1], v[2], v[3], v[4], v[5]);
+            eprintln!("[flat] eigenvalue {:.3e} of the largest, (ω·L, t) [{:.3}, {:.3}, {:.3} | {:.3}, {:.3}, {:.3}]: {ratio:.1} × its noise", rel, v[0], v[1], v[2], v[3], v[4], v[5]);
         }
         if ratio < NOISE_RATIO {
             out.push((v, ratio));
@@ -308,18 +304,17 @@ pub fn undetermined_note(motions: &[Undetermined], length: f64) -> Option<String
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::geom::registration::icp::flattest_direction;
+    use crate::geom::registration::icp::{flat_directions, normal_matrix_directions};
     use crate::geom::registration::rigid::fit_point_to_plane;
 
     /// The undetermined motions of points with their exact normals, paired
     /// with themselves (as at a converged fit).
     fn motions_of(points: &[V3], normals: &[V3]) -> (Vec<Undetermined>, Option<String>) {
-        let c = scale(points.iter().fold([0.0; 3], |a, p| add(a, *p)), 1.0 / points.len() as f64);
+        let c = crate::geom::fit::centroid(points);
         let (lo, hi) = crate::geom::vec3::bounding_box(points);
         let length = norm(sub(hi, lo));
         let (_, m) = fit_point_to_plane(points, points, normals, length).unwrap();
-        let (_, _, flat) = flattest_direction(&m);
-        let u = undetermined_motions(&flat, c, length);
+        let u = undetermined_motions(&flat_directions(&normal_matrix_directions(&m)), c, length);
         let note = undetermined_note(&u, length);
         (u, note)
     }
@@ -424,11 +419,12 @@ mod tests {
             let pts = prepared.points.clone();
             let normals: Vec<V3> = (0..pts.len()).map(|i| prepared.shape_at(i).normal).collect();
             let spacing = prepared.spacing;
-            let c = scale(pts.iter().fold([0.0; 3], |a, p| add(a, *p)), 1.0 / pts.len() as f64);
+            let c = crate::geom::fit::centroid(&pts);
             let length = prepared.size;
             let (_, m) = fit_point_to_plane(&pts, &pts, &normals, length).unwrap();
-            let (_, _, flat) = flattest_direction(&m);
-            let noise = noise_level_directions(&m, &pts, &normals, c, length, spacing, crate::geom::registration::icp::FLAT_SHARE);
+            let directions = normal_matrix_directions(&m);
+            let flat = flat_directions(&directions);
+            let noise = noise_level_directions(&directions, &pts, &normals, c, length, spacing, crate::geom::registration::icp::FLAT_SHARE);
             let all: Vec<[f64; 6]> = flat.iter().copied().chain(noise.iter().map(|d| d.0)).collect();
             let u = undetermined_motions(&all, c, length);
             let slides: Vec<V3> = u.iter().filter_map(|m| match m { Undetermined::Translation { direction } => Some(*direction), _ => None }).collect();
