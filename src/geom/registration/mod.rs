@@ -277,7 +277,12 @@ impl Prepared {
 
     fn check(points: &[V3], what: &'static str) -> Result<(), RegistrationError> {
         // Both roles' minimum, so that a set one point short and one three
-        // short are told the same figure.
+        // short are told the same figure. A model point's tangent plane
+        // needs `MIN_NEIGHBOURS` other points (`point_shape`): with fewer,
+        // every point is a border point, no pair is kept, and the run ended
+        // in `NoOverlap`, which misnames it. Every fit solves for six motions
+        // from at least six pairs: three to five scene points ended in
+        // `NoOverlap` ("the scene does not overlap the model") too.
         let min = MIN_SCENE_POINTS.max(MIN_MODEL_POINTS);
         if points.len() < min {
             return Err(RegistrationError::TooFewPoints { what, n: points.len(), min });
@@ -813,18 +818,8 @@ pub fn register_prepared_remembering(s: &Prepared, m: &Prepared, o: &Options, me
 /// [`register_prepared`] with the coarse step's work shared with other
 /// runs on the same two sets (see [`CoarseMemo`]).
 fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Option<&CoarseMemo>) -> Result<Registration, RegistrationError> {
-    // A model point's tangent plane needs `MIN_NEIGHBOURS` other points
-    // (`point_shape`): with fewer, every point is a border point, no pair
-    // is kept, and the run would end in `NoOverlap`, which misnames it.
-    if m.points.len() < MIN_MODEL_POINTS {
-        return Err(RegistrationError::TooFewPoints { what: "model", n: m.points.len(), min: MIN_MODEL_POINTS });
-    }
-    // Every fit solves for six motions from at least six pairs: three to
-    // five scene points ended in `NoOverlap` ("the scene does not overlap
-    // the model"), which misnames it too.
-    if s.points.len() < MIN_SCENE_POINTS {
-        return Err(RegistrationError::TooFewPoints { what: "scene", n: s.points.len(), min: MIN_SCENE_POINTS });
-    }
+    // (Both sets have at least `MIN_SCENE_POINTS` and `MIN_MODEL_POINTS`:
+    // `Prepared::check` refuses fewer.)
     let mut ambiguity = None;
     let t0 = std::time::Instant::now();
     let mut xi = None;
