@@ -88,6 +88,10 @@ const COMPARED_SHARE: f64 = 0.05;
 /// independent normals (robustly: their median), and compared with the
 /// gradient's mean square.
 pub fn noise_level_directions(directions: &[([f64; 6], f64)], points: &[V3], normals: &[V3], centre: V3, length: f64, spacing: f64, flat_share: f64) -> Vec<([f64; 6], f64)> {
+    let screened: Vec<([f64; 6], f64)> = directions.iter().copied().filter(|&(_, rel)| rel >= flat_share && rel <= NOISE_SCREEN).collect();
+    if screened.is_empty() {
+        return Vec::new();
+    }
     let n = points.len().min(normals.len());
     let (near2, far2) = ((COMPARED_SPACINGS.0 * spacing).powi(2), (COMPARED_SPACINGS.1 * spacing).powi(2));
     let compared: Vec<usize> = (COMPARED_OFFSET..n)
@@ -105,10 +109,7 @@ pub fn noise_level_directions(directions: &[([f64; 6], f64)], points: &[V3], nor
     }
     let inv_l = 1.0 / length;
     let mut out = Vec::new();
-    for &(v, rel) in directions {
-        if !(rel >= flat_share && rel <= NOISE_SCREEN) {
-            continue;
-        }
+    for (v, rel) in screened {
         let g: Vec<f64> = points[..n]
             .iter()
             .zip(normals)
