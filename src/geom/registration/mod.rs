@@ -100,6 +100,23 @@ pub struct Prepared {
     pub facing: Facing,
 }
 
+/// A point set's principal frame (centroid, axes and variances, as
+/// `coarse_pca::principal_frame`, from the points in input order: its sums
+/// follow that order) and its size (`bounding_size`).
+struct Frame {
+    centroid: V3,
+    axes: [V3; 3],
+    variances: [f64; 3],
+    size: f64,
+}
+
+impl Frame {
+    fn of(input: &[V3]) -> Self {
+        let (centroid, axes, variances) = coarse_pca::principal_frame(input);
+        Frame { centroid, axes, variances, size: bounding_size(input) }
+    }
+}
+
 /// What fixes the sign of a point's normal. A k-NN normal is a line; a
 /// side is known only from outside the points: a closed mesh's winding, or
 /// where the sensor stood. With both sets' sides known, a pose that lays a
@@ -128,7 +145,7 @@ thread_local! {
 
 impl Prepared {
     /// Builds the tree; refuses clouds that cannot anchor a rotation (fewer
-    /// than 3 points, collinear).
+    /// than 6 points, coincident, collinear).
     pub fn new(cloud: &PointCloud, what: &'static str) -> Result<Self, RegistrationError> {
         Self::from_points(cloud.positions().to_vec(), what)
     }
@@ -136,10 +153,10 @@ impl Prepared {
     /// [`new`](Self::new) from finite points (a cloud's, or a subset of a
     /// prepared set's), no local shape computed yet.
     fn from_points(points: Vec<V3>, what: &'static str) -> Result<Self, RegistrationError> {
-        Self::check(&points, what)?;
+        let frame = Self::check(&points, what)?;
         let (order, stored, tree) = Self::store(&points);
         let shape = (0..points.len()).map(|_| OnceLock::new()).collect();
-        Ok(Self::assemble(&points, stored, inverse(&order), tree, shape))
+        Ok(Self::assemble(&points, frame, stored, inverse(&order), tree, shape))
     }
 
     /// The Morton order of `points` (stored position → input index), the
@@ -157,10 +174,10 @@ impl Prepared {
         if shape.len() != points.len() {
             return Err(RegistrationError::ShapeCount { what, points: points.len(), shapes: shape.len() });
         }
-        Self::check(&points, what)?;
+        let frame = Self::check(&points, what)?;
         let (order, stored, tree) = Self::store(&points);
         let shape = order.iter().map(|&i| OnceLock::from(shape.get(i as usize))).collect();
-        Ok(Self::assemble(&points, stored, inverse(&order), tree, shape))
+        Ok(Self::assemble(&points, frame, stored, inverse(&order), tree, shape))
     }
 
     /// The positions in [`points`](Self::points) of every `step`-th point
@@ -275,7 +292,9 @@ impl Prepared {
         per.into_iter().collect()
     }
 
-    fn check(points: &[V3], what: &'static str) -> Result<(), RegistrationError> {
+    /// Refuses a set that cannot anchor a rotation; else its [`Frame`],
+    /// which [`assemble`](Self::assemble) keeps (computed once for both).
+    fn check(points: &[V3], what: &'static str) -> Result<Frame, RegistrationError> {
         // Both roles' minimum, so that a set one point short and one three
         // short are told the same figure. A model point's tangent plane
         // needs `MIN_NEIGHBOURS` other points (`point_shape`): with fewer,
@@ -287,22 +306,21 @@ impl Prepared {
         if points.len() < min {
             return Err(RegistrationError::TooFewPoints { what, n: points.len(), min });
         }
-        if bounding_size(points) == 0.0 {
+        let frame = Frame::of(points);
+        if frame.size == 0.0 {
             return Err(RegistrationError::Coincident { what });
         }
-        let (_, _, variances) = coarse_pca::principal_frame(points);
-        if !(variances[1] > 1e-12 * variances[0]) {
+        if !(frame.variances[1] > 1e-12 * frame.variances[0]) {
             return Err(RegistrationError::Collinear { what });
         }
-        Ok(())
+        Ok(frame)
     }
 
-    /// `input`: the points in input order (for the principal frame and the
-    /// spacing's sample, whose sums and picks follow it); `points`, `rank`,
-    /// `tree`, `shape`: stored as [`Prepared`] keeps them.
-    fn assemble(input: &[V3], points: Vec<V3>, rank: Vec<u32>, tree: KdTree, shape: Vec<OnceLock<PointShape>>) -> Self {
-        let (centroid, axes, variances) = coarse_pca::principal_frame(input);
-        let size = bounding_size(input);
+    /// `input`: the points in input order (for the spacing's sample, whose
+    /// picks follow it), `frame` theirs ([`Frame::of`] of `input`);
+    /// `points`, `rank`, `tree`, `shape`: stored as [`Prepared`] keeps them.
+    fn assemble(input: &[V3], frame: Frame, points: Vec<V3>, rank: Vec<u32>, tree: KdTree, shape: Vec<OnceLock<PointShape>>) -> Self {
+        let Frame { centroid, axes, variances, size } = frame;
         let spacing = median_spacing(&tree, input);
         Prepared { points, rank, tree, shape, size, centroid, axes, variances, spacing, facing: Facing::Unknown }
     }
@@ -321,7 +339,7 @@ impl Prepared {
         // (Still in Morton order of the unmoved set: as coherent.)
         let tree = KdTree::build_ordered(&points);
         let input: Vec<V3> = self.input_strided(1).map(|k| points[k]).collect();
-        let mut out = Self::assemble(&input, points, self.rank.clone(), tree, shape);
+        let mut out = Self::assemble(&input, Frame::of(&input), points, self.rank.clone(), tree, shape);
         out.facing = match &self.facing {
             Facing::Unknown => Facing::Unknown,
             Facing::Outward(n) => Facing::Outward(n.iter().map(|v| t.rotate(*v)).collect()),
