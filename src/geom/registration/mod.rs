@@ -555,8 +555,8 @@ pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<R
     register_prepared(&s, &m, o)
 }
 
-/// Fewer model points leave no tangent plane (see `register_prepared`):
-/// a point and its `MIN_NEIGHBOURS` others.
+/// Fewer model points leave no tangent plane (see `Prepared::check`): a
+/// point and its `MIN_NEIGHBOURS` others.
 pub const MIN_MODEL_POINTS: usize = crate::geom::point_cloud::MIN_NEIGHBOURS + 1;
 
 /// Fewest scene points a registration takes: a rigid motion has six
