@@ -720,9 +720,87 @@ fn issue_4_probe_points_on_one_face_leave_its_spin_and_slides_free() {
     assert_eq!(free[0]["motion"], "rotation");
     assert!(free[0]["axis"][2].as_f64().unwrap().abs() > 0.9999, "{a}");
     assert!(v["uncertainty"].is_null(), "{}", v["uncertainty"]);
+    // Onto scan views 1 and 2, which do not see that face: the points were
+    // put on another plane (93° and 180° off), 17 of the 22 and 12 of the
+    // 17 within reach pairing with normals within 5° of theirs, and read
+    // as a determined pose with an uncertainty under the 90 % rule (#4).
+    for view in ["scan_view1.ply", "scan_view2.ply"] {
+        let v = register_json(&scene, &data(view), &[]);
+        let a = v["ambiguity"].as_str().unwrap_or_default();
+        assert!(a.contains("the scene is planar and lies on a plane of the model"), "{view}: {a}");
+        assert_eq!(v["undetermined"].as_array().unwrap().len(), 3, "{view}: {a}");
+        assert!(v["uncertainty"].is_null(), "{view}: {}", v["uncertainty"]);
+    }
     let all = register_json(&data("probe.ply"), &cad, &[]);
     assert_eq!(all["undetermined"], serde_json::json!([]), "{}", all["ambiguity"]);
     assert!(!all["uncertainty"].is_null());
+}
+
+/// Points on the faces of a 100 × 60 × 10 plate (z from 0 to 10) with two
+/// unequal through holes, radius 6 at (20, 10) and 4 at (−30, −15): its
+/// top face only, or every face (`all`), area-uniform, each coordinate
+/// with uniform noise on ±1.7 `noise` (a standard deviation of 0.98 `noise`).
+fn plate_with_through_holes(rng: &mut metrograph::geom::mesh::generate::SplitMix, n: usize, all: bool, noise: f64) -> Vec<[f64; 3]> {
+    let holes = [(20.0, 10.0, 6.0), (-30.0, -15.0, 4.0)];
+    let in_hole = |x: f64, y: f64| holes.iter().any(|(a, b, r)| (x - a) * (x - a) + (y - b) * (y - b) < r * r);
+    let mut u = |lo: f64, hi: f64| lo + (hi - lo) * 0.5 * (rng.symmetric() + 1.0);
+    let tau = std::f64::consts::TAU;
+    let areas = [6000.0, 6000.0, 2000.0, 1200.0, tau * 60.0, tau * 40.0];
+    let total: f64 = if all { areas.iter().sum() } else { areas[0] };
+    let mut out = Vec::with_capacity(n);
+    while out.len() < n {
+        let pick = u(0.0, total);
+        let p = if pick < areas[0] + areas[1] {
+            let (x, y) = (u(-50.0, 50.0), u(-30.0, 30.0));
+            if in_hole(x, y) {
+                continue;
+            }
+            [x, y, if pick < areas[0] { 10.0 } else { 0.0 }]
+        } else if pick < areas[0] + areas[1] + areas[2] {
+            [u(-50.0, 50.0), if u(0.0, 1.0) < 0.5 { 30.0 } else { -30.0 }, u(0.0, 10.0)]
+        } else if pick < areas[0] + areas[1] + areas[2] + areas[3] {
+            [if u(0.0, 1.0) < 0.5 { 50.0 } else { -50.0 }, u(-30.0, 30.0), u(0.0, 10.0)]
+        } else {
+            let (a, b, r) = if pick < total - areas[5] { holes[0] } else { holes[1] };
+            let t = u(0.0, tau);
+            [a + r * t.cos(), b + r * t.sin(), u(0.0, 10.0)]
+        };
+        out.push([p[0] + noise * u(-1.7, 1.7), p[1] + noise * u(-1.7, 1.7), p[2] + noise * u(-1.7, 1.7)]);
+    }
+    out
+}
+
+/// Issue 4, bad input (#4): a planar scene fits any face of the model
+/// with its outline, and nothing in it tells which. A plate's top face,
+/// its two holes going through to the bottom: 80 probe points on the top
+/// were put upside down on the bottom (180° and 14 mm off) with no note and
+/// an uncertainty of 0.041° / 0.026 mm, and a dense noisy scan of the top
+/// on the bottom (10 mm off along the normal) with only its spin and
+/// slides named. Both now name the free motions and the other plane.
+#[test]
+fn issue_4_a_planar_scene_names_the_parallel_plane_it_also_fits() {
+    use metrograph::geom::mesh::generate::SplitMix;
+    let mut rng = SplitMix(29);
+    let model = PointCloud::new(plate_with_through_holes(&mut rng, 40_000, true, 0.0)).unwrap();
+    let mut motion = Rigid::rotation([0.3, -0.5, 0.8], 1.2);
+    motion.t = [12.0, -7.0, 30.0];
+    for (what, n, noise) in [("80 probe points", 80, 0.0), ("a scan of 20,000 points", 20_000, 0.01)] {
+        let top: Vec<[f64; 3]> = plate_with_through_holes(&mut rng, n, false, noise).iter().map(|p| motion.apply(*p)).collect();
+        let scene = PointCloud::new(top).unwrap();
+        let r = register(&scene, &model, &Options::default()).unwrap();
+        let a = r.ambiguity.clone().unwrap_or_default();
+        eprintln!("{what}: {a}");
+        assert_eq!(r.undetermined.len(), 3, "{what}: {a}");
+        assert!(r.uncertainty.is_none(), "{what}");
+        // The scene is put on the top or the bottom face.
+        let z = scene.positions().iter().map(|p| r.transform.apply(*p)[2]).sum::<f64>() / n as f64;
+        assert!(z.abs() < 0.05 || (z - 10.0).abs() < 0.05, "{what}: z {z}");
+        // And the other one is named, 10 mm along the normal.
+        let key = "another plane of the model parallel to it, ";
+        let at = a.find(key).unwrap_or_else(|| panic!("{what}: {a}")) + key.len();
+        let d: f64 = a[at..].split_whitespace().next().unwrap().parse().unwrap();
+        assert!((d.abs() - 10.0).abs() < 0.05, "{what}: {d} in {a}");
+    }
 }
 
 /// Issue 4, `geom register --model-samples` (default 200,000): a mesh model

@@ -639,25 +639,56 @@ pub(crate) fn median_spacing(tree: &KdTree, points: &[V3]) -> f64 {
 /// first, 1 % of its extent at 1e-4) is planar for
 /// [`planar_scene_on_a_plane`].
 const PLANAR_SCENE: f64 = 1e-4;
-/// The share of a planar scene's points whose nearest model point's normal
-/// is within 5° of the scene's plane normal for it to lie on a plane.
-const ON_A_PLANE: f64 = 0.9;
+/// The share of a planar scene's points (of those within reach of the
+/// model) whose nearest model point's normal is within 5° of the scene's
+/// plane normal, for it to lie on a plane of the model: a majority. 80
+/// probe points on the pump cover's bottom face have 74 of 80 so onto its
+/// CAD mesh, but onto scan views 1 and 2, which do not see that face, 17
+/// of 22 and 12 of 17 (the face they were put on ends within a few
+/// spacings of most of them, where the k-NN normals blend with the walls'),
+/// and 80 on a plate's top face 71 of 80: under the 90 % this was first,
+/// each was a confident pose 93°, 180° and 180° off. A planar scene across
+/// curved or inclined model surfaces (a laser sheet's profile over a part)
+/// has the model's normals across its plane: none.
+const ON_A_PLANE: f64 = 0.5;
 const PARALLEL_COS: f64 = 0.996_194_698; // cos 5°
+/// Model points sampled to find the model's planes parallel to a planar
+/// scene's, and the fewest of them (with a normal within 5° of the
+/// scene's) that make a plane.
+const PLANE_SAMPLE: usize = 8000;
+const MIN_PLANE_SAMPLES: usize = 20;
+
+/// A planar scene lying on a plane of the model ([`planar_scene_on_a_plane`]).
+struct PlanarScene {
+    /// Its spin and slides in that plane.
+    free: Vec<Undetermined>,
+    /// Its share within reach of the model at the pose.
+    share: f64,
+    /// The model's other planes parallel to it that it also fits: (offset
+    /// along `normal`, its share within reach when moved there).
+    others: Vec<(f64, f64)>,
+    normal: V3,
+}
 
 /// When the planar scene `s`, at the pose `t`, lies on a plane of the
 /// model `m` (judged on its points within `reach` of a model point): its
 /// spin and slides in that plane, which nothing but where the model's face
-/// ends can fix. Why not the normal matrix alone: the pairs near the face's
+/// ends can fix, and the model's other planes parallel to it where it fits
+/// as well. Why not the normal matrix alone: the pairs near the face's
 /// rim pair with model points whose k-NN normals blend with the
 /// neighbouring walls', and a handful of those reads as the in-plane
 /// position known (80 probe points on the pump cover's bottom face onto its
 /// CAD mesh: no flat direction and an uncertainty of 0.0128 mm, while they
 /// could slide by millimetres on the face). The noise test does not help:
 /// the blend is the same from sample to sample, not noise, and probe points
-/// are too sparse for it. A planar scene on curved model surfaces (a laser
+/// are too sparse for it. Why the other planes: nothing in a planar set
+/// tells one face from another of the same outline (a plate's top from
+/// its bottom, the holes going through both: a scan of the top alone was
+/// put on the bottom, 10 mm off along the normal, which none of the free
+/// motions names). A planar scene on curved model surfaces (a laser
 /// profile across a cylinder) has the model's normals across its plane,
 /// and is left alone.
-fn planar_scene_on_a_plane(s: &Prepared, m: &Prepared, t: &rigid::Rigid, reach: f64) -> Option<Vec<Undetermined>> {
+fn planar_scene_on_a_plane(s: &Prepared, m: &Prepared, t: &rigid::Rigid, reach: f64) -> Option<PlanarScene> {
     if !(s.variances[2] <= PLANAR_SCENE * s.variances[0]) {
         return None;
     }
@@ -677,7 +708,61 @@ fn planar_scene_on_a_plane(s: &Prepared, m: &Prepared, t: &rigid::Rigid, reach: 
     if near < MIN_SCENE_POINTS || (on as f64) < ON_A_PLANE * near as f64 {
         return None;
     }
-    Some(undetermined_motions::in_plane_motions(normal, t.rotate(s.axes[0]), t.rotate(s.axes[1]), t.apply(s.centroid)))
+    let share = near as f64 / idx.len() as f64;
+    let centre = t.apply(s.centroid);
+    // The model's planes parallel to the scene's: runs of the offsets of
+    // its points with a parallel normal, no two consecutive farther apart
+    // than `reach`, each tried by moving the scene onto its median.
+    let mstep = (m.points.len() / PLANE_SAMPLE).max(1);
+    let midx: Vec<usize> = (0..m.points.len()).step_by(mstep).collect();
+    let mut offsets: Vec<f64> = midx.par_iter().filter(|&&j| dot(m.shape_at(j).normal, normal).abs() >= PARALLEL_COS).map(|&j| dot(sub(m.points[j], centre), normal)).collect();
+    offsets.sort_by(f64::total_cmp);
+    let mut planes: Vec<f64> = Vec::new();
+    let mut start = 0;
+    for k in 1..=offsets.len() {
+        if k == offsets.len() || offsets[k] - offsets[k - 1] > reach {
+            let run = &offsets[start..k];
+            let mid = run[run.len() / 2];
+            if run.len() >= MIN_PLANE_SAMPLES && mid.abs() > 2.0 * reach {
+                planes.push(mid);
+            }
+            start = k;
+        }
+    }
+    let share_at = |d: f64| {
+        let shift = scale(normal, d);
+        let n = idx.par_iter().filter(|&&i| m.tree.nearest_within(&add(t.apply(s.points[i]), shift), reach2).is_some()).count();
+        n as f64 / idx.len() as f64
+    };
+    // As well: within a tenth of the pose's own share.
+    let others: Vec<(f64, f64)> = planes.into_iter().map(|d| (d, share_at(d))).filter(|&(_, sh)| sh >= 0.9 * share).collect();
+    let free = undetermined_motions::in_plane_motions(normal, t.rotate(s.axes[0]), t.rotate(s.axes[1]), centre);
+    Some(PlanarScene { free, share, others, normal })
+}
+
+/// The note of a planar scene on a plane of the model: its free motions
+/// and, when the model has other planes parallel to it that it fits as
+/// well, where (`length`: the model's size, for the digits).
+fn planar_scene_note(p: &PlanarScene, length: f64) -> Option<String> {
+    let mut what = undetermined_note(&p.free, length)? + " (the scene is planar and lies on a plane of the model: only where that face ends fixes them, and nothing in a planar scene tells that face from another it fits)";
+    if !p.others.is_empty() {
+        let n = undetermined_motions::signed(p.normal);
+        let sign = dot(n, p.normal).signum();
+        let digits = (4 - length.max(1e-300).log10().floor() as i32).clamp(0, 12) as usize;
+        let offsets: Vec<String> = p.others.iter().map(|&(d, _)| undetermined_motions::fixed(sign * d, digits)).collect();
+        let shares: Vec<String> = p.others.iter().map(|&(_, sh)| format!("{:.0} %", 100.0 * sh)).collect();
+        let planes = if p.others.len() == 1 { "another plane" } else { "other planes" };
+        what += &format!(
+            "; it fits as well on {planes} of the model parallel to it, {} along [{}, {}, {}]: {} of it within reach there, {:.0} % here",
+            offsets.join(" and "),
+            undetermined_motions::fixed(n[0], 4),
+            undetermined_motions::fixed(n[1], 4),
+            undetermined_motions::fixed(n[2], 4),
+            shares.join(" and "),
+            100.0 * p.share
+        );
+    }
+    Some(what)
 }
 
 /// Appends `what` to an ambiguity report ("; "-separated).
@@ -888,11 +973,11 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
     if timing_level() >= 2 {
         eprintln!("[shape] computed for scene {} of {} points, model {} of {}", s.shapes_computed(), s.points.len(), m.shapes_computed(), m.points.len());
     }
-    if let Some(free) = planar_scene_on_a_plane(s, m, &out.transform, (3.0 * out.rmse).max(2.0 * m.spacing_floored())).filter(|_| out.undetermined.len() < 3) {
-        out.undetermined = free;
+    if let Some(planar) = planar_scene_on_a_plane(s, m, &out.transform, (3.0 * out.rmse).max(2.0 * m.spacing_floored())).filter(|_| out.undetermined.len() < 3) {
+        out.undetermined = planar.free.clone();
         out.covariance = None;
-        if let Some(what) = undetermined_note(&out.undetermined, m.size) {
-            add_note(&mut ambiguity, format!("{what} (the scene is planar and lies on a plane of the model: only where that face ends fixes them)"));
+        if let Some(what) = planar_scene_note(&planar, m.size) {
+            add_note(&mut ambiguity, what);
         }
     } else if let Some(what) = undetermined_note(&out.undetermined, m.size) {
         add_note(&mut ambiguity, what);

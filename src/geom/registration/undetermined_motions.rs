@@ -207,7 +207,7 @@ pub fn in_plane_motions(normal: V3, in1: V3, in2: V3, through: V3) -> Vec<Undete
 
 /// `v` or `−v`, whichever has its largest component positive: one sign
 /// for a line's direction, so that runs and tests read the same axis.
-fn signed(v: V3) -> V3 {
+pub(crate) fn signed(v: V3) -> V3 {
     let big = (0..3).max_by(|&a, &b| v[a].abs().total_cmp(&v[b].abs())).unwrap_or(0);
     if v[big] < 0.0 {
         scale(v, -1.0)
@@ -218,7 +218,7 @@ fn signed(v: V3) -> V3 {
 
 /// `x` with `digits` decimals, and no sign on a figure that rounds to 0
 /// ("-0.0000" reads as a direction's component).
-fn fixed(x: f64, digits: usize) -> String {
+pub(crate) fn fixed(x: f64, digits: usize) -> String {
     let s = format!("{x:.digits$}");
     match s.strip_prefix('-') {
         Some(rest) if rest.bytes().all(|b| b == b'0' || b == b'.') => rest.to_string(),
