@@ -1062,6 +1062,38 @@ fn geom_register_refuses_a_bad_max_distance_or_model_samples() {
     }
 }
 
+/// Bad input (#4): a scene in other units than its model. Scan view 1 in
+/// metres onto view 2 in millimetres ended in "no pairs within reach: the
+/// scene does not overlap the model" only; in inches onto the CAD mesh it
+/// "fitted" inside the part (rmse 1.7 sample spacings, every point on the
+/// mesh) with no word of the units. Both now say the extent ratio and
+/// what to check; in millimetres, nothing of it.
+#[test]
+fn issue_4_a_scene_in_other_units_than_its_model_is_told_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let view: Vec<[f64; 3]> = cloud("scan_view1.ply").positions().to_vec();
+    let scaled = |name: &str, k: f64| {
+        let path = dir.path().join(name);
+        write_cloud(&path, &view.iter().map(|p| [p[0] * k, p[1] * k, p[2] * k]).collect::<Vec<_>>());
+        path
+    };
+    let hint = "if the two files are in different units";
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+        .args(["geom", "register", "--scene"]).arg(scaled("metres.ply", 1e-3)).arg("--model").arg(data("scan_view2.ply"))
+        .output().unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    // 3: bad input (README's exit codes).
+    assert_eq!(run.status.code(), Some(3), "{err}");
+    assert!(err.contains(hint) && err.contains("e-3 × the model's"), "{err}");
+    let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
+    let v = register_json(&scaled("inches.ply", 1.0 / 25.4), &cad, &[]);
+    let a = v["ambiguity"].as_str().unwrap_or_default();
+    assert!(a.contains(hint) && a.contains("e-2 × the model's"), "{a}");
+    let v = register_json(&data("scan_view1.ply"), &cad, &[]);
+    let a = v["ambiguity"].as_str().unwrap_or_default();
+    assert!(!a.contains("units"), "{a}");
+}
+
 /// `Options::symmetric`: the model registered onto the scene too, the two
 /// averaged. On views 1 → 2 this meets the metrology goal (measured 0.0050°
 /// / 0.0010 mm, against 0.0048° / 0.0112 mm one way); on 3 → 1 it does not

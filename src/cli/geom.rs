@@ -389,7 +389,9 @@ struct Placed {
 fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: crate::geom::registration::Prepared, model: &Model, mp: &crate::geom::registration::Prepared, toward_sensor: super::args::TowardSensor, partial: super::args::PartialScene, options: &crate::geom::registration::Options, progress: &super::progress::Progress) -> Result<Placed, Error> {
     use super::args::{PartialScene, TowardSensor};
     use crate::geom::registration::{better_registration, register_either_side_remembering, register_prepared_remembering, rival_pose, spread_ratio, CoarseMemo, Facing, Options, Prepared, POOR_FIT, SPARSE_SCENE};
-    let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}", scene.display(), model.path.display()));
+    let (spread, centroid) = (spread_ratio(&sp, mp), sp.centroid);
+    let units = units_hint(spread.sqrt());
+    let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}{}", scene.display(), model.path.display(), units.as_deref().map(|h| format!("; {h}")).unwrap_or_default()));
     // The retry below computes the first run's starts and twins again, to
     // the bit: it takes them from the memo instead.
     let memo = CoarseMemo::default();
@@ -404,7 +406,6 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
             TowardSensor::Off => (register_prepared_remembering(&sp, mp, options, &memo).map_err(failed)?, None),
         })
     };
-    let (spread, centroid) = (spread_ratio(&sp, mp), sp.centroid);
     let (mut r, mut side) = place(sp, options)?;
     // A measurement of the part lies on its mesh entirely (below): a pose
     // that leaves part of a dense scene off it, or fits poorly, may have
@@ -512,7 +513,32 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
         );
         crate::geom::registration::add_note(&mut r.ambiguity, note);
     }
+    // A fit that failed so may be a unit mismatch (a scan in metres onto
+    // a CAD mesh in millimetres registered with rmse and overlap alike
+    // meaningless; in inches it "fitted" inside the model at 2 spacings).
+    let misfit = r.rmse > CLOUD_RETRY_FIT * mp.spacing.max(1e-300) || (model.is_mesh && r.overlap < MESH_MODEL_OVERLAP);
+    if let Some(h) = units.filter(|_| misfit) {
+        crate::geom::registration::add_note(&mut r.ambiguity, h);
+    }
     Ok(Placed { r, side, nominal, partial: partial_record })
+}
+
+/// Scene extent over model extent (the square root of `spread_ratio`)
+/// beyond which a failed or poor registration is worth a word about units:
+/// a scene larger than twice the model, or smaller than a twentieth of it
+/// (a partial view of the part is rarely so small; m against mm gives
+/// 0.001, in against mm 0.039).
+const UNITS_LARGER: f64 = 2.0;
+const UNITS_SMALLER: f64 = 0.05;
+
+/// The hint of a unit mismatch, when the extent ratio `extent` (scene over
+/// model, from the principal spreads) is outside
+/// [`UNITS_SMALLER`, `UNITS_LARGER`].
+fn units_hint(extent: f64) -> Option<String> {
+    if !extent.is_finite() || (UNITS_SMALLER..=UNITS_LARGER).contains(&extent) {
+        return None;
+    }
+    Some(format!("the scene's extent is {extent:.3e} × the model's: if the two files are in different units (m and mm give 1e-3, in and mm 3.9e-2), rescale one"))
 }
 
 /// `--toward-sensor` as the run record shows it.
