@@ -803,6 +803,42 @@ fn issue_4_a_planar_scene_names_the_parallel_plane_it_also_fits() {
     }
 }
 
+/// Issue 4 (#4): a few probe points are not a confident pose. Random
+/// subsets of the pump cover's 208 probe points onto its CAD mesh (the
+/// rows of `probe.ply` below, drawn by numpy's `default_rng(8)`): 8 of
+/// them went to the near-symmetric twin, 178.03° off, with no note and an
+/// uncertainty of 0.0004°, where the twin and the truth are a point apart
+/// in share and 24 % apart in plane residual; 15 of them landed, but their
+/// twin fits within what 15 points can tell (a point apart, 4 %), which
+/// was not said. Both now name the twin; fewer than 12 points also say
+/// that they are few.
+#[test]
+fn issue_4_a_few_probe_points_are_not_a_confident_pose() {
+    let text = std::fs::read_to_string(data("probe.ply")).unwrap();
+    let body = &text[text.find("end_header\n").unwrap() + "end_header\n".len()..];
+    let rows: Vec<[f64; 3]> = body.lines().filter(|l| !l.trim().is_empty()).map(|l| {
+        let v: Vec<f64> = l.split_whitespace().take(3).map(|v| v.parse().unwrap()).collect();
+        [v[0], v[1], v[2]]
+    }).collect();
+    assert_eq!(rows.len(), 208);
+    let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
+    let truth = to_part("probe.ply");
+    let dir = tempfile::tempdir().unwrap();
+    for picked in [&[44, 67, 32, 179, 183, 14, 19, 27][..], &[112, 61, 139, 179, 131, 31, 108, 133, 64, 165, 75, 176, 120, 55, 44]] {
+        let n = picked.len();
+        let points: Vec<[f64; 3]> = picked.iter().map(|&i| rows[i]).collect();
+        let scene = dir.path().join(format!("probe{n}.ply"));
+        write_cloud(&scene, &points);
+        let v = register_json(&scene, &cad, &[]);
+        let a = v["ambiguity"].as_str().unwrap_or_default();
+        let (de, _) = errors(&json_matrix(&v["matrix"]), &truth, &PointCloud::new(points).unwrap());
+        eprintln!("{n} probe points: {de:.3}°, {a}");
+        assert!(de < 0.1 || (de - 180.0).abs() < 3.0, "{n} points: {de}°");
+        assert!(a.contains("apart about the axis") && a.contains(&format!("as far as {n} points can tell")), "{n} points: {a}");
+        assert_eq!(a.contains(&format!("only {n} scene points")), n < 12, "{n} points: {a}");
+    }
+}
+
 /// Issue 4, `geom register --model-samples` (default 200,000): a mesh model
 /// is registered onto area-uniform samples of its surface, not onto its
 /// vertices, which are sparse on the CAD mesh's planes. The probe onto the

@@ -457,25 +457,57 @@ const AMBIGUOUS: f64 = 1.02;
 /// scan view 1 on its CAD mesh, sensor side given, was reported as fitting
 /// as well, rmse 0.2229 against 0.2237, while it left 2.8 % more of the
 /// scan off the mesh and had a 31 % larger plane residual.)
-fn coarse_ambiguity(finals: &[coarse_pca::Candidate], centroid: V3, size: f64) -> Option<String> {
+///
+/// A sparse scene of `n` points (probe points) is judged with the margins
+/// its few residual degrees of freedom leave ([`sparse_margins`]).
+fn coarse_ambiguity(finals: &[coarse_pca::Candidate], centroid: V3, size: f64, n: usize) -> Option<String> {
     let best = finals.first()?;
     let (second, apart) = finals.iter().skip(1).find_map(|k| poses_apart(&best.transform, &k.transform, centroid, size).map(|a| (k, a)))?;
     let full = finals.iter().map(|f| f.share).fold(0.0, f64::max);
+    let (ratio, share_gap) = if n < SPARSE_SCENE { sparse_margins(n) } else { (AMBIGUOUS, 0.02) };
     let (equal, fit) = match full >= coarse_pca::FULL_OVERLAP {
         true => (
-            second.share >= full - 0.02 && second.score <= AMBIGUOUS * best.score,
+            second.share >= full - share_gap && second.score <= ratio * best.score,
             format!("fit equally well (plane residual {:.4} vs {:.4}, {:.1} % and {:.1} % of the scene on the model)", best.score, second.score, 100.0 * best.share, 100.0 * second.share),
         ),
-        false => (second.rmse <= AMBIGUOUS * best.rmse, format!("fit equally well (rmse {:.4} vs {:.4})", best.rmse, second.rmse)),
+        false => (second.rmse <= ratio * best.rmse, format!("fit equally well (rmse {:.4} vs {:.4})", best.rmse, second.rmse)),
     };
     if !equal {
         return None;
     }
+    let fit = match n < SPARSE_SCENE {
+        true => format!("{fit}, as far as {n} points can tell ({} beyond the pose's 6 degrees of freedom)", n.saturating_sub(6)),
+        false => fit,
+    };
     let (words, turn) = apart;
     Some(match turn {
         true => format!("coarse: {words} {fit}; the shape may be symmetric"),
         false => format!("coarse: {words} {fit}; the shape may repeat along it"),
     })
+}
+
+/// Scenes with fewer points (fewer residual degrees of freedom than the
+/// pose's 6) always carry a note that other poses may fit as well.
+pub const FEW_POINTS: usize = 12;
+
+/// How far apart two poses of a sparse scene of `n` points may score and
+/// still fit "equally well": (the factor on the residual, the share of the
+/// scene on the model). With `n` points a pose leaves d = n − 6 residual
+/// degrees of freedom, and the ratio of two residual sums of squares over
+/// d each that the noise alone gives is below exp(2 · 1.645 / √d) 19 times
+/// in 20 (log F(d, d) is near normal with variance 4/d; F(4, 4)'s 95 %
+/// point is 6.39, this gives 5.18; F(34, 34) 1.77 and 1.76), so residuals,
+/// their square roots, within exp(1.645 / √d); and one point more or less
+/// on the model (1.5 / n). Never tighter than a dense scene's
+/// (`AMBIGUOUS`, 2 %). Why: 8 to 20 probe points drawn at random from the
+/// pump cover's 208 went to the near-symmetric twin with no note, their
+/// twin and truth 16–24 % apart in plane residual and a point apart in
+/// share, with an uncertainty as low as 0.0004° (docs/registration-log.md,
+/// *Few probe points*). Six points (d = 0) fit any pose they reach exactly.
+fn sparse_margins(n: usize) -> (f64, f64) {
+    let d = n.saturating_sub(6);
+    let ratio = if d == 0 { f64::INFINITY } else { (1.645 / (d as f64).sqrt()).exp() };
+    (ratio.max(AMBIGUOUS), (1.5 / n.max(1) as f64).max(0.02))
 }
 
 /// Model points (about this many) moved by a candidate's turn relative to
@@ -940,7 +972,7 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
                 let at = coarse_overlap::OverlapParams { iterations: 1, ..o.overlap };
                 xi = coarse_overlap::overlap_alignment(s, fs, m, fm, c[0].transform, step, &at).map(|r| (r.xi0, r.xi1));
             }
-            if let Some(a) = coarse_ambiguity(&c, s.centroid, m.size).or_else(|| model_symmetry(&c, m, s.centroid)) {
+            if let Some(a) = coarse_ambiguity(&c, s.centroid, m.size, s.points.len()).or_else(|| model_symmetry(&c, m, s.centroid)) {
                 ambiguity = Some(a);
             }
             (c[0].transform, c.len(), c[0].rmse)
@@ -982,6 +1014,13 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
     } else if let Some(what) = undetermined_note(&out.undetermined, m.size) {
         add_note(&mut ambiguity, what);
     }
+    // Fewer residual degrees of freedom than the pose has: the search can
+    // end on a wrong pose that fits as well with no rival left to compare
+    // (8 random probe points of the pump cover went 57° and 171° off so).
+    if s.points.len() < FEW_POINTS {
+        let n = s.points.len();
+        add_note(&mut ambiguity, format!("only {n} scene points: {} degrees of freedom beyond the pose's 6, too few for a search over the whole model to rule out other poses that fit as well", n.saturating_sub(6)));
+    }
     // A converged fit has its point-to-point rmse near half the sampling
     // (0.5–0.6 spacings on the pump cover, the bunny and probe-to-CAD);
     // several spacings mean the pose is wrong or the sets barely overlap.
@@ -1008,7 +1047,7 @@ mod tests {
     fn coarse_ambiguity_inside_the_model_compares_share_and_plane_residual() {
         let half_turn = Rigid::rotation([0.0, 0.0, 1.0], std::f64::consts::PI);
         let inside = |t: Rigid, rmse: f64, score: f64, share: f64| Candidate { transform: t, rmse, common: 0.0, score, share };
-        let run = |finals: &[Candidate]| coarse_ambiguity(finals, [10.0, 0.0, 0.0], 100.0);
+        let run = |finals: &[Candidate]| coarse_ambiguity(finals, [10.0, 0.0, 0.0], 100.0, 50_000);
         // Scan view 1 on its CAD mesh: a lower rmse, but less on the mesh
         // and a worse plane residual.
         assert_eq!(run(&[inside(Rigid::IDENTITY, 0.2237, 0.016216, 0.938), inside(half_turn, 0.2229, 0.021276, 0.910)]), None);
@@ -1083,11 +1122,37 @@ mod tests {
         assert!(note.starts_with("poses 5.0000 apart by a shift along [0.0000, 1.0000, 0.0000]"), "{note}");
     }
 
-    /// `coarse_ambiguity(finals, centroid, size)` against the expected text
-    /// (None: nothing to report), finals given as (pose, rmse).
+    /// `coarse_ambiguity(finals, centroid, size)` of a dense scene against
+    /// the expected text (None: nothing to report), finals given as (pose, rmse).
     fn check(finals: &[(Rigid, f64)], expected: Option<&str>) {
         let finals: Vec<Candidate> = finals.iter().map(|&(t, r)| candidate(t, r)).collect();
-        assert_eq!(coarse_ambiguity(&finals, [10.0, 0.0, 0.0], 100.0).as_deref(), expected);
+        assert_eq!(coarse_ambiguity(&finals, [10.0, 0.0, 0.0], 100.0, 50_000).as_deref(), expected);
+    }
+
+    /// A few probe points cannot tell two poses apart by a point on the
+    /// model or a residual some tens of per cent worse; many can. The
+    /// figures of 8 and 15 random probe points of the pump cover on its
+    /// CAD mesh (#4, *Few probe points*), and of a dense scene.
+    #[test]
+    fn coarse_ambiguity_of_a_few_points_allows_for_their_few_degrees_of_freedom() {
+        let half_turn = Rigid::rotation([0.0, 0.0, 1.0], std::f64::consts::PI);
+        let inside = |t: Rigid, score: f64, share: f64| Candidate { transform: t, rmse: 0.2, common: 0.0, score, share };
+        let run = |n: usize, second: (f64, f64)| coarse_ambiguity(&[inside(Rigid::IDENTITY, 7.967e-5, 1.0), inside(half_turn, second.0, second.1)], [10.0, 0.0, 0.0], 100.0, n);
+        // 8 points, the twin one point off the model and 24 % worse: equal.
+        let a = run(8, (9.847e-5, 0.875)).unwrap_or_default();
+        assert!(a.contains("180.0° apart") && a.contains("as far as 8 points can tell (2 beyond the pose's 6 degrees of freedom)"), "{a}");
+        // Two points off: not.
+        assert_eq!(run(8, (9.847e-5, 0.75)), None);
+        // 208 points (the whole probe): a point off and 24 % worse is told apart,
+        // 10 % worse is not.
+        assert_eq!(run(208, (9.847e-5, 0.995)), None);
+        assert!(run(208, (8.76e-5, 0.995)).is_some());
+        // Six points fit any pose exactly: any rival on the model is equal.
+        assert!(run(6, (1e-2, 1.0)).is_some());
+        // A dense scene keeps 2 %.
+        assert_eq!(run(50_000, (8.2e-5, 1.0)), None);
+        assert!(run(50_000, (8.1e-5, 1.0)).is_some());
+        assert_eq!(sparse_margins(1000 - 1).1, 0.02);
     }
 
     /// The stored (Morton) order is invisible: strided samples, outward
