@@ -368,6 +368,8 @@ fn issue_4_a_plate_with_symmetric_holes_reports_its_symmetry() {
     let a = r.ambiguity.clone().unwrap_or_default();
     eprintln!("plate view: {a}");
     assert!(a.contains("180.0° apart about the axis") && a.contains("symmetric"), "{a}");
+    // Each of its three half turns (session 28: only the first was named).
+    assert_eq!(a.matches("180.0° apart about the axis").count(), 3, "{a}");
     // And the kept pose is one of the plate's symmetric poses.
     let (de, _) = errors(&r.transform, &motion.inverse(), &scene);
     assert!(de < 0.05 || (de - 180.0).abs() < 0.05, "{de}°");

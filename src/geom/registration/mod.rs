@@ -536,14 +536,28 @@ fn model_symmetry(finals: &[coarse_pca::Candidate], m: &Prepared, centroid: V3) 
     }
     let sample = m.points_strided((m.points.len() / SYMMETRY_SAMPLE).max(1));
     let cap = 2.0 * m.spacing_floored();
-    finals.iter().skip(1).find_map(|k| {
-        let (words, true) = poses_apart(&best.transform, &k.transform, centroid, m.size)? else { return None };
+    // Every symmetric turn among the finals, not only the first (a plate
+    // maps onto itself under a half turn about each of its three axes).
+    let mut found: Vec<(String, f64, f64, f64, rigid::Rigid)> = Vec::new();
+    for k in finals.iter().skip(1) {
+        let Some((words, true)) = poses_apart(&best.transform, &k.transform, centroid, m.size) else { continue };
         let turn = k.transform.after(&best.transform.inverse());
+        // A final at a turn already found (within 1°) says nothing new.
+        if found.iter().any(|f| turn.after(&f.4.inverse()).angle_deg() <= 1.0) {
+            continue;
+        }
         let (rms, share) = coarse_pca::plane_score(&sample, m, &turn, cap);
-        (share >= SYMMETRY_SHARE && rms <= best.score).then(|| {
-            format!("coarse: {words} fit the scene alike (plane residual {:.4} vs {:.4}): the model maps onto itself under that turn ({:.1} % of it within two spacings, plane residual {rms:.4}), so the shape is symmetric and the pose about that axis is not determined", best.score, k.score, 100.0 * share)
-        })
-    })
+        if share >= SYMMETRY_SHARE && rms <= best.score {
+            found.push((words, k.score, rms, share, turn));
+        }
+    }
+    let ((words, score, rms, share, _), rest) = found.split_first()?;
+    let mut what = format!("coarse: {words} fit the scene alike (plane residual {:.4} vs {score:.4}): the model maps onto itself under that turn ({:.1} % of it within two spacings, plane residual {rms:.4}), so the shape is symmetric and the pose about that axis is not determined", best.score, 100.0 * share);
+    for (words, _, rms, share, _) in rest {
+        let words = words.strip_suffix(" (model frame)").unwrap_or(words);
+        what += &format!("; it maps onto itself too between {words} (model frame; {:.1} % within two spacings, plane residual {rms:.4})", 100.0 * share);
+    }
+    Some(what)
 }
 
 /// How pose `other` differs from pose `best`, in words, when the two are
@@ -558,10 +572,10 @@ fn poses_apart(best: &rigid::Rigid, other: &rigid::Rigid, centroid: V3, size: f6
     let shift = sub(d.apply(at), at);
     if d.angle_deg() > 1.0 {
         let a = d.axis();
-        Some((format!("poses {:.1}° apart about the axis [{:.4}, {:.4}, {:.4}] (model frame)", d.angle_deg(), a[0], a[1], a[2]), true))
+        Some((format!("poses {:.1}° apart about the axis {} (model frame)", d.angle_deg(), undetermined_motions::direction_text(a)), true))
     } else if norm(shift) > 0.01 * size {
         let u = normalize(shift);
-        Some((format!("poses {:.4} apart by a shift along [{:.4}, {:.4}, {:.4}] (model frame)", norm(shift), u[0], u[1], u[2]), false))
+        Some((format!("poses {:.4} apart by a shift along {} (model frame)", norm(shift), undetermined_motions::direction_text(u)), false))
     } else {
         None
     }
@@ -785,11 +799,9 @@ fn planar_scene_note(p: &PlanarScene, length: f64) -> Option<String> {
         let shares: Vec<String> = p.others.iter().map(|&(_, sh)| format!("{:.0} %", 100.0 * sh)).collect();
         let planes = if p.others.len() == 1 { "another plane" } else { "other planes" };
         what += &format!(
-            "; it fits as well on {planes} of the model parallel to it, {} along [{}, {}, {}]: {} of it within reach there, {:.0} % here",
+            "; it fits as well on {planes} of the model parallel to it, {} along {}: {} of it within reach there, {:.0} % here",
             offsets.join(" and "),
-            undetermined_motions::fixed(n[0], 4),
-            undetermined_motions::fixed(n[1], 4),
-            undetermined_motions::fixed(n[2], 4),
+            undetermined_motions::direction_text(n),
             shares.join(" and "),
             100.0 * p.share
         );

@@ -216,6 +216,12 @@ pub(crate) fn signed(v: V3) -> V3 {
     }
 }
 
+/// A unit direction as the notes print it: "[x, y, z]", four decimals,
+/// no "-0.0000".
+pub(crate) fn direction_text(a: V3) -> String {
+    format!("[{}, {}, {}]", fixed(a[0], 4), fixed(a[1], 4), fixed(a[2], 4))
+}
+
 /// `x` with `digits` decimals, and no sign on a figure that rounds to 0
 /// ("-0.0000" reads as a direction's component).
 pub(crate) fn fixed(x: f64, digits: usize) -> String {
@@ -261,7 +267,7 @@ pub fn undetermined_note(motions: &[Undetermined], length: f64) -> Option<String
         return None;
     }
     let tol = 1e-3 * length;
-    let v = |a: V3| format!("[{}, {}, {}]", fixed(a[0], 4), fixed(a[1], 4), fixed(a[2], 4));
+    let v = direction_text;
     // Four significant figures of the part's size, at least.
     let digits = (4 - length.log10().floor() as i32).clamp(0, 12) as usize;
     let p = |a: V3| format!("({}, {}, {})", fixed(a[0], digits), fixed(a[1], digits), fixed(a[2], digits));
