@@ -733,6 +733,15 @@ fn issue_4_probe_points_on_one_face_leave_its_spin_and_slides_free() {
         assert_eq!(v["undetermined"].as_array().unwrap().len(), 3, "{view}: {a}");
         assert!(v["uncertainty"].is_null(), "{view}: {}", v["uncertainty"]);
     }
+    // With the 48 bore points (face 21), which view 1 sees, onto view 1: 19
+    // of the 128 were put on it, 180° off, with no note (#4).
+    let two: Vec<[f64; 3]> = rows.iter().filter(|r| r[6] == 18.0 || r[6] == 21.0).map(|r| [r[0], r[1], r[2]]).collect();
+    let both = dir.path().join("faces18and21.ply");
+    write_cloud(&both, &two);
+    let v = register_json(&both, &data("scan_view1.ply"), &[]);
+    let a = v["ambiguity"].as_str().unwrap_or_default();
+    // (At its true pose only the 48 bore points could pair: the note holds there too.)
+    assert!(a.contains("of the scene's 128 points lie within reach of the model"), "{a}");
     let all = register_json(&data("probe.ply"), &cad, &[]);
     assert_eq!(all["undetermined"], serde_json::json!([]), "{}", all["ambiguity"]);
     assert!(!all["uncertainty"].is_null());
@@ -838,6 +847,26 @@ fn issue_4_a_few_probe_points_are_not_a_confident_pose() {
         assert!(de < 0.1 || (de - 180.0).abs() < 3.0, "{n} points: {de}°");
         assert!(a.contains("apart about the axis") && a.contains(&format!("as far as {n} points can tell")), "{n} points: {a}");
         assert_eq!(a.contains(&format!("only {n} scene points")), n < 12, "{n} points: {a}");
+    }
+    // 20 points (`default_rng(21)`) whose twin fits better than their truth
+    // (rmse 0.1713 against 0.2273; 19 and 17 of them within two spacings):
+    // the twin was kept with no note, a point's share being all the margin.
+    let twin_better = [198, 41, 5, 141, 66, 31, 78, 100, 75, 122, 71, 139, 171, 130, 188, 123, 99, 43, 81, 74];
+    // 20 points (`default_rng(8)`) whose true pose the starts' ranking by
+    // curvature agreement dropped (179.92° off, no note): by coverage it lands.
+    let lost = [201, 104, 126, 96, 62, 68, 83, 52, 30, 141, 106, 124, 161, 136, 49, 35, 108, 134, 179, 7];
+    for (what, picked) in [("twin better", twin_better), ("lost", lost)] {
+        let points: Vec<[f64; 3]> = picked.iter().map(|&i| rows[i]).collect();
+        let scene = dir.path().join(format!("{}.ply", what.replace(' ', "_")));
+        write_cloud(&scene, &points);
+        let v = register_json(&scene, &cad, &[]);
+        let a = v["ambiguity"].as_str().unwrap_or_default();
+        let (de, _) = errors(&json_matrix(&v["matrix"]), &truth, &PointCloud::new(points).unwrap());
+        eprintln!("{what}: {de:.3}°, {a}");
+        match what {
+            "lost" => assert!(de < 0.1, "{what}: {de}°, {a}"),
+            _ => assert!(de < 0.1 || a.contains("as far as 20 points can tell"), "{what}: {de}°, {a}"),
+        }
     }
 }
 

@@ -514,7 +514,12 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         refined
             .into_par_iter()
             .map(|(transform, rmse)| {
-                let agree = curvature_agreement(&curved, scene, model, &transform, reach);
+                // (Not for a sparse scene: the k-NN curvature of probe points
+                // spread over the part is meaningless, and ranking its starts
+                // by it lost the true pose of a 20-point subset of the pump
+                // cover's probe, which then went 179.9° off; by coverage alone
+                // it lands.)
+                let agree = if sparse { 1.0 } else { curvature_agreement(&curved, scene, model, &transform, reach) };
                 let cover = common_share(&small, model, &transform, reach);
                 Candidate { transform, rmse, common: agree * cover.sqrt(), score: 0.0, share: 0.0 }
             })

@@ -464,7 +464,7 @@ fn coarse_ambiguity(finals: &[coarse_pca::Candidate], centroid: V3, size: f64, n
     let best = finals.first()?;
     let (second, apart) = finals.iter().skip(1).find_map(|k| poses_apart(&best.transform, &k.transform, centroid, size).map(|a| (k, a)))?;
     let full = finals.iter().map(|f| f.share).fold(0.0, f64::max);
-    let (ratio, share_gap) = if n < SPARSE_SCENE { sparse_margins(n) } else { (AMBIGUOUS, 0.02) };
+    let (ratio, share_gap) = if n < SPARSE_SCENE { sparse_margins(n, full, second.share) } else { (AMBIGUOUS, 0.02) };
     let (equal, fit) = match full >= coarse_pca::FULL_OVERLAP {
         true => (
             second.share >= full - share_gap && second.score <= ratio * best.score,
@@ -486,28 +486,40 @@ fn coarse_ambiguity(finals: &[coarse_pca::Candidate], centroid: V3, size: f64, n
     })
 }
 
+/// A sparse scene with less of it than this within reach of the model at
+/// the final pose carries a note.
+const SPARSE_OVERLAP: f64 = 0.5;
+
 /// Scenes with fewer points (fewer residual degrees of freedom than the
 /// pose's 6) always carry a note that other poses may fit as well.
 pub const FEW_POINTS: usize = 12;
 
 /// How far apart two poses of a sparse scene of `n` points may score and
 /// still fit "equally well": (the factor on the residual, the share of the
-/// scene on the model). With `n` points a pose leaves d = n − 6 residual
-/// degrees of freedom, and the ratio of two residual sums of squares over
-/// d each that the noise alone gives is below exp(2 · 1.645 / √d) 19 times
-/// in 20 (log F(d, d) is near normal with variance 4/d; F(4, 4)'s 95 %
-/// point is 6.39, this gives 5.18; F(34, 34) 1.77 and 1.76), so residuals,
-/// their square roots, within exp(1.645 / √d); and one point more or less
-/// on the model (1.5 / n). Never tighter than a dense scene's
-/// (`AMBIGUOUS`, 2 %). Why: 8 to 20 probe points drawn at random from the
-/// pump cover's 208 went to the near-symmetric twin with no note, their
-/// twin and truth 16–24 % apart in plane residual and a point apart in
-/// share, with an uncertainty as low as 0.0004° (docs/registration-log.md,
-/// *Few probe points*). Six points (d = 0) fit any pose they reach exactly.
-fn sparse_margins(n: usize) -> (f64, f64) {
+/// scene on the model, given the two shares `a` and `b`). With `n` points
+/// a pose leaves d = n − 6 residual degrees of freedom, and the ratio of
+/// two residual sums of squares over d each that the noise alone gives is
+/// below exp(2 · 1.645 / √d) 19 times in 20 (log F(d, d) is near normal
+/// with variance 4/d; F(4, 4)'s 95 % point is 6.39, this gives 5.18;
+/// F(34, 34) 1.77 and 1.76), so residuals, their square roots, within
+/// exp(1.645 / √d). The shares as two proportions of n: within 1.96
+/// standard deviations of their difference, √(2 p̄ (1 − p̄) / n) at their
+/// mean p̄, and at least one point (1.5 / n). Never tighter than a dense
+/// scene's (`AMBIGUOUS`, 2 %). Why: random subsets of 8 to 20 of the pump
+/// cover's 208 probe points went to its near-symmetric twin with no note
+/// (docs/registration-log.md, *Few probe points*): their twin and truth
+/// 16–24 % apart in plane residual, and the truth with 2 or 3 of 20 points
+/// farther from the faceted CAD mesh than two spacings (points in the pin
+/// holes), where the twin had 1. Six points (d = 0) fit any pose they
+/// reach exactly. The whole probe's twin leaves 16 of 208 points off
+/// (7.7 %), beyond the 3.8 % this allows.
+fn sparse_margins(n: usize, a: f64, b: f64) -> (f64, f64) {
     let d = n.saturating_sub(6);
     let ratio = if d == 0 { f64::INFINITY } else { (1.645 / (d as f64).sqrt()).exp() };
-    (ratio.max(AMBIGUOUS), (1.5 / n.max(1) as f64).max(0.02))
+    let n = n.max(1) as f64;
+    let mean = (0.5 * (a + b)).clamp(0.0, 1.0);
+    let gap = (1.96 * (2.0 * mean * (1.0 - mean) / n).sqrt()).max(1.5 / n);
+    (ratio.max(AMBIGUOUS), gap.max(0.02))
 }
 
 /// Model points (about this many) moved by a candidate's turn relative to
@@ -1026,6 +1038,13 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
     } else if let Some(what) = undetermined_note(&out.undetermined, m.size) {
         add_note(&mut ambiguity, what);
     }
+    // Probe points most of which have no model point near them: whatever
+    // the rest fit, the pose rests on a few (80 bottom-face and 48 side-face
+    // points onto scan view 1, which sees only the side face, went 180° off
+    // on 19 of them with no note).
+    if s.points.len() < SPARSE_SCENE && out.overlap < SPARSE_OVERLAP {
+        add_note(&mut ambiguity, format!("only {:.0} % of the scene's {} points lie within reach of the model (3 × rmse): the pose rests on them, and the rest may lie where the model has no data or the pose is wrong", 100.0 * out.overlap, s.points.len()));
+    }
     // Fewer residual degrees of freedom than the pose has: the search can
     // end on a wrong pose that fits as well with no rival left to compare
     // (8 random probe points of the pump cover went 57° and 171° off so).
@@ -1153,8 +1172,9 @@ mod tests {
         // 8 points, the twin one point off the model and 24 % worse: equal.
         let a = run(8, (9.847e-5, 0.875)).unwrap_or_default();
         assert!(a.contains("180.0° apart") && a.contains("as far as 8 points can tell (2 beyond the pose's 6 degrees of freedom)"), "{a}");
-        // Two points off: not.
-        assert_eq!(run(8, (9.847e-5, 0.75)), None);
+        // Two points off is within what 8 points tell; half of them is not.
+        assert!(run(8, (9.847e-5, 0.75)).is_some());
+        assert_eq!(run(8, (9.847e-5, 0.5)), None);
         // 208 points (the whole probe): a point off and 24 % worse is told apart,
         // 10 % worse is not.
         assert_eq!(run(208, (9.847e-5, 0.995)), None);
@@ -1164,7 +1184,12 @@ mod tests {
         // A dense scene keeps 2 %.
         assert_eq!(run(50_000, (8.2e-5, 1.0)), None);
         assert!(run(50_000, (8.1e-5, 1.0)).is_some());
-        assert_eq!(sparse_margins(1000 - 1).1, 0.02);
+        assert_eq!(sparse_margins(999, 1.0, 1.0).1, 0.02);
+        // 20 points, shares 0.95 and 0.85 (the twin of a 20-point subset
+        // better than its truth): within 1.96 σ = 0.186.
+        assert!((sparse_margins(20, 0.95, 0.85).1 - 0.186).abs() < 1e-3);
+        // The whole probe's twin, 16 of 208 points off: not within.
+        assert!(sparse_margins(208, 1.0, 192.0 / 208.0).1 < 1.0 - 192.0 / 208.0);
     }
 
     /// The stored (Morton) order is invisible: strided samples, outward
