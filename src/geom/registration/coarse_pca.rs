@@ -510,7 +510,7 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
         // Each refined start scored for the ranking below: coverage picks
         // poses that put the scene on the model at all; curvature agreement
         // separates a near-symmetric twin from the truth.
-        let curved = curved_points(scene, small_step).map(|(_, c)| c).unwrap_or_default();
+        let curved = if sparse { Vec::new() } else { curved_points(scene, small_step).map(|(_, c)| c).unwrap_or_default() };
         refined
             .into_par_iter()
             .map(|(transform, rmse)| {
