@@ -848,6 +848,24 @@ fn issue_4_a_few_probe_points_are_not_a_confident_pose() {
         assert!(a.contains("apart about the axis") && a.contains(&format!("as far as {n} points can tell")), "{n} points: {a}");
         assert_eq!(a.contains(&format!("only {n} scene points")), n < 12, "{n} points: {a}");
     }
+    // Six points at their true pose, fine step only: it fits their offsets
+    // from the mesh's samples exactly (a first step of 3.7° and 2 mm) and
+    // ends off the model; the error says why it may.
+    let six: Vec<[f64; 3]> = [66, 146, 36, 48, 207, 203].iter().map(|&i| truth.apply(rows[i])).collect();
+    let scene = dir.path().join("six.ply");
+    write_cloud(&scene, &six);
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
+        .args(["--json", "geom", "register", "--coarse", "none", "--max-distance", "2", "--scene"]).arg(&scene).arg("--model").arg(&cad)
+        .output().unwrap();
+    let err = String::from_utf8_lossy(&run.stderr);
+    // Failed with the reason, or (were the step ever to hold) noted as few.
+    match run.status.success() {
+        false => assert!(err.contains("only 6 scene points, 0 beyond the pose's 6 degrees of freedom"), "{err}"),
+        true => {
+            let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+            assert!(v["ambiguity"].as_str().unwrap_or_default().contains("only 6 scene points"), "{v}");
+        }
+    }
     // 20 points (`default_rng(21)`) whose twin fits better than their truth
     // (rmse 0.1713 against 0.2273; 19 and 17 of them within two spacings):
     // the twin was kept with no note, a point's share being all the margin.

@@ -391,7 +391,13 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
     use crate::geom::registration::{better_registration, register_either_side_remembering, register_prepared_remembering, rival_pose, spread_ratio, CoarseMemo, Facing, Options, Prepared, POOR_FIT, SPARSE_SCENE};
     let (spread, centroid) = (spread_ratio(&sp, mp), sp.centroid);
     let units = units_hint(spread.sqrt());
-    let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}{}", scene.display(), model.path.display(), units.as_deref().map(|h| format!("; {h}")).unwrap_or_default()));
+    // A failure of a scene with fewer residual degrees of freedom than the
+    // pose has is worth that word too: 6 probe points registered from
+    // their true pose (`--coarse none`) took a first step of 3.7° and 2 mm,
+    // fitting their sampling offsets exactly, and ended off the model.
+    let few = (s.len() < crate::geom::registration::FEW_POINTS).then(|| format!("only {} scene points, {} beyond the pose's 6 degrees of freedom: the fine step fits their offsets exactly and may leave the model", s.len(), s.len().saturating_sub(6)));
+    let hints: String = [units.as_deref(), few.as_deref()].into_iter().flatten().map(|h| format!("; {h}")).collect();
+    let failed = |e: crate::geom::registration::RegistrationError| Error::Input(format!("{} onto {}: {e}{hints}", scene.display(), model.path.display()));
     // The retry below computes the first run's starts and twins again, to
     // the bit: it takes them from the memo instead.
     let memo = CoarseMemo::default();
