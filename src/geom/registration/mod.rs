@@ -512,7 +512,7 @@ pub const FEW_POINTS: usize = 12;
 /// farther from the faceted CAD mesh than two spacings (points in the pin
 /// holes), where the twin had 1. Six points (d = 0) fit any pose they
 /// reach exactly. The whole probe's twin leaves 16 of 208 points off
-/// (7.7 %), beyond the 3.8 % this allows.
+/// (7.7 %), beyond the 3.7 % this allows.
 fn sparse_margins(n: usize, a: f64, b: f64) -> (f64, f64) {
     let d = n.saturating_sub(6);
     let ratio = if d == 0 { f64::INFINITY } else { (1.645 / (d as f64).sqrt()).exp() };
