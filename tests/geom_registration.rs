@@ -873,7 +873,10 @@ fn issue_4_a_few_probe_points_are_not_a_confident_pose() {
     // 20 points (`default_rng(8)`) whose true pose the starts' ranking by
     // curvature agreement dropped (179.92° off, no note): by coverage it lands.
     let lost = [201, 104, 126, 96, 62, 68, 83, 52, 30, 141, 106, 124, 161, 136, 49, 35, 108, 134, 179, 7];
-    for (what, picked) in [("twin better", twin_better), ("lost", lost)] {
+    // 20 points (`default_rng(21)`) whose truth the search misses: 179.98°
+    // off at rmse 2.7 sample spacings, with no note; now a loose fit.
+    let missed = [20, 49, 16, 194, 90, 70, 102, 2, 203, 110, 189, 52, 136, 45, 53, 39, 17, 137, 183, 187];
+    for (what, picked) in [("twin better", twin_better), ("lost", lost), ("missed", missed)] {
         let points: Vec<[f64; 3]> = picked.iter().map(|&i| rows[i]).collect();
         let scene = dir.path().join(format!("{}.ply", what.replace(' ', "_")));
         write_cloud(&scene, &points);
@@ -883,6 +886,7 @@ fn issue_4_a_few_probe_points_are_not_a_confident_pose() {
         eprintln!("{what}: {de:.3}°, {a}");
         match what {
             "lost" => assert!(de < 0.1, "{what}: {de}°, {a}"),
+            "missed" => assert!(de < 0.1 || a.contains("loose fit"), "{what}: {de}°, {a}"),
             _ => assert!(de < 0.1 || a.contains("as far as 20 points can tell"), "{what}: {de}°, {a}"),
         }
     }

@@ -168,6 +168,16 @@ fn read_points(path: &Path) -> Result<crate::geom::point_cloud::PointCloud, Erro
 /// without a warning (see `register`).
 const MESH_MODEL_OVERLAP: f64 = 0.95;
 
+/// Onto a mesh model (its area-uniform samples), a fit looser than this
+/// many sample spacings is reported (under `POOR_FIT`, which the library
+/// reports). A point on the surface lies about 1.1 spacings (rms) from the
+/// nearest sample of an area-uniform sampling; measured: the pump-cover
+/// scans and their halves and quarters onto its CAD mesh 1.17–1.19, the
+/// whole probe 1.20, random subsets of 6–100 probe points 1.0–1.4 at their
+/// true pose; a 20-point subset 179.98° off, its truth lost by the search,
+/// 2.74, with no other note.
+const MESH_LOOSE_FIT: f64 = 2.0;
+
 /// Onto a point-cloud model, a pose whose rmse is above this many model
 /// spacings is retried with the partial-scene starts (`--partial-scene
 /// auto`). A converged fit sits at 0.5–0.6 spacings (the pump cover, the
@@ -510,6 +520,10 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
     let spacings = r.rmse / mp.spacing.max(1e-300);
     if !model.is_mesh && model.nominal.is_none() && spacings > CLOUD_RETRY_FIT && spacings <= POOR_FIT {
         let note = format!("loose fit: rmse {:.4} is {spacings:.1} × the model's point spacing, where converged fits sit at 0.5–0.6; the pose may be wrong", r.rmse);
+        crate::geom::registration::add_note(&mut r.ambiguity, note);
+    }
+    if model.is_mesh && model.nominal.is_none() && spacings > MESH_LOOSE_FIT && spacings <= POOR_FIT {
+        let note = format!("loose fit: rmse {:.4} is {spacings:.1} × the spacing of the mesh's samples, where points on the part's surface sit at 1.0–1.4; the pose may be wrong", r.rmse);
         crate::geom::registration::add_note(&mut r.ambiguity, note);
     }
     if model.is_mesh && r.overlap < MESH_MODEL_OVERLAP {
