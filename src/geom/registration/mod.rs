@@ -715,6 +715,8 @@ const PARALLEL_COS: f64 = 0.996_194_698; // cos 5°
 /// scene's) that make a plane.
 const PLANE_SAMPLE: usize = 8000;
 const MIN_PLANE_SAMPLES: usize = 20;
+/// At most this many of those planes are named, the best fitting first.
+const MAX_OTHER_PLANES: usize = 3;
 
 /// A planar scene lying on a plane of the model ([`planar_scene_on_a_plane`]).
 struct PlanarScene {
@@ -793,7 +795,10 @@ fn planar_scene_on_a_plane(s: &Prepared, m: &Prepared, t: &rigid::Rigid, reach: 
         n as f64 / idx.len() as f64
     };
     // As well: within a tenth of the pose's own share.
-    let others: Vec<(f64, f64)> = planes.into_iter().map(|d| (d, share_at(d))).filter(|&(_, sh)| sh >= 0.9 * share).collect();
+    let mut others: Vec<(f64, f64)> = planes.into_iter().map(|d| (d, share_at(d))).filter(|&(_, sh)| sh >= 0.9 * share).collect();
+    // The best few (a part with many parallel faces would list them all).
+    others.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.abs().total_cmp(&b.0.abs())));
+    others.truncate(MAX_OTHER_PLANES);
     let free = undetermined_motions::in_plane_motions(normal, t.rotate(s.axes[0]), t.rotate(s.axes[1]), centre);
     Some(PlanarScene { free, share, others, normal })
 }
@@ -1158,6 +1163,22 @@ mod tests {
     fn check(finals: &[(Rigid, f64)], expected: Option<&str>) {
         let finals: Vec<Candidate> = finals.iter().map(|&(t, r)| candidate(t, r)).collect();
         assert_eq!(coarse_ambiguity(&finals, [10.0, 0.0, 0.0], 100.0, 50_000).as_deref(), expected);
+    }
+
+    /// The planar scene's note: its free motions, then the other planes it
+    /// fits, offsets signed along the printed normal (flipped to have its
+    /// largest component positive), one or several.
+    #[test]
+    fn planar_scene_note_names_the_other_planes_along_the_printed_normal() {
+        let down = [0.0, 0.0, -1.0];
+        let planar = |others: Vec<(f64, f64)>| PlanarScene { free: undetermined_motions::in_plane_motions(down, [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 5.0]), share: 0.8, others, normal: down };
+        let none = planar_scene_note(&planar(vec![]), 100.0).unwrap();
+        assert!(none.starts_with("3 motions are not determined by the data") && none.ends_with("nothing in a planar scene tells that face from another it fits)"), "{none}");
+        // 10 along −z is −10 along the printed +z.
+        let one = planar_scene_note(&planar(vec![(10.0, 0.8)]), 100.0).unwrap();
+        assert!(one.ends_with("; it fits as well on another plane of the model parallel to it, -10.00 along [0.0000, 0.0000, 1.0000]: 80 % of it within reach there, 80 % here"), "{one}");
+        let two = planar_scene_note(&planar(vec![(10.0, 0.8), (-20.0, 0.75)]), 100.0).unwrap();
+        assert!(two.ends_with("; it fits as well on other planes of the model parallel to it, -10.00 and 20.00 along [0.0000, 0.0000, 1.0000]: 80 % and 75 % of it within reach there, 80 % here"), "{two}");
     }
 
     /// A few probe points cannot tell two poses apart by a point on the
