@@ -180,8 +180,9 @@ const MESH_LOOSE_FIT: f64 = 2.0;
 
 /// Onto a point-cloud model, a pose whose rmse is above this many model
 /// spacings is retried with the partial-scene starts (`--partial-scene
-/// auto`). A converged fit sits at 0.5–0.6 spacings (the pump cover, the
-/// bunny, probe points onto CAD); half of the pump cover's CAD vertices,
+/// auto`). A converged fit sits at 0.5–0.6 spacings (the pump cover's and
+/// the bunny's scans onto each other, the probe onto the CAD mesh's
+/// vertices: rmse 0.575 at a spacing of 1.04); half of the pump cover's CAD vertices,
 /// laid on all of them 179.3° off, at 1.82 (rmse 1.90, where the truth
 /// gives 0), under the 3 spacings that are reported as a poor fit.
 const CLOUD_RETRY_FIT: f64 = 1.5;

@@ -1058,8 +1058,11 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
         add_note(&mut ambiguity, format!("only {n} scene points: {} degrees of freedom beyond the pose's 6, too few for a search over the whole model to rule out other poses that fit as well", n.saturating_sub(6)));
     }
     // A converged fit has its point-to-point rmse near half the sampling
-    // (0.5–0.6 spacings on the pump cover, the bunny and probe-to-CAD);
-    // several spacings mean the pose is wrong or the sets barely overlap.
+    // (0.5–0.6 spacings scan to scan on the pump cover and the bunny, and
+    // the probe onto the CAD mesh's vertices: 0.575 at a spacing of 1.04);
+    // onto a mesh's area-uniform samples about 1.2 (a point on the surface
+    // lies about 1.1 spacings rms from the nearest sample); several
+    // spacings mean the pose is wrong or the sets barely overlap.
     if out.rmse > POOR_FIT * m.spacing.max(1e-300) {
         let what = format!("poor fit: rmse {:.4} is {:.1} × the model's point spacing; the alignment is unreliable", out.rmse, out.rmse / m.spacing.max(1e-300));
         add_note(&mut ambiguity, what);
