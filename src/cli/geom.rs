@@ -519,12 +519,14 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
     // after the retry, where the truth fits at 0.74 over more of the half.
     // (With a nominal fit, `r.rmse` is the signed distance to the surfaces.)
     let spacings = r.rmse / mp.spacing.max(1e-300);
-    if !model.is_mesh && model.nominal.is_none() && spacings > CLOUD_RETRY_FIT && spacings <= POOR_FIT {
-        let note = format!("loose fit: rmse {:.4} is {spacings:.1} × the model's point spacing, where converged fits sit at 0.5–0.6; the pose may be wrong", r.rmse);
-        crate::geom::registration::add_note(&mut r.ambiguity, note);
-    }
-    if model.is_mesh && model.nominal.is_none() && spacings > MESH_LOOSE_FIT && spacings <= POOR_FIT {
-        let note = format!("loose fit: rmse {:.4} is {spacings:.1} × the spacing of the mesh's samples, where points on the part's surface sit at 1.0–1.4; the pose may be wrong", r.rmse);
+    // Onto a mesh, a point on the surface sits farther from the nearest
+    // sample (`MESH_LOOSE_FIT`).
+    let (loose, spacing_of, converged) = match model.is_mesh {
+        true => (MESH_LOOSE_FIT, "the spacing of the mesh's samples", "points on the part's surface sit at 1.0–1.4"),
+        false => (CLOUD_RETRY_FIT, "the model's point spacing", "converged fits sit at 0.5–0.6"),
+    };
+    if model.nominal.is_none() && spacings > loose && spacings <= POOR_FIT {
+        let note = format!("loose fit: rmse {:.4} is {spacings:.1} × {spacing_of}, where {converged}; the pose may be wrong", r.rmse);
         crate::geom::registration::add_note(&mut r.ambiguity, note);
     }
     if model.is_mesh && r.overlap < MESH_MODEL_OVERLAP {

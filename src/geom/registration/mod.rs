@@ -811,7 +811,7 @@ fn planar_scene_note(p: &PlanarScene, length: f64) -> Option<String> {
     if !p.others.is_empty() {
         let n = undetermined_motions::signed(p.normal);
         let sign = dot(n, p.normal).signum();
-        let digits = (4 - length.max(1e-300).log10().floor() as i32).clamp(0, 12) as usize;
+        let digits = undetermined_motions::digits_for(length);
         let offsets: Vec<String> = p.others.iter().map(|&(d, _)| undetermined_motions::fixed(sign * d, digits)).collect();
         let shares: Vec<String> = p.others.iter().map(|&(_, sh)| format!("{:.0} %", 100.0 * sh)).collect();
         let planes = if p.others.len() == 1 { "another plane" } else { "other planes" };
@@ -1034,7 +1034,10 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
     if timing_level() >= 2 {
         eprintln!("[shape] computed for scene {} of {} points, model {} of {}", s.shapes_computed(), s.points.len(), m.shapes_computed(), m.points.len());
     }
-    if let Some(planar) = planar_scene_on_a_plane(s, m, &out.transform, (3.0 * out.rmse).max(2.0 * m.spacing_floored())).filter(|_| out.undetermined.len() < 3) {
+    // (Only when the normal matrix left fewer than the plane's three motions
+    // free: tested first, as the plane search reads thousands of shapes.)
+    let planar = (out.undetermined.len() < 3).then(|| planar_scene_on_a_plane(s, m, &out.transform, (3.0 * out.rmse).max(2.0 * m.spacing_floored()))).flatten();
+    if let Some(planar) = planar {
         out.undetermined = planar.free.clone();
         out.covariance = None;
         if let Some(what) = planar_scene_note(&planar, m.size) {

@@ -216,6 +216,12 @@ pub(crate) fn signed(v: V3) -> V3 {
     }
 }
 
+/// Decimals for positions and lengths in the notes: four significant
+/// figures of the part's size `length`, at least (0 to 12).
+pub(crate) fn digits_for(length: f64) -> usize {
+    (4 - length.max(1e-300).log10().floor() as i32).clamp(0, 12) as usize
+}
+
 /// A unit direction as the notes print it: "[x, y, z]", four decimals,
 /// no "-0.0000".
 pub(crate) fn direction_text(a: V3) -> String {
@@ -268,8 +274,7 @@ pub fn undetermined_note(motions: &[Undetermined], length: f64) -> Option<String
     }
     let tol = 1e-3 * length;
     let v = direction_text;
-    // Four significant figures of the part's size, at least.
-    let digits = (4 - length.log10().floor() as i32).clamp(0, 12) as usize;
+    let digits = digits_for(length);
     let p = |a: V3| format!("({}, {}, {})", fixed(a[0], digits), fixed(a[1], digits), fixed(a[2], digits));
     let mut parts: Vec<String> = Vec::new();
     let rotations: Vec<(V3, V3, f64)> = motions.iter().filter_map(|m| match *m {
