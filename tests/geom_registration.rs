@@ -874,7 +874,9 @@ fn issue_4_a_few_probe_points_are_not_a_confident_pose() {
     // curvature agreement dropped (179.92° off, no note): by coverage it lands.
     let lost = [201, 104, 126, 96, 62, 68, 83, 52, 30, 141, 106, 124, 161, 136, 49, 35, 108, 134, 179, 7];
     // 20 points (`default_rng(21)`) whose truth the search misses: 179.98°
-    // off at rmse 2.7 sample spacings, with no note; now a loose fit.
+    // off at rmse 2.7 sample spacings, with no note; then a loose fit; now
+    // (#4, the nudge along the flattest motion) 179.76° off at rmse 0.3157,
+    // the better fit the nudge found, that motion named free.
     let missed = [20, 49, 16, 194, 90, 70, 102, 2, 203, 110, 189, 52, 136, 45, 53, 39, 17, 137, 183, 187];
     for (what, picked) in [("twin better", twin_better), ("lost", lost), ("missed", missed)] {
         let points: Vec<[f64; 3]> = picked.iter().map(|&i| rows[i]).collect();
@@ -886,7 +888,7 @@ fn issue_4_a_few_probe_points_are_not_a_confident_pose() {
         eprintln!("{what}: {de:.3}°, {a}");
         match what {
             "lost" => assert!(de < 0.1, "{what}: {de}°, {a}"),
-            "missed" => assert!(de < 0.1 || a.contains("loose fit"), "{what}: {de}°, {a}"),
+            "missed" => assert!(de < 0.1 || a.contains("loose fit") || a.contains("not determined"), "{what}: {de}°, {a}"),
             _ => assert!(de < 0.1 || a.contains("as far as 20 points can tell"), "{what}: {de}°, {a}"),
         }
     }
@@ -1076,6 +1078,54 @@ fn probe_points_onto_a_scan() {
         }
         Err(e) => eprintln!("probe -> view 1 refused: {e}"),
     }
+}
+
+/// Sensor to sensor where the scan saw what the probe touched (#4): probe
+/// plans on faces laser views 1 and 2 saw (`probe_seen_by_view1.ply`,
+/// 128 points on the plate top, the boss top and walls, the small boss,
+/// the side wall and the bore; `…view2.ply`, 116 points, no side wall;
+/// made by `tests/data/multisensor/make_probe_on_seen_faces.py`) onto those
+/// scans. Measured on six seeds of each plan: 0.0007–0.0066° / 0.0006–0.0093 mm
+/// and 0.0018–0.0074° / 0.0009–0.0041 mm, never a note. Seed 1 is committed.
+#[test]
+fn issue_4_probe_points_on_faces_a_scan_saw_register_onto_it() {
+    for (probe, view) in [("probe_seen_by_view1.ply", "scan_view1.ply"), ("probe_seen_by_view2.ply", "scan_view2.ply")] {
+        let (p, s) = (cloud(probe), cloud(view));
+        let truth = to_part(view).inverse().after(&to_part(probe));
+        let (r, de, mm) = measured(&p, &s, &truth, &Options::default());
+        eprintln!("{probe} -> {view}: {de:.4}° {mm:.4} mm, rmse {:.4}, pairs {}", r.rmse, r.pairs);
+        assert!(de <= 0.01 && mm <= 0.01, "{probe}: {de}° {mm} mm");
+        assert!(r.ambiguity.is_none() && r.undetermined.is_empty(), "{probe}: {:?}", r.ambiguity);
+        assert!(r.uncertainty.is_some(), "{probe}: a determined pose has an uncertainty");
+    }
+}
+
+/// Bad input (#4): probe points on the planes normal to the boss axis and
+/// the boss's coaxial fillet (`probe_seen_by_view3.ply`, 88 points; view 3
+/// saw no wall) leave the spin about the boss axis free. Onto scan view 3
+/// it ended 1.73° off about that axis with an uncertainty of 0.05° and no
+/// note (five of six seeds 1.5–2.1° off so; the sixth named a screw): the
+/// scan's noisy normals and a pair or two at the plate's rim held the spin.
+/// Now the nudge along the flattest motion finds it free, names the axis,
+/// and keeps the better fit it found there (0.32° / 0.03 mm).
+#[test]
+fn issue_4_probe_points_on_coaxial_faces_leave_their_spin_free() {
+    let (p, s) = (cloud("probe_seen_by_view3.ply"), cloud("scan_view3.ply"));
+    let r = register(&p, &s, &Options::default()).unwrap();
+    let to = to_part("scan_view3.ply");
+    let spin = r.undetermined.iter().find_map(|u| match *u {
+        Undetermined::Rotation { axis, through, .. } => Some((to.rotate(axis), to.apply(through))),
+        _ => None,
+    });
+    let Some((axis, through)) = spin else { panic!("no free rotation: {:?}, {:?}", r.undetermined, r.ambiguity) };
+    // The boss axis: part z through the origin (measured 3.1 mm from it,
+    // the flat direction's translation part carrying the noise; the small
+    // boss's parallel axis lies 44 mm away).
+    assert!(axis[2].abs() > 0.999, "axis {axis:?} (part frame)");
+    assert!(through[0].hypot(through[1]) < 5.0, "through {through:?} (part frame)");
+    assert!(r.uncertainty.is_none());
+    let note = r.ambiguity.unwrap_or_default();
+    assert!(note.contains("nudged") && note.contains("not determined"), "{note}");
 }
 
 /// `geom register-views --json`: one entry per view, the first the

@@ -126,6 +126,9 @@ pub struct Outcome {
     /// Unit eigenvector (ω·L, t) and relative eigenvalue of the flattest
     /// direction of the point-to-plane normal matrix at the final pairs.
     pub flattest: Option<([f64; 6], f64)>,
+    /// The moved scene points' centroid over the final pairs (model frame),
+    /// about which `flattest`'s motion is linearised.
+    pub centre: V3,
     /// The motions the data leave undetermined: those of the flat directions
     /// of that matrix, eigenvalues below `FLAT_SHARE` of the largest (three
     /// rotations about its centre on a sphere).
@@ -467,12 +470,12 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
     // The point-to-plane normal matrix at the final pairs tells which motions
     // the data leave undetermined, whatever the pairing used.
     let length = model.size.max(1e-300);
+    let centre = if last.0.is_empty() { [0.0; 3] } else { crate::geom::fit::centroid(&last.0) };
     let (flattest, undetermined) = match fit_point_to_plane(&last.0, &last.1, &last.2, length) {
         Some((_, m)) => {
             let directions = normal_matrix_directions(&m);
             let mut flat = flat_directions(&directions);
-            // About the moved scene's centroid, as the fit linearises.
-            let centre = crate::geom::fit::centroid(&last.0);
+            // About the moved scene's centroid (`centre`), as the fit linearises.
             // A result's, not a proposal's: the directions that only the
             // normals' noise sees are free too.
             if measure_overlap {
@@ -497,7 +500,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         let cycle = if cycled { ", stopped on a repeated pair set" } else { "" };
         eprintln!("[icp] {} points, {} iterations ({jumps} accelerated{cycle}), {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
     }
-    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap, flattest, undetermined, covariance })
+    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap, flattest, centre, undetermined, covariance })
 }
 
 /// How many past pair sets a pair set is compared with: cycles of up to

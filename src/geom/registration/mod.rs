@@ -522,6 +522,69 @@ fn sparse_margins(n: usize, a: f64, b: f64) -> (f64, f64) {
     (ratio.max(AMBIGUOUS), gap.max(0.02))
 }
 
+/// The nudge of the valley test ([`sparse_valley`]): the largest
+/// displacement of a scene point, in model spacings. Within the fine
+/// step's reach (at least 2 spacings), so a determined motion's pairs
+/// pull the pose back.
+const VALLEY_NUDGE: f64 = 1.5;
+
+/// Whether the fit of a sparse scene holds its flattest motion (`out.flattest`,
+/// unit (ω·L, t) about `out.centre`, L the model size): the pose is nudged
+/// along it both ways (`VALLEY_NUDGE`) and the fine step run again from
+/// there. A determined motion comes back (the point-to-plane step is a
+/// Gauss–Newton one: the linear part of a determined motion is undone in
+/// one step); a free one stays, fitting as well. Returns the motion, how
+/// far (largest scene-point displacement) the pose stayed from `out`'s, and
+/// that pose's rmse, when it stayed more than half the nudge away with an
+/// rmse and pair count within `sparse_margins` of `out`'s. Point-to-plane
+/// and IMLS steps only: a point-to-point step creeps along a weakly held
+/// motion, and would read as not coming back.
+///
+/// Why: the noise test of the normal matrix (`noise_level_directions`)
+/// needs dense pairs; probe points give too few. 88 probe points on the
+/// pump cover's planes and its boss's coaxial fillet, onto scan view 3,
+/// whose spin about the boss axis nothing in them fixes, ended 1.5–2.1°
+/// off about it with an uncertainty of 0.03–0.05° and no note: a point or
+/// two by the plate's rim (normals blended with the chamfer) and the
+/// noise of the scan's normals held the spin at that pose.
+fn sparse_valley(s: &Prepared, m: &Prepared, out: &icp::Outcome, o: &Options) -> Option<([f64; 6], f64, icp::Outcome)> {
+    let (v, _) = out.flattest?;
+    let l = m.size.max(1e-300);
+    let omega = scale([v[0], v[1], v[2]], 1.0 / l);
+    let slide = [v[3], v[4], v[5]];
+    let moved: Vec<V3> = s.points.iter().map(|p| out.transform.apply(*p)).collect();
+    let largest = |w: V3, t: V3| moved.iter().map(|x| norm(add(cross(w, sub(*x, out.centre)), t))).fold(0.0, f64::max);
+    let unit = largest(omega, slide);
+    if !(unit > 0.0) || !(out.rmse.is_finite()) {
+        return None;
+    }
+    let nudge = VALLEY_NUDGE * m.spacing_floored();
+    let k = nudge / unit;
+    let (ratio, _) = sparse_margins(s.points.len(), 1.0, 1.0);
+    let o = Options { icp: icp::IcpParams { start_rmse: out.rmse, ..o.icp }, ..*o };
+    for sign in [1.0, -1.0] {
+        let w = scale(omega, sign * k);
+        let turn = match norm(w) {
+            a if a > 0.0 => rigid::Rigid::rotation(w, a),
+            _ => rigid::Rigid::IDENTITY,
+        };
+        // x ↦ turn(x − c) + c + t, c the centre the motion is about.
+        let t = add(sub(out.centre, turn.apply(out.centre)), scale(slide, sign * k));
+        let start = rigid::Rigid { r: turn.r, t }.after(&out.transform);
+        let Ok((again, _)) = fine(s, m, start, &o) else { continue };
+        let stayed = s.points.iter().map(|p| norm(sub(again.transform.apply(*p), out.transform.apply(*p)))).fold(0.0, f64::max);
+        let (_, gap) = sparse_margins(s.points.len(), again.pairs as f64 / s.points.len() as f64, out.pairs as f64 / s.points.len() as f64);
+        let kept = again.pairs as f64 >= out.pairs as f64 - gap * s.points.len() as f64;
+        if timing_level() >= 2 {
+            eprintln!("[valley] nudged {:.4} ({sign:+}): stayed {stayed:.4} away, rmse {:.4} against {:.4}, pairs {} against {}", nudge, again.rmse, out.rmse, again.pairs, out.pairs);
+        }
+        if stayed > 0.5 * nudge && again.rmse <= ratio * out.rmse && kept {
+            return Some((v, stayed, again));
+        }
+    }
+    None
+}
+
 /// Model points (about this many) moved by a candidate's turn relative to
 /// the best, for [`model_symmetry`].
 const SYMMETRY_SAMPLE: usize = 8000;
@@ -1033,6 +1096,29 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
     phase("fine", t0);
     if timing_level() >= 2 {
         eprintln!("[shape] computed for scene {} of {} points, model {} of {}", s.shapes_computed(), s.points.len(), m.shapes_computed(), m.points.len());
+    }
+    // A sparse scene's flattest motion, tested by nudging the pose along it.
+    let gauss_newton = matches!(o.fine, icp::Fine::PointToPlane | icp::Fine::Imls { .. });
+    if s.points.len() < SPARSE_SCENE && out.undetermined.is_empty() && gauss_newton {
+        if let Some((v, stayed, again)) = sparse_valley(s, m, &out, &o_fine) {
+            let (digits, fixed) = (undetermined_motions::digits_for(m.size), undetermined_motions::fixed);
+            let (ratio, _) = sparse_margins(s.points.len(), 1.0, 1.0);
+            let better = again.rmse * ratio < out.rmse;
+            add_note(&mut ambiguity, format!(
+                "nudged {} along the motion named next, the fine step did not bring the pose back: it stayed {} away at rmse {:.4} against {:.4}{}",
+                fixed(VALLEY_NUDGE * m.spacing_floored(), digits), fixed(stayed, digits), again.rmse, out.rmse,
+                if better { ", a better fit, which is kept" } else { "" }
+            ));
+            let centre = out.centre;
+            if better {
+                out = again;
+            }
+            // (The better fit's own normal matrix may name a free motion.)
+            if out.undetermined.is_empty() {
+                out.undetermined = undetermined_motions::undetermined_motions(&[v], centre, m.size.max(1e-300));
+            }
+            out.covariance = None;
+        }
     }
     // (Only when the normal matrix left fewer than the plane's three motions
     // free: tested first, as the plane search reads thousands of shapes.)
