@@ -528,6 +528,13 @@ fn sparse_margins(n: usize, a: f64, b: f64) -> (f64, f64) {
 /// pull the pose back.
 const VALLEY_NUDGE: f64 = 1.5;
 
+/// A nudged pose that stays farther than this share of the nudge from the
+/// first has not come back. Measured: determined motions come back to
+/// 0.0000–0.0003 of 0.45 (probe plans onto scan views 1 and 2, the whole
+/// probe onto the CAD mesh); the free spin of the view-3 plans stayed
+/// 0.27–2.47 away.
+const VALLEY_STAYED: f64 = 0.2;
+
 /// Whether the fit of a sparse scene holds its flattest motion (`out.flattest`,
 /// unit (ω·L, t) about `out.centre`, L the model size): the pose is nudged
 /// along it both ways (`VALLEY_NUDGE`) and the fine step run again from
@@ -535,7 +542,7 @@ const VALLEY_NUDGE: f64 = 1.5;
 /// Gauss–Newton one: the linear part of a determined motion is undone in
 /// one step); a free one stays, fitting as well. Returns the motion, how
 /// far (largest scene-point displacement) the pose stayed from `out`'s, and
-/// that pose's rmse, when it stayed more than half the nudge away with an
+/// that pose, when it stayed more than `VALLEY_STAYED` of the nudge away with an
 /// rmse and pair count within `sparse_margins` of `out`'s. Point-to-plane
 /// and IMLS steps only: a point-to-point step creeps along a weakly held
 /// motion, and would read as not coming back.
@@ -578,7 +585,7 @@ fn sparse_valley(s: &Prepared, m: &Prepared, out: &icp::Outcome, o: &Options) ->
         if timing_level() >= 2 {
             eprintln!("[valley] nudged {:.4} ({sign:+}): stayed {stayed:.4} away, rmse {:.4} against {:.4}, pairs {} against {}", nudge, again.rmse, out.rmse, again.pairs, out.pairs);
         }
-        if stayed > 0.5 * nudge && again.rmse <= ratio * out.rmse && kept {
+        if stayed > VALLEY_STAYED * nudge && again.rmse <= ratio * out.rmse && kept {
             return Some((v, stayed, again));
         }
     }
