@@ -1118,14 +1118,31 @@ fn issue_4_probe_points_on_coaxial_faces_leave_their_spin_free() {
         _ => None,
     });
     let Some((axis, through)) = spin else { panic!("no free rotation: {:?}, {:?}", r.undetermined, r.ambiguity) };
-    // The boss axis: part z through the origin (measured 3.1 mm from it,
-    // the flat direction's translation part carrying the noise; the small
-    // boss's parallel axis lies 44 mm away).
+    // The boss axis: part z through the origin (measured 0.13° and 0.6 mm
+    // from it, the motion the nudged run kept; 3.1 mm from the normal
+    // matrix's eigenvector; the small boss's parallel axis lies 44 mm away).
     assert!(axis[2].abs() > 0.999, "axis {axis:?} (part frame)");
-    assert!(through[0].hypot(through[1]) < 5.0, "through {through:?} (part frame)");
+    assert!(through[0].hypot(through[1]) < 2.0, "through {through:?} (part frame)");
     assert!(r.uncertainty.is_none());
     let note = r.ambiguity.unwrap_or_default();
     assert!(note.contains("nudged") && note.contains("not determined"), "{note}");
+}
+
+/// Bad input (#4): probe points on three parallel planes (view 1's tops,
+/// `probe_seen_by_view1tops.ply`, the plan of three that ended 0.79° /
+/// 1.12 mm off with an uncertainty of 0.047° and no note when only the
+/// flattest motion was nudged) leave the spin about the plates' normal and
+/// both slides free: at least two of them are named, the spin among them
+/// (measured: the spin 0.9° from the planes' normal and one slide).
+#[test]
+fn issue_4_probe_points_on_parallel_planes_leave_their_spin_and_slides_free() {
+    let (p, s) = (cloud("probe_seen_by_view1tops.ply"), cloud("scan_view1.ply"));
+    let r = register(&p, &s, &Options::default()).unwrap();
+    let to = to_part("scan_view1.ply");
+    assert!(r.undetermined.len() >= 2, "{:?}, {:?}", r.undetermined, r.ambiguity);
+    let spin = r.undetermined.iter().any(|u| matches!(*u, Undetermined::Rotation { axis, .. } if to.rotate(axis)[2].abs() > 0.999));
+    assert!(spin, "no spin about part z: {:?}", r.undetermined);
+    assert!(r.uncertainty.is_none());
 }
 
 /// `geom register-views --json`: one entry per view, the first the

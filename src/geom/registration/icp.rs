@@ -126,6 +126,9 @@ pub struct Outcome {
     /// Unit eigenvector (ω·L, t) and relative eigenvalue of the flattest
     /// direction of the point-to-plane normal matrix at the final pairs.
     pub flattest: Option<([f64; 6], f64)>,
+    /// Every eigenvector (ω·L, t) of the final normal matrix with its
+    /// relative eigenvalue, flattest first (empty when the fit failed).
+    pub directions: Vec<([f64; 6], f64)>,
     /// The moved scene points' centroid over the final pairs (model frame),
     /// about which `flattest`'s motion is linearised.
     pub centre: V3,
@@ -471,7 +474,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
     // the data leave undetermined, whatever the pairing used.
     let length = model.size.max(1e-300);
     let centre = if last.0.is_empty() { [0.0; 3] } else { crate::geom::fit::centroid(&last.0) };
-    let (flattest, undetermined) = match fit_point_to_plane(&last.0, &last.1, &last.2, length) {
+    let (flattest, undetermined, directions) = match fit_point_to_plane(&last.0, &last.1, &last.2, length) {
         Some((_, m)) => {
             let directions = normal_matrix_directions(&m);
             let mut flat = flat_directions(&directions);
@@ -481,9 +484,9 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
             if measure_overlap {
                 flat.extend(noise_level_directions(&directions, &last.0, &last.2, centre, length, model.spacing, FLAT_SHARE).into_iter().map(|d| d.0));
             }
-            (Some(directions[0]), undetermined_motions(&flat, centre, length))
+            (Some(directions[0]), undetermined_motions(&flat, centre, length), directions)
         }
-        None => (None, Vec::new()),
+        None => (None, Vec::new(), Vec::new()),
     };
     // None where a motion is undetermined (the same test as the ambiguity
     // notes): its variance would be a figure of rounding.
@@ -500,7 +503,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         let cycle = if cycled { ", stopped on a repeated pair set" } else { "" };
         eprintln!("[icp] {} points, {} iterations ({jumps} accelerated{cycle}), {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
     }
-    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap, flattest, centre, undetermined, covariance })
+    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap, flattest, directions, centre, undetermined, covariance })
 }
 
 /// How many past pair sets a pair set is compared with: cycles of up to

@@ -528,24 +528,23 @@ fn sparse_margins(n: usize, a: f64, b: f64) -> (f64, f64) {
 /// pull the pose back.
 const VALLEY_NUDGE: f64 = 1.5;
 
-/// A nudged pose that stays farther than this share of the nudge from the
-/// first has not come back. Measured: determined motions come back to
-/// 0.0000–0.0003 of 0.45 (probe plans onto scan views 1 and 2, the whole
-/// probe onto the CAD mesh); the free spin of the view-3 plans stayed
-/// 0.27–2.47 away.
+/// A nudged pose that keeps more than this share of the nudge along the
+/// nudged motion has not come back.
 const VALLEY_STAYED: f64 = 0.2;
 
-/// Whether the fit of a sparse scene holds its flattest motion (`out.flattest`,
-/// unit (ω·L, t) about `out.centre`, L the model size): the pose is nudged
-/// along it both ways (`VALLEY_NUDGE`) and the fine step run again from
-/// there. A determined motion comes back (the point-to-plane step is a
-/// Gauss–Newton one: the linear part of a determined motion is undone in
-/// one step); a free one stays, fitting as well. Returns the motion, how
-/// far (largest scene-point displacement) the pose stayed from `out`'s, and
-/// that pose, when it stayed more than `VALLEY_STAYED` of the nudge away with an
-/// rmse and pair count within `sparse_margins` of `out`'s. Point-to-plane
-/// and IMLS steps only: a point-to-point step creeps along a weakly held
-/// motion, and would read as not coming back.
+/// The motions a sparse scene's fit does not hold (its valley test): each
+/// direction of the final normal matrix above `FLAT_SHARE` of the largest
+/// eigenvalue (`out.directions`, unit (ω·L, t) about `out.centre`, L the
+/// model size), flattest first, is nudged both ways (`VALLEY_NUDGE`) and
+/// the fine step run again from there. A determined motion comes back
+/// (the point-to-plane step is a Gauss–Newton one: the linear part of a
+/// determined motion is undone in one step); a free one stays, fitting as
+/// well. Returns the free directions, each with the share of its nudge
+/// its pose kept along it, and the best-fitting pose any nudge reached: a
+/// direction is free when its pose kept more than `VALLEY_STAYED` of the
+/// nudge with an rmse and pair count within `sparse_margins` of `out`'s. Point-to-plane and IMLS steps
+/// only: a point-to-point step creeps along a weakly held motion, and
+/// would read as not coming back.
 ///
 /// Why: the noise test of the normal matrix (`noise_level_directions`)
 /// needs dense pairs; probe points give too few. 88 probe points on the
@@ -553,43 +552,74 @@ const VALLEY_STAYED: f64 = 0.2;
 /// whose spin about the boss axis nothing in them fixes, ended 1.5–2.1°
 /// off about it with an uncertainty of 0.03–0.05° and no note: a point or
 /// two by the plate's rim (normals blended with the chamfer) and the
-/// noise of the scan's normals held the spin at that pose.
-fn sparse_valley(s: &Prepared, m: &Prepared, out: &icp::Outcome, o: &Options) -> Option<([f64; 6], f64, icp::Outcome)> {
-    let (v, _) = out.flattest?;
-    let l = m.size.max(1e-300);
-    let omega = scale([v[0], v[1], v[2]], 1.0 / l);
-    let slide = [v[3], v[4], v[5]];
-    let moved: Vec<V3> = s.points.iter().map(|p| out.transform.apply(*p)).collect();
-    let largest = |w: V3, t: V3| moved.iter().map(|x| norm(add(cross(w, sub(*x, out.centre)), t))).fold(0.0, f64::max);
-    let unit = largest(omega, slide);
-    if !(unit > 0.0) || !(out.rmse.is_finite()) {
-        return None;
+/// noise of the scan's normals held the spin at that pose. Probe points
+/// on three parallel planes (plate top and the two boss tops) onto view 1
+/// leave the spin and both slides free, and one such plan ended 0.79° /
+/// 1.1 mm off with an uncertainty and no note when only the flattest
+/// direction was tested.
+fn sparse_valley(s: &Prepared, m: &Prepared, out: &icp::Outcome, o: &Options) -> (Vec<([f64; 6], f64)>, Option<icp::Outcome>) {
+    let mut free = Vec::new();
+    let mut best: Option<icp::Outcome> = None;
+    if !(out.rmse.is_finite()) {
+        return (free, best);
     }
+    let l = m.size.max(1e-300);
+    let moved: Vec<V3> = s.points.iter().map(|p| out.transform.apply(*p)).collect();
     let nudge = VALLEY_NUDGE * m.spacing_floored();
-    let k = nudge / unit;
     let (ratio, _) = sparse_margins(s.points.len(), 1.0, 1.0);
     let o = Options { icp: icp::IcpParams { start_rmse: out.rmse, ..o.icp }, ..*o };
-    for sign in [1.0, -1.0] {
-        let w = scale(omega, sign * k);
-        let turn = match norm(w) {
-            a if a > 0.0 => rigid::Rigid::rotation(w, a),
-            _ => rigid::Rigid::IDENTITY,
-        };
-        // x ↦ turn(x − c) + c + t, c the centre the motion is about.
-        let t = add(sub(out.centre, turn.apply(out.centre)), scale(slide, sign * k));
-        let start = rigid::Rigid { r: turn.r, t }.after(&out.transform);
-        let Ok((again, _)) = fine(s, m, start, &o) else { continue };
-        let stayed = s.points.iter().map(|p| norm(sub(again.transform.apply(*p), out.transform.apply(*p)))).fold(0.0, f64::max);
-        let (_, gap) = sparse_margins(s.points.len(), again.pairs as f64 / s.points.len() as f64, out.pairs as f64 / s.points.len() as f64);
-        let kept = again.pairs as f64 >= out.pairs as f64 - gap * s.points.len() as f64;
-        if timing_level() >= 2 {
-            eprintln!("[valley] nudged {:.4} ({sign:+}): stayed {stayed:.4} away, rmse {:.4} against {:.4}, pairs {} against {}", nudge, again.rmse, out.rmse, again.pairs, out.pairs);
+    // (Those below `FLAT_SHARE` are free already. The others all: a pose
+    // that is no minimum along a well-conditioned motion is found so too,
+    // 20 probe points 179.98° off at a loose fit among them.)
+    for &(v, _) in out.directions.iter().filter(|d| d.1 >= icp::FLAT_SHARE) {
+        let omega = scale([v[0], v[1], v[2]], 1.0 / l);
+        let slide = [v[3], v[4], v[5]];
+        let unit = moved.iter().map(|x| norm(add(cross(omega, sub(*x, out.centre)), slide))).fold(0.0, f64::max);
+        if !(unit > 0.0) {
+            continue;
         }
-        if stayed > VALLEY_STAYED * nudge && again.rmse <= ratio * out.rmse && kept {
-            return Some((v, stayed, again));
+        let k = nudge / unit;
+        for sign in [1.0, -1.0] {
+            let w = scale(omega, sign * k);
+            let turn = match norm(w) {
+                a if a > 0.0 => rigid::Rigid::rotation(w, a),
+                _ => rigid::Rigid::IDENTITY,
+            };
+            // x ↦ turn(x − c) + c + t, c the centre the motion is about.
+            let t = add(sub(out.centre, turn.apply(out.centre)), scale(slide, sign * k));
+            let start = rigid::Rigid { r: turn.r, t }.after(&out.transform);
+            let Ok((again, _)) = fine(s, m, start, &o) else { continue };
+            // What is left of the nudge: the relative motion's component
+            // along `v`, in (ω·L, t) about the centre, over the nudge's. (Not
+            // the pose's whole displacement: along a motion that is free too,
+            // the run drifts, and that drift says nothing of this one.)
+            let d = again.transform.after(&out.transform.inverse());
+            let omega_d = scale(d.axis(), d.angle_deg().to_radians() * l);
+            let t_d = sub(d.apply(out.centre), out.centre);
+            let along = (0..3).map(|r| omega_d[r] * v[r] + t_d[r] * v[r + 3]).sum::<f64>();
+            let stayed = sign * along / k;
+            let (_, gap) = sparse_margins(s.points.len(), again.pairs as f64 / s.points.len() as f64, out.pairs as f64 / s.points.len() as f64);
+            let kept = again.pairs as f64 >= out.pairs as f64 - gap * s.points.len() as f64;
+            if timing_level() >= 2 {
+                eprintln!("[valley] nudged {nudge:.4} ({sign:+}) along [{:.3}, {:.3}, {:.3} | {:.3}, {:.3}, {:.3}]: {:.1} % of it kept, rmse {:.4} against {:.4}, pairs {} against {}", v[0], v[1], v[2], v[3], v[4], v[5], 100.0 * stayed, again.rmse, out.rmse, again.pairs, out.pairs);
+            }
+            if stayed > VALLEY_STAYED && again.rmse <= ratio * out.rmse && kept {
+                // The motion the run kept, as the free direction: the fine
+                // step undid the nudge's determined part (an eigenvector of
+                // a noisy matrix mixes in some), so this is where the valley
+                // runs. (Three parallel planes' spin read 8° off their
+                // normal from the eigenvector.)
+                let u = [omega_d[0], omega_d[1], omega_d[2], t_d[0], t_d[1], t_d[2]];
+                let n = u.iter().map(|x| x * x).sum::<f64>().sqrt();
+                free.push((if n > 0.0 { u.map(|x| x / n) } else { v }, stayed));
+                if best.as_ref().map_or(true, |b| again.rmse < b.rmse) {
+                    best = Some(again);
+                }
+                break;
+            }
         }
     }
-    None
+    (free, best)
 }
 
 /// Model points (about this many) moved by a candidate's turn relative to
@@ -1104,26 +1134,32 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
     if timing_level() >= 2 {
         eprintln!("[shape] computed for scene {} of {} points, model {} of {}", s.shapes_computed(), s.points.len(), m.shapes_computed(), m.points.len());
     }
-    // A sparse scene's flattest motion, tested by nudging the pose along it.
+    // A sparse scene's least determined motions, tested by nudging the
+    // pose along them.
     let gauss_newton = matches!(o.fine, icp::Fine::PointToPlane | icp::Fine::Imls { .. });
-    if s.points.len() < SPARSE_SCENE && out.undetermined.is_empty() && gauss_newton {
-        if let Some((v, stayed, again)) = sparse_valley(s, m, &out, &o_fine) {
+    if s.points.len() < SPARSE_SCENE && gauss_newton {
+        let (free, best) = sparse_valley(s, m, &out, &o_fine);
+        if !free.is_empty() {
             let (digits, fixed) = (undetermined_motions::digits_for(m.size), undetermined_motions::fixed);
             let (ratio, _) = sparse_margins(s.points.len(), 1.0, 1.0);
-            let better = again.rmse * ratio < out.rmse;
+            let best = best.filter(|b| b.rmse * ratio < out.rmse);
+            let stayed: Vec<String> = free.iter().map(|f| format!("{:.0} %", 100.0 * f.1)).collect();
+            let what = if free.len() == 1 { "the motion named next" } else { "each of the motions named next" };
             add_note(&mut ambiguity, format!(
-                "nudged {} along the motion named next, the fine step did not bring the pose back: it stayed {} away at rmse {:.4} against {:.4}{}",
-                fixed(VALLEY_NUDGE * m.spacing_floored(), digits), fixed(stayed, digits), again.rmse, out.rmse,
-                if better { ", a better fit, which is kept" } else { "" }
+                "nudged {} along {what}, the fine step did not bring the pose back: it kept {} of the nudge{}",
+                fixed(VALLEY_NUDGE * m.spacing_floored(), digits),
+                stayed.join(", "),
+                match &best { Some(b) => format!(", and found a better fit there (rmse {:.4} against {:.4}), which is kept", b.rmse, out.rmse), None => String::new() }
             ));
+            // The free motions: the normal matrix's flat ones and the nudged
+            // ones, named together (at the first pose's linearisation).
             let centre = out.centre;
-            if better {
-                out = again;
+            let mut flat = icp::flat_directions(&out.directions);
+            flat.extend(free.iter().map(|f| f.0));
+            if let Some(b) = best {
+                out = b;
             }
-            // (The better fit's own normal matrix may name a free motion.)
-            if out.undetermined.is_empty() {
-                out.undetermined = undetermined_motions::undetermined_motions(&[v], centre, m.size.max(1e-300));
-            }
+            out.undetermined = undetermined_motions::undetermined_motions(&flat, centre, m.size.max(1e-300));
             out.covariance = None;
         }
     }

@@ -22,10 +22,12 @@ How a contact is made, per planned face:
 Plans: view 1 sees the plate's side wall x = +60 and the boss walls, so
 its plan fixes every motion; view 2 the boss walls; view 3 only planes
 normal to z and the boss's coaxial fillet, whose spin about the boss
-axis nothing in its plan fixes.
+axis nothing in its plan fixes; `1tops` only view 1's three tops
+(parallel planes: the spin and both slides free; committed as seed 3,
+the plan that had no note).
 
-usage: python3 make_probe_on_seen_faces.py K [seed [OUT.ply]]   (numpy, scipy; seed 1 as
-committed; OUT defaults to pump_cover/probe_seen_by_viewK.ply)
+usage: python3 make_probe_on_seen_faces.py PLAN [seed [OUT.ply]]   (numpy, scipy; seed 1 as
+committed but for 1tops; OUT defaults to pump_cover/probe_seen_by_viewPLAN.ply)
 """
 import json
 import os
@@ -41,6 +43,8 @@ PLANS = {
     '1': {0: 40, 23: 16, 24: 8, 19: 24, 20: 12, 16: 16, 21: 12},
     '2': {0: 40, 23: 16, 24: 8, 19: 24, 20: 16, 21: 12},
     '3': {0: 40, 23: 16, 24: 8, 10: 24},
+    # Only the three tops, parallel planes: the spin and both slides free.
+    '1tops': {0: 60, 23: 20, 24: 10},
 }
 
 
@@ -86,10 +90,10 @@ def main():
     plan = PLANS[view]
     faces = json.load(open(FACES))['faces']
     gt = json.load(open(os.path.join(D, 'ground_truth.json')))
-    mv = np.array([v for v in gt['views'] if v['file'] == f'scan_view{view}.ply'][0]['transform']['matrix_4x4'])
+    mv = np.array([v for v in gt['views'] if v['file'] == f'scan_view{view[0]}.ply'][0]['transform']['matrix_4x4'])
     mp = np.array(gt['probe']['transform']['matrix_4x4'])
     rng = np.random.default_rng(seed)
-    scan = read_binary_ply(os.path.join(D, f'scan_view{view}.ply'))
+    scan = read_binary_ply(os.path.join(D, f'scan_view{view[0]}.ply'))
     q = np.stack([scan['x'], scan['y'], scan['z']], 1).astype(float) @ mv[:3, :3].T + mv[:3, 3]
     fid = scan['face_id']
     tree = cKDTree(q)
@@ -124,7 +128,7 @@ def main():
     out = sys.argv[3] if len(sys.argv) > 3 else os.path.join(D, f'probe_seen_by_view{view}.ply')
     with open(out, 'w') as o:
         o.write('ply\nformat ascii 1.0\n')
-        o.write(f'comment simulated touch-probe points on faces {sorted(plan)} of pump_cover.faces.json where laser view {view} saw them (seed {seed}); units mm\n')
+        o.write(f'comment simulated touch-probe points on faces {sorted(plan)} of pump_cover.faces.json where laser view {view[0]} saw them (plan {view}, seed {seed}); units mm\n')
         o.write("comment coordinates in probe.ply's CMM frame: p_part = R p_file + t, probe transform of ground_truth.json\n")
         o.write('comment noise: gaussian along the nominal normal, sigma 0.001 mm; nx ny nz = nominal outward normal; face_id = evaluation only\n')
         o.write(f'element vertex {len(pf)}\n' + ''.join(f'property double {a}\n' for a in ('x', 'y', 'z', 'nx', 'ny', 'nz')) + 'property int face_id\nend_header\n')
