@@ -567,7 +567,12 @@ fn sparse_valley(s: &Prepared, m: &Prepared, out: &icp::Outcome, o: &Options) ->
     let moved: Vec<V3> = s.points.iter().map(|p| out.transform.apply(*p)).collect();
     let nudge = VALLEY_NUDGE * m.spacing_floored();
     let (ratio, _) = sparse_margins(s.points.len(), 1.0, 1.0);
-    let o = Options { icp: icp::IcpParams { start_rmse: out.rmse, ..o.icp }, ..*o };
+    // The nudged runs are point-to-plane ones after an IMLS fit too:
+    // its smooth surface across a rim held the free spin of two view-3
+    // plans (their nudged IMLS runs came back to 0.0001 of the nudge). The
+    // question is what the data hold, and the Gauss–Newton step on the
+    // tangent planes asks it; its poses are then not kept (the caller).
+    let o = Options { fine: icp::Fine::PointToPlane, icp: icp::IcpParams { start_rmse: out.rmse, ..o.icp }, ..*o };
     // (Those below `FLAT_SHARE` are free already. The others all: a pose
     // that is no minimum along a well-conditioned motion is found so too,
     // 20 probe points 179.98° off at a loose fit among them.)
@@ -1142,7 +1147,8 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
         if !free.is_empty() {
             let (digits, fixed) = (undetermined_motions::digits_for(m.size), undetermined_motions::fixed);
             let (ratio, _) = sparse_margins(s.points.len(), 1.0, 1.0);
-            let best = best.filter(|b| b.rmse * ratio < out.rmse);
+            // (A point-to-plane pose is not an IMLS result.)
+            let best = best.filter(|b| b.rmse * ratio < out.rmse && o.fine == icp::Fine::PointToPlane);
             let stayed: Vec<String> = free.iter().map(|f| format!("{:.0} %", 100.0 * f.1)).collect();
             let what = if free.len() == 1 { "the motion named next" } else { "each of the motions named next" };
             add_note(&mut ambiguity, format!(
