@@ -123,14 +123,12 @@ pub struct Outcome {
     /// Share of scene points with a model point within 3 × rmse (ξ0 as
     /// measured after convergence, eq. 4-10); NaN from [`icp_unmeasured`].
     pub overlap: f64,
-    /// Unit eigenvector (ω·L, t) and relative eigenvalue of the flattest
-    /// direction of the point-to-plane normal matrix at the final pairs.
-    pub flattest: Option<([f64; 6], f64)>,
-    /// Every eigenvector (ω·L, t) of the final normal matrix with its
-    /// relative eigenvalue, flattest first (empty when the fit failed).
+    /// Every unit eigenvector (ω·L, t) of the point-to-plane normal matrix
+    /// at the final pairs with its eigenvalue over the largest, flattest
+    /// first (empty when the fit failed); the flattest's is the conditioning.
     pub directions: Vec<([f64; 6], f64)>,
     /// The moved scene points' centroid over the final pairs (model frame),
-    /// about which `flattest`'s motion is linearised.
+    /// about which the `directions`' motions are linearised.
     pub centre: V3,
     /// The motions the data leave undetermined: those of the flat directions
     /// of that matrix, eigenvalues below `FLAT_SHARE` of the largest (three
@@ -474,7 +472,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
     // the data leave undetermined, whatever the pairing used.
     let length = model.size.max(1e-300);
     let centre = if last.0.is_empty() { [0.0; 3] } else { crate::geom::fit::centroid(&last.0) };
-    let (flattest, undetermined, directions) = match fit_point_to_plane(&last.0, &last.1, &last.2, length) {
+    let (undetermined, directions) = match fit_point_to_plane(&last.0, &last.1, &last.2, length) {
         Some((_, m)) => {
             let directions = normal_matrix_directions(&m);
             let mut flat = flat_directions(&directions);
@@ -484,9 +482,9 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
             if measure_overlap {
                 flat.extend(noise_level_directions(&directions, &last.0, &last.2, centre, length, model.spacing, FLAT_SHARE).into_iter().map(|d| d.0));
             }
-            (Some(directions[0]), undetermined_motions(&flat, centre, length), directions)
+            (undetermined_motions(&flat, centre, length), directions)
         }
-        None => (None, Vec::new(), Vec::new()),
+        None => (Vec::new(), Vec::new()),
     };
     // None where a motion is undetermined (the same test as the ambiguity
     // notes): its variance would be a figure of rounding.
@@ -503,7 +501,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         let cycle = if cycled { ", stopped on a repeated pair set" } else { "" };
         eprintln!("[icp] {} points, {} iterations ({jumps} accelerated{cycle}), {:?}: {:.4} s, rmse {:.4}", scene.len(), iterations, fine, clock0.elapsed().as_secs_f64(), rmse);
     }
-    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap, flattest, directions, centre, undetermined, covariance })
+    Ok(Outcome { transform: t, iterations, rmse, pairs: kept_n, overlap, directions, centre, undetermined, covariance })
 }
 
 /// How many past pair sets a pair set is compared with: cycles of up to

@@ -540,11 +540,13 @@ const VALLEY_STAYED: f64 = 0.2;
 /// (the point-to-plane step is a Gauss–Newton one: the linear part of a
 /// determined motion is undone in one step); a free one stays, fitting as
 /// well. Returns the free directions, each with the share of its nudge
-/// its pose kept along it, and the best-fitting pose any nudge reached: a
-/// direction is free when its pose kept more than `VALLEY_STAYED` of the
-/// nudge with an rmse and pair count within `sparse_margins` of `out`'s. Point-to-plane and IMLS steps
-/// only: a point-to-point step creeps along a weakly held motion, and
-/// would read as not coming back.
+/// its pose kept along it, and the best-fitting pose any nudge reached if
+/// it fits better than `out` beyond `sparse_margins`' ratio: a direction is
+/// free when its pose kept more than `VALLEY_STAYED` of the nudge with an
+/// rmse and pair count within `sparse_margins` of `out`'s. The nudged runs
+/// are point-to-plane ones, so `out` must be a point-to-plane or IMLS
+/// result: a point-to-point or CFR fixed point lies elsewhere (0.2° off on
+/// the pump-cover views), and a run from it would not come back to it.
 ///
 /// Why: the noise test of the normal matrix (`noise_level_directions`)
 /// needs dense pairs; probe points give too few. 88 probe points on the
@@ -617,7 +619,7 @@ fn sparse_valley(s: &Prepared, m: &Prepared, out: &icp::Outcome, o: &Options) ->
                 let u = [omega_d[0], omega_d[1], omega_d[2], t_d[0], t_d[1], t_d[2]];
                 let n = u.iter().map(|x| x * x).sum::<f64>().sqrt();
                 free.push((if n > 0.0 { u.map(|x| x / n) } else { v }, stayed));
-                if best.as_ref().map_or(true, |b| again.rmse < b.rmse) {
+                if again.rmse * ratio < out.rmse && best.as_ref().map_or(true, |b| again.rmse < b.rmse) {
                     best = Some(again);
                 }
                 break;
@@ -1140,15 +1142,14 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
         eprintln!("[shape] computed for scene {} of {} points, model {} of {}", s.shapes_computed(), s.points.len(), m.shapes_computed(), m.points.len());
     }
     // A sparse scene's least determined motions, tested by nudging the
-    // pose along them.
-    let gauss_newton = matches!(o.fine, icp::Fine::PointToPlane | icp::Fine::Imls { .. });
-    if s.points.len() < SPARSE_SCENE && gauss_newton {
+    // pose along them (from a point-to-plane or IMLS result: see there).
+    let tangent_planes = matches!(o.fine, icp::Fine::PointToPlane | icp::Fine::Imls { .. });
+    if s.points.len() < SPARSE_SCENE && tangent_planes {
         let (free, best) = sparse_valley(s, m, &out, &o_fine);
         if !free.is_empty() {
             let (digits, fixed) = (undetermined_motions::digits_for(m.size), undetermined_motions::fixed);
-            let (ratio, _) = sparse_margins(s.points.len(), 1.0, 1.0);
             // (A point-to-plane pose is not an IMLS result.)
-            let best = best.filter(|b| b.rmse * ratio < out.rmse && o.fine == icp::Fine::PointToPlane);
+            let best = best.filter(|_| o.fine == icp::Fine::PointToPlane);
             let stayed: Vec<String> = free.iter().map(|f| format!("{:.0} %", 100.0 * f.1)).collect();
             let what = if free.len() == 1 { "the motion named next" } else { "each of the motions named next" };
             add_note(&mut ambiguity, format!(
@@ -1205,7 +1206,7 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
         let what = format!("poor fit: rmse {:.4} is {:.1} × the model's point spacing; the alignment is unreliable", out.rmse, out.rmse / m.spacing.max(1e-300));
         add_note(&mut ambiguity, what);
     }
-    Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands, coarse_overlap: xi, conditioning: out.flattest.map_or(0.0, |f| f.1), undetermined: out.undetermined, uncertainty: out.covariance })
+    Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands, coarse_overlap: xi, conditioning: out.directions.first().map_or(0.0, |f| f.1), undetermined: out.undetermined, uncertainty: out.covariance })
 }
 
 #[cfg(test)]
