@@ -14,6 +14,15 @@
 //! (`nearest_approx`), whose answer depends on the leaves, keeps a tree in
 //! the input frame (see there).
 //!
+//! The exact searches (`nearest`, `nearest_within`, `nearest_k`) ask a
+//! uniform grid over the same points first (`grid_nearest_k`), which
+//! answers only what it can vouch for, and the tree the rest: the same
+//! answers (the grid's distances are the tree's, computed alike; only the
+//! choice among points at equal distances may differ), at a fraction of
+//! the cost near the points. Measured on the 100,000-point pair of
+//! `registration_scale`, one thread: 0.854 / 0.858 s against 0.926 / 0.890 s
+//! (docs/registration-log.md, session 30).
+//!
 //! Both trees are built over the points in Morton order and map kiddo's
 //! items back to input indices (`item`): kiddo's build partitions an index
 //! array by coordinates read through it, one cache miss a read for points
@@ -29,6 +38,7 @@ use std::sync::OnceLock;
 
 use kiddo::SquaredEuclidean;
 
+use super::grid_nearest_k::{Nearest, NearestKGrid};
 use super::morton_order::morton_order;
 use super::vec3::V3;
 
@@ -45,7 +55,24 @@ pub struct KdTree {
     points: Vec<V3>,
     /// `#P`: the input index of the trees' `k`-th point.
     item: Vec<u32>,
+    /// The grid that answers the exact searches first, for sets of
+    /// `GRID_MIN` points or more: built on the first search that asks for
+    /// it; None where no grid could be built.
+    grid: OnceLock<Option<NearestKGrid>>,
 }
+
+/// Below this many points the tree alone answers.
+const GRID_MIN: usize = 4096;
+
+/// The grid's cells are sized for this many nearest points (the local
+/// shape's 16 neighbours and the point itself), and queries for more than
+/// `GRID_K_MAX` go to the tree at once.
+const GRID_K: usize = 17;
+const GRID_K_MAX: usize = 2 * GRID_K;
+
+/// The cell edge over the median distance of a point's `GRID_K`-th
+/// nearest point.
+const GRID_CELL: f64 = 1.3;
 
 /// A rotation by about 51.6° about (0.3, −0.5, 0.7): no input axis or
 /// coordinate plane stays near an axis or plane of the tree's frame.
@@ -84,7 +111,7 @@ impl KdTree {
     /// the order given.
     pub fn build_ordered(points: &[V3]) -> Self {
         let turned: Vec<V3> = points.iter().map(turn).collect();
-        KdTree { tree: kiddo::ImmutableKdTree::new_from_slice(&turned), input_frame: OnceLock::new(), points: points.to_vec(), item: (0..points.len() as u32).collect() }
+        KdTree { tree: kiddo::ImmutableKdTree::new_from_slice(&turned), input_frame: OnceLock::new(), points: points.to_vec(), item: (0..points.len() as u32).collect(), grid: OnceLock::new() }
     }
 
     /// The input index of a tree item.
@@ -104,7 +131,11 @@ impl KdTree {
     /// The nearest point to `q`: (index, squared distance).
     #[inline]
     pub fn nearest(&self, q: &V3) -> (u32, f64) {
-        let n = self.tree.nearest_one::<SquaredEuclidean>(&turn(q));
+        let t = turn(q);
+        if let Some(Nearest::Found(hit)) = self.grid().map(|g| g.nearest_within(&t, f64::INFINITY)) {
+            return hit;
+        }
+        let n = self.tree.nearest_one::<SquaredEuclidean>(&t);
         (self.input(n.item), n.distance)
     }
 
@@ -148,6 +179,11 @@ impl KdTree {
             return None;
         }
         let t = &turn(q);
+        match self.grid().map(|g| g.nearest_within(t, r2)) {
+            Some(Nearest::Found(hit)) => return Some(hit),
+            Some(Nearest::NoneWithin) => return None,
+            _ => {}
+        }
         if self.tree.approx_nearest_one::<SquaredEuclidean>(t).distance <= r2 {
             let n = self.tree.nearest_one::<SquaredEuclidean>(t);
             return Some((self.input(n.item), n.distance));
@@ -166,7 +202,16 @@ impl KdTree {
     #[inline]
     pub fn nearest_within_hinted(&self, q: &V3, r2: f64, last_d2: f32) -> Option<(u32, f64)> {
         if (last_d2 as f64) <= r2 {
-            Some(self.nearest(q)).filter(|hit| hit.1 <= r2)
+            let t = turn(q);
+            // (Only for a query that was within a cell of its nearest
+            // point: farther ones seldom find it in the cells around them.)
+            match self.grid().filter(|g| (last_d2 as f64) <= g.cell() * g.cell()).map(|g| g.nearest_within(&t, r2)) {
+                Some(Nearest::Found(hit)) => return Some(hit),
+                Some(Nearest::NoneWithin) => return None,
+                _ => {}
+            }
+            let n = self.tree.nearest_one::<SquaredEuclidean>(&t);
+            Some((self.input(n.item), n.distance)).filter(|hit| hit.1 <= r2)
         } else {
             self.nearest_within(q, r2)
         }
@@ -176,7 +221,39 @@ impl KdTree {
     pub fn nearest_k(&self, q: &V3, k: usize, out: &mut Vec<(u32, f64)>) {
         out.clear();
         let Some(k) = NonZero::new(k.min(self.len())) else { return };
-        out.extend(self.tree.nearest_n::<SquaredEuclidean>(&turn(q), k).into_iter().map(|n| (self.input(n.item), n.distance)));
+        let t = turn(q);
+        if k.get() <= GRID_K_MAX {
+            if let Some(grid) = self.grid() {
+                if grid.nearest_k(&t, k.get(), out) {
+                    return;
+                }
+                out.clear();
+            }
+        }
+        out.extend(self.tree.nearest_n::<SquaredEuclidean>(&t, k).into_iter().map(|n| (self.input(n.item), n.distance)));
+    }
+
+    /// The grid, built on first use, over the points in the tree's frame
+    /// (so its squared distances are the tree's to the bit).
+    #[inline]
+    fn grid(&self) -> Option<&NearestKGrid> {
+        if self.len() < GRID_MIN {
+            return None;
+        }
+        self.grid.get_or_init(|| self.build_grid()).as_ref()
+    }
+
+    /// Its cell edge is `GRID_CELL` times the median distance of the
+    /// `GRID_K`-th nearest point of 255 points spread over the set (in
+    /// Morton order, so a stride spreads them).
+    fn build_grid(&self) -> Option<NearestKGrid> {
+        let k = NonZero::new(GRID_K.min(self.len()))?;
+        let step = (self.len() / 255).max(1);
+        let mut reach: Vec<f64> = self.points.iter().step_by(step).filter_map(|p| self.tree.nearest_n::<SquaredEuclidean>(&turn(p), k).last().map(|n| n.distance.sqrt())).collect();
+        let mid = reach.len() / 2;
+        let (_, median, _) = reach.select_nth_unstable_by(mid, f64::total_cmp);
+        let turned: Vec<V3> = self.points.iter().map(turn).collect();
+        NearestKGrid::build(&turned, &self.item, GRID_CELL * *median)
     }
 
     /// The `k` nearest points within squared distance `r2` of `q`, nearest
@@ -228,6 +305,50 @@ mod tests {
             // A real point at its distance, never nearer than the nearest
             // (also when the query's leaf is empty, as some are here).
             assert!(ad >= all[0] * (1.0 - 1e-12) && (d2(&pts[a as usize]) - ad).abs() <= 1e-12 * ad.max(1.0), "{q:?}: one-leaf {a} at {ad}, point at {}, nearest {}", d2(&pts[a as usize]), all[0]);
+        }
+    }
+
+    /// A set large enough for the grid: a wavy jittered sheet of 6,400
+    /// points, queried on it, near it and far from it. Every exact search
+    /// gives the brute-force answer, whoever (grid or tree) answers it.
+    #[test]
+    fn kdtree_with_its_grid_matches_a_brute_force_scan() {
+        let mut rng = crate::geom::mesh::generate::SplitMix(7);
+        let pts: Vec<V3> = (0..80)
+            .flat_map(|i| (0..80).map(move |j| (i, j)))
+            .map(|(i, j)| {
+                let (x, y) = (0.5 * i as f64 + 0.1 * rng.symmetric(), 0.5 * j as f64 + 0.1 * rng.symmetric());
+                [x, y, (x / 3.0).sin() * (y / 5.0).cos()]
+            })
+            .collect();
+        assert!(pts.len() >= GRID_MIN);
+        let tree = KdTree::build(&pts);
+        let mut out = Vec::new();
+        for t in 0..600 {
+            let p = pts[(t * 37) % pts.len()];
+            let lift = [0.0, 0.05, 0.3, 3.0][t % 4];
+            let q = [p[0] + 0.2 * rng.symmetric(), p[1] + 0.2 * rng.symmetric(), p[2] + lift];
+            let d2 = |p: &V3| (p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2);
+            let mut all: Vec<(u32, f64)> = pts.iter().enumerate().map(|(i, p)| (i as u32, d2(p))).collect();
+            all.sort_by(|a, b| a.1.total_cmp(&b.1));
+            let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.max(1e-300);
+            let (i, d) = tree.nearest(&q);
+            assert!(close(d, all[0].1) && close(d2(&pts[i as usize]), d), "{q:?}");
+            tree.nearest_k(&q, 17, &mut out);
+            assert_eq!(out.len(), 17);
+            for (k, &(j, dk)) in out.iter().enumerate() {
+                assert!(close(dk, all[k].1) && close(d2(&pts[j as usize]), dk), "{q:?}: neighbour {k}");
+            }
+            for r2 in [0.01, 0.1, 1.0, 100.0] {
+                let hit = tree.nearest_within(&q, r2);
+                assert_eq!(hit.is_some(), all[0].1 <= r2, "{q:?} r2 {r2}");
+                if let Some((j, dj)) = hit {
+                    assert!(close(dj, all[0].1) && close(d2(&pts[j as usize]), dj), "{q:?} r2 {r2}");
+                }
+                for hint in [0.0, 0.01, f32::INFINITY] {
+                    assert_eq!(tree.nearest_within_hinted(&q, r2, hint).map(|h| h.1), hit.map(|h| h.1), "{q:?} r2 {r2} hint {hint}");
+                }
+            }
         }
     }
 

@@ -6,6 +6,7 @@ pub mod curvature;
 pub mod dihedral_angles;
 pub mod distance_segment_triangle;
 pub mod fit;
+pub mod grid_nearest_k;
 pub mod io;
 pub mod kdtree;
 pub mod mesh;
