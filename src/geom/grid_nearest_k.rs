@@ -57,10 +57,14 @@ const HASH: u64 = 0x9E37_79B9_7F4A_7C15;
 /// A cell index fits 21 bits; two are kept for the cells around the box.
 const AXIS_LIMIT: i64 = (1 << 21) - 2;
 
-/// More candidates than this many times k (a cell holding many copies of a
-/// point, a cluster far denser than the rest) and the grid gives up: a
-/// query then costs at most this much more than the tree's.
+/// More candidates than this many times k, or than `CANDIDATES_PER_K` ×
+/// `CAP_K_FLOOR` for a smaller k (a cell holding many copies of a point,
+/// a cluster far denser than the rest) and the grid gives up: a query then
+/// costs at most this much more than the tree's. (The floor, because a
+/// grid sized for 17 neighbours holds 60–140 points around a query, and
+/// a search for 2 should not give up on them.)
 const CANDIDATES_PER_K: usize = 24;
+const CAP_K_FLOOR: usize = 16;
 
 /// What an answer must keep clear of the faces of the cells read, as a
 /// share of the squared distance to them. A point's cell is computed from
@@ -218,7 +222,7 @@ impl NearestKGrid {
             reach = reach.min(f[a] - (c[a] - 1) as f64).min((c[a] + 2) as f64 - f[a]);
         }
         let reach = reach * self.h;
-        let cap = CANDIDATES_PER_K * k;
+        let cap = CANDIDATES_PER_K * k.max(CAP_K_FLOOR);
         // Only points inside the ball of radius `reach` can be an answer
         // the grid vouches for (see the end), so only they are kept.
         let limit = reach * reach * (1.0 - MARGIN);
@@ -408,8 +412,7 @@ mod tests {
     #[test]
     fn grid_nearest_k_is_the_brute_force_k_nearest_when_it_answers() {
         let pts = sheet();
-        // (At h 4 and k 5 the block holds more than 24 k points: few answers.)
-        for (h, k, share) in [(2.5, 17, 0.6), (1.0, 17, 0.0), (4.0, 5, 0.0), (3.0, 40, 0.0), (2.0, 5, 0.6)] {
+        for (h, k, share) in [(2.5, 17, 0.6), (1.0, 17, 0.0), (4.0, 5, 0.6), (3.0, 40, 0.0), (2.0, 5, 0.6), (2.5, 2, 0.6)] {
             check(&pts, h, k, share);
         }
     }
