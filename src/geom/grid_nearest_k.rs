@@ -73,6 +73,30 @@ const CAP_K_FLOOR: usize = 16;
 /// than the faces say, and this leaves a thousand times that.
 const MARGIN: f64 = 1e-6;
 
+/// The 26 cells around a cell: the 6 that share a face, the 12 that share
+/// an edge, the 8 that share a corner.
+const NEIGHBOURS: [[i64; 3]; 26] = neighbours();
+
+const fn neighbours() -> [[i64; 3]; 26] {
+    let mut out = [[0i64; 3]; 26];
+    let mut n = 0;
+    let mut shared = 1;
+    while shared <= 3 {
+        let mut i = 0;
+        while i < 27 {
+            let d = [i % 3 - 1, i / 3 % 3 - 1, i / 9 - 1];
+            let nonzero = (d[0] != 0) as i64 + (d[1] != 0) as i64 + (d[2] != 0) as i64;
+            if nonzero == shared {
+                out[n] = d;
+                n += 1;
+            }
+            i += 1;
+        }
+        shared += 1;
+    }
+    out
+}
+
 #[inline]
 fn key(c: [i64; 3]) -> u64 {
     c[0] as u64 | (c[1] as u64) << 21 | (c[2] as u64) << 42
@@ -307,30 +331,24 @@ impl NearestKGrid {
         // An empty cell whose six face neighbours are empty too: q is far
         // from the points (or in a hole), where the tree is quicker than
         // the other 20 lookups.
-        if best.1 == f64::INFINITY && [[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]].iter().all(|d: &[i64; 3]| self.run(key([c[0] + d[0], c[1] + d[1], c[2] + d[2]])).is_none()) {
+        if best.1 == f64::INFINITY && NEIGHBOURS[..6].iter().all(|d| self.run(key([c[0] + d[0], c[1] + d[1], c[2] + d[2]])).is_none()) {
             return Nearest::Unknown;
         }
-        for dz in -1i64..=1 {
-            for dy in -1i64..=1 {
-                for dx in -1i64..=1 {
-                    if dx == 0 && dy == 0 && dz == 0 {
-                        continue;
-                    }
-                    // A neighbour whose box is no nearer than the best so
-                    // far (or than the ball) cannot hold a better point.
-                    let gap = |d: i64, a: usize| match d {
-                        -1 => low[a],
-                        1 => high[a],
-                        _ => 0.0,
-                    };
-                    let (gx, gy, gz) = (gap(dx, 0), gap(dy, 1), gap(dz, 2));
-                    if gx * gx + gy * gy + gz * gz > best.1.min(r2) {
-                        continue;
-                    }
-                    if let Some((first, end)) = self.run(key([c[0] + dx, c[1] + dy, c[2] + dz])) {
-                        scan(first, end, &mut best);
-                    }
-                }
+        // Faces, then edges, then corners, each only if its box is nearer
+        // than the best so far (or than the ball): the near boxes first, so
+        // that the best found there rules the far ones out.
+        for d in &NEIGHBOURS {
+            let gap = |a: usize| match d[a] {
+                -1 => low[a],
+                1 => high[a],
+                _ => 0.0,
+            };
+            let (gx, gy, gz) = (gap(0), gap(1), gap(2));
+            if gx * gx + gy * gy + gz * gz > best.1.min(r2) {
+                continue;
+            }
+            if let Some((first, end)) = self.run(key([c[0] + d[0], c[1] + d[1], c[2] + d[2]])) {
+                scan(first, end, &mut best);
             }
         }
         vouched(&best, inner + self.h).unwrap_or(Nearest::Unknown)
@@ -457,6 +475,18 @@ mod tests {
                 assert!(told * 2 > qs.len(), "r2 {r2}: {told} of {}", qs.len());
             }
         }
+    }
+
+    #[test]
+    fn neighbours_are_the_26_cells_around_faces_first() {
+        let mut all: Vec<[i64; 3]> = NEIGHBOURS.to_vec();
+        let shared = |d: &[i64; 3]| d.iter().filter(|&&x| x != 0).count();
+        assert!(NEIGHBOURS.windows(2).all(|w| shared(&w[0]) <= shared(&w[1])));
+        assert_eq!(NEIGHBOURS.iter().map(shared).collect::<Vec<_>>().iter().filter(|&&s| s == 1).count(), 6);
+        all.sort();
+        all.dedup();
+        assert_eq!(all.len(), 26);
+        assert!(all.iter().all(|d| d.iter().all(|x| (-1..=1).contains(x)) && *d != [0, 0, 0]));
     }
 
     #[test]
