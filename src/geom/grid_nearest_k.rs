@@ -28,6 +28,19 @@ pub enum Nearest {
     Unknown,
 }
 
+impl Nearest {
+    /// The search's answer (the nearest point within the ball, or none),
+    /// if the grid knows it.
+    #[inline]
+    pub fn known(self) -> Option<Option<(u32, f64)>> {
+        match self {
+            Nearest::Found(hit) => Some(Some(hit)),
+            Nearest::NoneWithin => Some(None),
+            Nearest::Unknown => None,
+        }
+    }
+}
+
 /// A grid over `#P` points. Memory is linear in `#P`: only occupied cells
 /// are stored, in an open-addressing table.
 pub struct NearestKGrid {
@@ -144,46 +157,49 @@ impl NearestKGrid {
         // points given in a spatially coherent order (the tree's Morton
         // order) keep neighbouring cells near each other in memory.
         // (Per point: one key, one hash probe and one scatter.)
-        let keys: Vec<u64> = points.iter().map(|p| key(grid.cell_of(p))).collect();
         // Each point's cell, numbered in order of first appearance, through
-        // a table sized for the worst case (every point its own cell).
-        let (cell_of_point, counts) = {
+        // a table sized for the worst case (every point its own cell);
+        // `cells` holds each cell's key and point count.
+        let (cell_of_point, cells) = {
             let bits = (2 * points.len()).next_power_of_two().trailing_zeros().max(4);
             let mut ids = vec![(EMPTY, 0u32); 1 << bits];
             let mask = ids.len() - 1;
-            let mut counts: Vec<u32> = Vec::new();
-            let cell_of_point: Vec<u32> = keys
+            let mut cells: Vec<(u64, u32)> = Vec::new();
+            let cell_of_point: Vec<u32> = points
                 .iter()
-                .map(|&k| {
+                .map(|p| {
+                    let k = key(grid.cell_of(p));
                     let mut slot = (k.wrapping_mul(HASH) >> (64 - bits)) as usize;
                     while ids[slot].0 != EMPTY && ids[slot].0 != k {
                         slot = (slot + 1) & mask;
                     }
                     if ids[slot].0 == EMPTY {
-                        ids[slot] = (k, counts.len() as u32);
-                        counts.push(0);
+                        ids[slot] = (k, cells.len() as u32);
+                        cells.push((k, 0));
                     }
-                    counts[ids[slot].1 as usize] += 1;
+                    cells[ids[slot].1 as usize].1 += 1;
                     ids[slot].1
                 })
                 .collect();
-            (cell_of_point, counts)
+            (cell_of_point, cells)
         };
-        let mut fill: Vec<u32> = Vec::with_capacity(counts.len());
+        // (key, first, end) of each cell's run in the sorted points.
         let mut start = 0u32;
-        for &n in &counts {
-            fill.push(start);
-            start += n;
-        }
+        let runs: Vec<(u64, u32, u32)> = cells
+            .iter()
+            .map(|&(k, n)| {
+                start += n;
+                (k, start - n, start)
+            })
+            .collect();
+        let mut fill: Vec<u32> = runs.iter().map(|r| r.1).collect();
         let mut sorted = vec![[0.0; 3]; points.len()];
         let mut order = vec![0u32; points.len()];
-        let mut runs: Vec<(u64, u32, u32)> = fill.iter().zip(&counts).map(|(&f, &n)| (EMPTY, f, f + n)).collect();
         for (i, &c) in cell_of_point.iter().enumerate() {
             let at = fill[c as usize] as usize;
             sorted[at] = points[i];
             order[at] = index[i];
             fill[c as usize] += 1;
-            runs[c as usize].0 = keys[i];
         }
         // The lookup table, sized for the occupied cells only, so that it
         // stays in cache (sized for the points, 4 MB at 100,000 points, a
@@ -202,10 +218,27 @@ impl NearestKGrid {
         Some(NearestKGrid { points: sorted, index: order, table, shift, ..grid })
     }
 
+    /// `p` in cell units, (p − origin) / h. Points and queries both go
+    /// through this one formula, so their cells agree (the answers' proof
+    /// rests on it).
+    #[inline]
+    fn in_cells(&self, p: &V3) -> V3 {
+        [(p[0] - self.origin[0]) * self.inv_h, (p[1] - self.origin[1]) * self.inv_h, (p[2] - self.origin[2]) * self.inv_h]
+    }
+
     /// The cell holding `p`, unchecked (the caller checks the range).
     #[inline]
     fn cell_of(&self, p: &V3) -> [i64; 3] {
-        [((p[0] - self.origin[0]) * self.inv_h).floor() as i64, ((p[1] - self.origin[1]) * self.inv_h).floor() as i64, ((p[2] - self.origin[2]) * self.inv_h).floor() as i64]
+        self.in_cells(p).map(|x| x.floor() as i64)
+    }
+
+    /// A query in cell units, and its cell, when that cell is one of the
+    /// points' (so its neighbours are indexed too); None otherwise, and for
+    /// a NaN, which fails every comparison.
+    #[inline]
+    fn locate(&self, q: &V3) -> Option<(V3, [i64; 3])> {
+        let f = self.in_cells(q);
+        (0..3).all(|a| f[a] >= 1.0 && f[a] < (self.dims[a] + 1) as f64).then(|| (f, f.map(|x| x.floor() as i64)))
     }
 
     /// The run of `points` in the cell of `key`, if occupied.
@@ -231,12 +264,7 @@ impl NearestKGrid {
     /// false (and `out` unspecified) when the grid cannot tell.
     pub fn nearest_k(&self, q: &V3, k: usize, out: &mut Vec<(u32, f64)>) -> bool {
         out.clear();
-        let f = [(q[0] - self.origin[0]) * self.inv_h, (q[1] - self.origin[1]) * self.inv_h, (q[2] - self.origin[2]) * self.inv_h];
-        // (A NaN fails every comparison, so it is refused here too.)
-        if k == 0 || !(0..3).all(|a| f[a] >= 1.0 && f[a] < (self.dims[a] + 1) as f64) {
-            return false;
-        }
-        let c = [f[0].floor() as i64, f[1].floor() as i64, f[2].floor() as i64];
+        let Some((f, c)) = self.locate(q).filter(|_| k > 0) else { return false };
         // The distance from q to the block's nearest face: every point
         // outside the block is at least this far. (In cell units, as the
         // cells were assigned, not from the origin's coordinates: far from
@@ -289,11 +317,7 @@ impl NearestKGrid {
     /// vouch for the answer. Its own cell first, then the neighbours nearer
     /// than the best so far. At equal distances the lower index wins.
     pub fn nearest_within(&self, q: &V3, r2: f64) -> Nearest {
-        let f = [(q[0] - self.origin[0]) * self.inv_h, (q[1] - self.origin[1]) * self.inv_h, (q[2] - self.origin[2]) * self.inv_h];
-        if !(0..3).all(|a| f[a] >= 1.0 && f[a] < (self.dims[a] + 1) as f64) {
-            return Nearest::Unknown;
-        }
-        let c = [f[0].floor() as i64, f[1].floor() as i64, f[2].floor() as i64];
+        let Some((f, c)) = self.locate(q) else { return Nearest::Unknown };
         // Per axis, q's distance to the low and the high face of its cell.
         let low = [(f[0] - c[0] as f64) * self.h, (f[1] - c[1] as f64) * self.h, (f[2] - c[2] as f64) * self.h];
         let high = [self.h - low[0], self.h - low[1], self.h - low[2]];

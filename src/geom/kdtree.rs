@@ -38,7 +38,7 @@ use std::sync::OnceLock;
 
 use kiddo::SquaredEuclidean;
 
-use super::grid_nearest_k::{Nearest, NearestKGrid};
+use super::grid_nearest_k::NearestKGrid;
 use super::morton_order::morton_order;
 use super::vec3::V3;
 
@@ -132,7 +132,7 @@ impl KdTree {
     #[inline]
     pub fn nearest(&self, q: &V3) -> (u32, f64) {
         let t = turn(q);
-        if let Some(Nearest::Found(hit)) = self.grid().map(|g| g.nearest_within(&t, f64::INFINITY)) {
+        if let Some(Some(hit)) = self.grid().and_then(|g| g.nearest_within(&t, f64::INFINITY).known()) {
             return hit;
         }
         let n = self.tree.nearest_one::<SquaredEuclidean>(&t);
@@ -179,10 +179,8 @@ impl KdTree {
             return None;
         }
         let t = &turn(q);
-        match self.grid().map(|g| g.nearest_within(t, r2)) {
-            Some(Nearest::Found(hit)) => return Some(hit),
-            Some(Nearest::NoneWithin) => return None,
-            _ => {}
+        if let Some(answer) = self.grid().and_then(|g| g.nearest_within(t, r2).known()) {
+            return answer;
         }
         if self.tree.approx_nearest_one::<SquaredEuclidean>(t).distance <= r2 {
             let n = self.tree.nearest_one::<SquaredEuclidean>(t);
@@ -205,10 +203,8 @@ impl KdTree {
             let t = turn(q);
             // (Only for a query that was within a cell of its nearest
             // point: farther ones seldom find it in the cells around them.)
-            match self.grid().filter(|g| (last_d2 as f64) <= g.cell() * g.cell()).map(|g| g.nearest_within(&t, r2)) {
-                Some(Nearest::Found(hit)) => return Some(hit),
-                Some(Nearest::NoneWithin) => return None,
-                _ => {}
+            if let Some(answer) = self.grid().filter(|g| (last_d2 as f64) <= g.cell() * g.cell()).and_then(|g| g.nearest_within(&t, r2).known()) {
+                return answer;
             }
             let n = self.tree.nearest_one::<SquaredEuclidean>(&t);
             Some((self.input(n.item), n.distance)).filter(|hit| hit.1 <= r2)
