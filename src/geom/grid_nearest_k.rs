@@ -278,38 +278,48 @@ impl NearestKGrid {
         // Only points inside the ball of radius `reach` can be an answer
         // the grid vouches for (see the end), so only they are kept.
         let limit = reach * reach * (1.0 - MARGIN);
+        // `out` is kept as the k nearest so far, sorted by (distance,
+        // index): a candidate that beats the k-th is inserted in place.
+        // (Collecting every point in the ball and selecting the k nearest
+        // after, as before, cost 4.7k of a query's 8.8k instructions,
+        // most of it the selection: session 31.) Cells are scanned own cell
+        // first, then faces, edges, corners, so the k-th tightens early.
+        // The order of a scan changes the cost only: the answer is the k
+        // least by a total order.
+        let less = |a: &(u32, f64), b: &(u32, f64)| a.1 < b.1 || (a.1 == b.1 && a.0 < b.0);
         let mut scanned = 0;
-        for dz in -1..=1 {
-            for dy in -1..=1 {
-                for dx in -1..=1 {
-                    let Some((first, end)) = self.run(key([c[0] + dx, c[1] + dy, c[2] + dz])) else { continue };
-                    scanned += end - first;
-                    if scanned > cap {
-                        return false;
-                    }
-                    for j in first..end {
-                        let p = &self.points[j];
-                        let d = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
-                        let d2 = d[0] * d[0] + d[1] * d[1] + d[2] * d[2];
-                        if d2 < limit {
-                            out.push((self.index[j], d2));
-                        }
-                    }
+        for d in std::iter::once(&[0i64; 3]).chain(NEIGHBOURS.iter()) {
+            let Some((first, end)) = self.run(key([c[0] + d[0], c[1] + d[1], c[2] + d[2]])) else { continue };
+            scanned += end - first;
+            if scanned > cap {
+                return false;
+            }
+            for j in first..end {
+                let p = &self.points[j];
+                let e = [p[0] - q[0], p[1] - q[1], p[2] - q[2]];
+                let d2 = e[0] * e[0] + e[1] * e[1] + e[2] * e[2];
+                if d2 >= limit {
+                    continue;
                 }
+                let hit = (self.index[j], d2);
+                if out.len() == k {
+                    if !less(&hit, &out[k - 1]) {
+                        continue;
+                    }
+                    out.pop();
+                }
+                let mut at = out.len();
+                out.push(hit);
+                while at > 0 && less(&hit, &out[at - 1]) {
+                    out[at] = out[at - 1];
+                    at -= 1;
+                }
+                out[at] = hit;
             }
         }
-        if out.len() < k {
-            return false;
-        }
-        let order = |a: &(u32, f64), b: &(u32, f64)| a.1.total_cmp(&b.1).then(a.0.cmp(&b.0));
-        if out.len() > k {
-            out.select_nth_unstable_by(k - 1, order);
-            out.truncate(k);
-        }
-        out.sort_unstable_by(order);
-        // Strictly inside the ball, by `MARGIN`: a point of a cell outside
-        // the block could otherwise tie the k-th.
-        out[k - 1].1 < limit
+        // Every kept point lies strictly inside the ball, by `MARGIN`: a
+        // point of a cell outside the block could otherwise tie the k-th.
+        out.len() == k
     }
 
     /// The nearest point to `q` within squared distance `r2` (may be
@@ -323,7 +333,7 @@ impl NearestKGrid {
         let high = [self.h - low[0], self.h - low[1], self.h - low[2]];
         // Every point outside q's cell is farther than `inner`, and every
         // point outside the 3 × 3 × 3 block farther than `inner` + h.
-        let inner = low.iter().chain(high.iter()).fold(f64::INFINITY, |m, &x| m.min(x));
+        let inner = low[0].min(low[1]).min(low[2]).min(high[0]).min(high[1]).min(high[2]);
         let mut best = (u32::MAX, f64::INFINITY);
         let scan = |first: usize, end: usize, best: &mut (u32, f64)| {
             for j in first..end {
@@ -361,14 +371,14 @@ impl NearestKGrid {
         // Faces, then edges, then corners, each only if its box is nearer
         // than the best so far (or than the ball): the near boxes first, so
         // that the best found there rules the far ones out.
+        // Per axis, the squared gap to the cell below, q's own, the one
+        // above (a table, not a match per neighbour and axis: that match was
+        // the most expensive line of the search; the sums are the same).
+        let sq = |a: usize| [low[a] * low[a], 0.0, high[a] * high[a]];
+        let gaps = [sq(0), sq(1), sq(2)];
         for d in &NEIGHBOURS {
-            let gap = |a: usize| match d[a] {
-                -1 => low[a],
-                1 => high[a],
-                _ => 0.0,
-            };
-            let (gx, gy, gz) = (gap(0), gap(1), gap(2));
-            if gx * gx + gy * gy + gz * gz > best.1.min(r2) {
+            let gap2 = gaps[0][(d[0] + 1) as usize] + gaps[1][(d[1] + 1) as usize] + gaps[2][(d[2] + 1) as usize];
+            if gap2 > best.1.min(r2) {
                 continue;
             }
             if let Some((first, end)) = self.run(key([c[0] + d[0], c[1] + d[1], c[2] + d[2]])) {

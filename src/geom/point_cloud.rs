@@ -205,13 +205,20 @@ pub fn point_shape(points: &[V3], tree: &KdTree, k: usize, i: usize, scratch: &m
     }
     let (n, _) = smallest_eigenvector_symmetric3(&cov);
     let (t1, t2) = tangent_frame(n);
-    plane.clear();
-    plane.extend(nb.iter().map(|&i| {
-        let d = sub(points[i as usize], *p);
-        tangent_direction(dot(d, t1), dot(d, t2))
-    }));
-    plane.sort_by(|a, b| a.0.total_cmp(&b.0));
-    let boundary = widest_gap_exceeds(plane, BORDER_GAP);
+    let tangent = |i: &u32| {
+        let d = sub(points[*i as usize], *p);
+        (dot(d, t1), dot(d, t2))
+    };
+    // Most points' neighbours leave no gap near the limit, which 32
+    // sectors tell (`widest_gap_surely_under_limit`); only the others sort
+    // their directions (the sort was 2.2k of a point's 16.9k instructions:
+    // session 31). The same flag either way.
+    let boundary = !widest_gap_surely_under_limit(nb.iter().map(tangent)) && {
+        plane.clear();
+        plane.extend(nb.iter().map(tangent).map(|(x, y)| tangent_direction(x, y)));
+        plane.sort_by(|a, b| a.0.total_cmp(&b.0));
+        widest_gap_exceeds(plane, BORDER_GAP)
+    };
     let s = local_coordinates(points, *p, nb, t1, t2, n, xyz);
     let mut ne = NormalEquations::<5>::new();
     for &[x, y, z] in xyz.iter() {
@@ -250,6 +257,48 @@ fn pseudo_angle(x: f64, y: f64) -> f64 {
 fn tangent_direction(x: f64, y: f64) -> (f64, f64, f64) {
     let r = (x * x + y * y).sqrt();
     if r > 0.0 { (pseudo_angle(x, y), x / r, y / r) } else { (0.0, 1.0, 0.0) }
+}
+
+/// Whether the widest angular gap between the finite directions `dirs`
+/// (as (x, y), any length; (0, 0) counts as 0°, as in
+/// [`tangent_direction`]) is surely under `BORDER_GAP`, so that
+/// [`widest_gap_exceeds`] would say false. The plane is cut into 32
+/// sectors of 11.25° (by the signs of x and y, which of |x|, |y| is larger,
+/// and the smaller's ratio to the larger against tan 11.25°, tan 22.5°,
+/// tan 33.75°: comparisons, no division). A gap wider than 11 sectors
+/// (123.75°) holds 10 whole sectors with no direction in them; so when no
+/// 10 sectors in a row are empty, every gap is at most 123.75°, 11.25°
+/// under the limit (no rounding of the sector bounds or of the full test
+/// comes near that). False does not mean a border: the full test decides.
+/// A non-finite direction answers false.
+fn widest_gap_surely_under_limit(dirs: impl Iterator<Item = (f64, f64)>) -> bool {
+    const TAN: [f64; 3] = [0.198_912_367_379_658, 0.414_213_562_373_095, 0.668_178_637_919_299];
+    let mut seen = 0u32;
+    for (x, y) in dirs {
+        if !(x.is_finite() && y.is_finite()) {
+            return false;
+        }
+        let (ax, ay) = (x.abs(), y.abs());
+        let steep = ay > ax;
+        let (lo, hi) = if steep { (ax, ay) } else { (ay, ax) };
+        let sub = (lo > TAN[0] * hi) as u32 + (lo > TAN[1] * hi) as u32 + (lo > TAN[2] * hi) as u32;
+        // The sector in counter-clockwise order from +x: each quadrant's
+        // eight, its flat half (|y| ≤ |x|) nearest the x axis.
+        let sector = match (x < 0.0, y < 0.0, steep) {
+            (false, false, false) => sub,
+            (false, false, true) => 7 - sub,
+            (true, false, true) => 8 + sub,
+            (true, false, false) => 15 - sub,
+            (true, true, false) => 16 + sub,
+            (true, true, true) => 23 - sub,
+            (false, true, true) => 24 + sub,
+            (false, true, false) => 31 - sub,
+        };
+        seen |= 1 << sector;
+    }
+    let empty = !seen;
+    let run = (1..10).fold(empty, |run, i| run & empty.rotate_right(i));
+    run == 0
 }
 
 /// Whether the widest angular gap between consecutive directions of
@@ -344,6 +393,40 @@ mod tests {
         plane.sort_by(|a, b| a.0.total_cmp(&b.0));
         assert_eq!(widest_gap_by_atan2(dirs, BORDER_GAP), expected, "{dirs:?}: the reference");
         assert_eq!(widest_gap_exceeds(&plane, BORDER_GAP), expected, "{dirs:?}");
+        // The shortcut only ever says "inner", and only for gaps of 123.75° or less.
+        if widest_gap_surely_under_limit(dirs.iter().copied()) {
+            assert!(!expected, "{dirs:?}: the shortcut says inner, the full test a border");
+            assert!(!widest_gap_by_atan2(dirs, 123.75_f64.to_radians() + 1e-9), "{dirs:?}: the shortcut says inner, a gap past 123.75°");
+        }
+    }
+
+    #[test]
+    fn widest_gap_surely_under_limit_reads_sectors_of_11_25_degrees() {
+        let at = |deg: f64| (deg.to_radians().cos(), deg.to_radians().sin());
+        // The constants are the tangents they name.
+        for (i, t) in [11.25f64, 22.5, 33.75].iter().enumerate() {
+            assert!((t.to_radians().tan() - [0.198_912_367_379_658, 0.414_213_562_373_095, 0.668_178_637_919_299][i]).abs() < 1e-14);
+        }
+        // Every sector's middle: each in its own sector, so a gap of one
+        // sector left empty is fine and ten in a row are not.
+        let mids: Vec<(f64, f64)> = (0..32).map(|i| at(5.625 + 11.25 * i as f64)).collect();
+        assert!(widest_gap_surely_under_limit(mids.iter().copied()));
+        for start in 0..32 {
+            let keep = |empty: usize| mids.iter().enumerate().filter(move |(i, _)| (i + 32 - start) % 32 >= empty).map(|(_, d)| *d);
+            assert!(widest_gap_surely_under_limit(keep(9)), "9 empty from sector {start}");
+            assert!(!widest_gap_surely_under_limit(keep(10)), "10 empty from sector {start}");
+        }
+        // A gap under 112.5° (which no 10 whole sectors fit in) passes, one
+        // over 123.75° does not (nor, of course, a border's 140°), whichever
+        // way the set is turned.
+        for turn in [0.0, 3.0, 17.0, 45.0, 90.0, 200.0, 333.3] {
+            let spread = |gap: f64| (0..12).map(move |i| at(turn + gap + (360.0 - gap) * i as f64 / 11.0));
+            assert!(widest_gap_surely_under_limit(spread(112.0)), "turned {turn}");
+            assert!(!widest_gap_surely_under_limit(spread(125.0)), "turned {turn}");
+            assert!(!widest_gap_surely_under_limit(spread(140.0)), "turned {turn}");
+        }
+        assert!(!widest_gap_surely_under_limit(mids.iter().copied().chain([(f64::NAN, 0.0)])));
+        assert!(!widest_gap_surely_under_limit(std::iter::empty()));
     }
 
     #[test]
