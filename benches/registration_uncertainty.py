@@ -14,7 +14,9 @@ result along the direction the reports name as the worst (translation at
 the reported point, rotation about the reported axis) against the mean
 reported value. MODEL_CLEAN=1 leaves the model view noise-free (only the
 scene re-noised); EXTRA adds options to `geom register` (e.g. EXTRA='--fine
-imls'). Needs numpy.
+imls'). With EXTRA=--symmetric, also how often the mean pose's error lies
+within the reported `role_swap` half difference, and within twice it and
+the reported std combined. Needs numpy.
 """
 import json, os, subprocess, sys, tempfile
 import numpy as np
@@ -48,7 +50,7 @@ with tempfile.TemporaryDirectory() as tmp:
     for pair in PAIRS:
         a, b = int(pair[0]) - 1, int(pair[1]) - 1
         (ca, da), (cb, db) = clean(a), clean(b)
-        ts, ws, reps = [], [], []
+        ts, ws, reps, swaps = [], [], [], []
         for _ in range(TRIALS):
             sa = ca + rng.normal(0, SIGMA, len(ca))[:, None] * da
             sb = cb + (0 if os.environ.get("MODEL_CLEAN") else 1) * rng.normal(0, SIGMA, len(cb))[:, None] * db
@@ -63,6 +65,11 @@ with tempfile.TemporaryDirectory() as tmp:
             ts.append(m[:3, :3] @ at + m[:3, 3] - at)
             ws.append(np.degrees(rotvec(m[:3, :3])))
             reps.append(u)
+            w = j.get('role_swap')
+            if w:
+                # The mean's error where role_swap measures, against its half difference.
+                p = np.array(w['at'])
+                swaps.append((np.linalg.norm(m[:3, :3] @ p + m[:3, 3] - p), w['translation'], u['translation_std']))
         ts, ws = np.array(ts), np.array(ws)
         tdir = np.array(reps[0]['translation_direction'])
         wax = np.array(reps[0]['rotation_axis'])
@@ -71,4 +78,8 @@ with tempfile.TemporaryDirectory() as tmp:
         emp_t = np.std(ts @ tdir, ddof=1)
         emp_w = np.std(ws @ wax, ddof=1)
         emp_tmax = np.sqrt(np.linalg.eigvalsh(np.cov(ts.T)).max())
+        if swaps:
+            e, h, sd = np.array(swaps).T
+            k2 = 2 * np.sqrt(h ** 2 + sd ** 2)
+            print(f'{pair[0]} -> {pair[1]}, role_swap over {len(e)} trials: error of the mean pose mean {e.mean():.4f} mm (largest {e.max():.4f}), reported half difference mean {h.mean():.4f} mm; error within the half difference in {np.mean(e <= h) * 100:.0f} %, within 2 × sqrt(half² + std²) in {np.mean(e <= k2) * 100:.0f} %, within 2 × std alone in {np.mean(e <= 2 * sd) * 100:.0f} %')
         print(f'{pair[0]} -> {pair[1]}, {TRIALS} trials: translation along the reported direction: spread {emp_t:.4f} mm, reported {rep_t:.4f} mm (largest spread in any direction {emp_tmax:.4f}); rotation about the reported axis: spread {emp_w:.4f}°, reported {rep_w:.4f}°; mean offset {np.linalg.norm(ts.mean(0)):.4f} mm, mean rotation offset {np.linalg.norm(ws.mean(0)):.4f}°')

@@ -8,7 +8,8 @@ script reads). Needs numpy.
 
 OPTIONS go to `geom register` (e.g. --symmetric, --fine imls). Prints, per
 pair, the rotation error and the translation error at the scene's
-centroid, and the run's own `seconds`.
+centroid, and the run's own `seconds`; with --symmetric also each run's
+own errors and the reported `role_swap` (half their difference).
 """
 import json, os, subprocess, sys
 import numpy as np
@@ -32,4 +33,15 @@ for s, m in [('scan_view1.ply', 'scan_view2.ply'), ('scan_view2.ply', 'scan_view
     q = view_in_part_frame(gt, index[s])[0]
     c = (np.linalg.inv(to_part[s]) @ np.append(q.mean(0), 1.0))[:3]
     shift = np.linalg.norm(est[:3, :3] @ c + est[:3, 3] - (truth[:3, :3] @ c + truth[:3, 3]))
-    print(f"{s} -> {m} {' '.join(OPTIONS)}: {angle:.4f}° {shift:.4f} mm, {r['seconds']:.2f} s")
+    line = f"{s} -> {m} {' '.join(OPTIONS)}: {angle:.4f}° {shift:.4f} mm, {r['seconds']:.2f} s"
+    w = r.get('role_swap')
+    if w:
+        # Each run alone, and half their difference as the run reports it.
+        def error(key):
+            e = np.array(w[key]).reshape(4, 4)
+            dd = e @ np.linalg.inv(truth)
+            return (np.degrees(np.arccos(np.clip((np.trace(dd[:3, :3]) - 1) / 2, -1, 1))),
+                    np.linalg.norm(e[:3, :3] @ c + e[:3, 3] - (truth[:3, :3] @ c + truth[:3, 3])))
+        (fa, fs), (ra, rs) = error('forward_matrix'), error('reverse_matrix')
+        line += f"; forward {fa:.4f}° {fs:.4f} mm, reverse {ra:.4f}° {rs:.4f} mm, role_swap {w['rotation_deg']:.4f}° {w['translation']:.4f} mm"
+    print(line)

@@ -1250,17 +1250,39 @@ fn issue_4_a_scene_in_other_units_than_its_model_is_told_so() {
     assert!(!a.contains("units"), "{a}");
 }
 
-/// `Options::symmetric`: the model registered onto the scene too, the two
-/// averaged. On views 1 → 2 this meets the metrology goal (measured 0.0050°
-/// / 0.0010 mm, against 0.0048° / 0.0112 mm one way); on 3 → 1 it does not
-/// (0.0124° / 0.0914 mm), which is why it is not the default.
+/// `--symmetric`: the model registered onto the scene too, the two
+/// averaged. On views 1 → 2 this meets the metrology goal (measured 0.0055°
+/// / 0.0038 mm, against 0.0048° / 0.0112 mm one way); on 2 → 3 and 3 → 1 it
+/// does not (0.0187 and 0.0188 mm), which is why it is not the default.
+/// Both runs are in the output (`role_swap`), with half their difference:
+/// the pose is their mean, and here its error lies within that half
+/// (measured 0.0079 mm; the forward run alone 0.0112 mm off, the reverse
+/// 0.0052 mm).
 #[test]
 fn issue_4_symmetric_fine_step_meets_the_goal_on_views_1_2() {
-    let (s, m) = (cloud("scan_view1.ply"), cloud("scan_view2.ply"));
-    let truth = to_part("scan_view2.ply").inverse().after(&to_part("scan_view1.ply"));
-    let (_, de, mm) = measured(&s, &m, &truth, &Options { symmetric: true, ..Options::default() });
+    let (s, m) = ("scan_view1.ply", "scan_view2.ply");
+    let truth = to_part(m).inverse().after(&to_part(s));
+    let v = register_json(&data(s), &data(m), &["--symmetric"]);
+    let scene = cloud(s);
+    let (de, mm) = errors(&json_matrix(&v["matrix"]), &truth, &scene);
     eprintln!("symmetric 1 -> 2: {de:.4}° {mm:.4} mm");
     assert!(de <= 0.01 && mm <= 0.005, "{de}° {mm} mm");
+    let w = &v["role_swap"];
+    let (forward, reverse) = (json_matrix(&w["forward_matrix"]), json_matrix(&w["reverse_matrix"]));
+    // The pose is the two runs' mean.
+    let mean = Rigid::mean(&forward, &reverse);
+    let pose = json_matrix(&v["matrix"]);
+    assert!(pose.after(&mean.inverse()).angle_deg() < 1e-9 && (0..3).all(|i| (pose.t[i] - mean.t[i]).abs() < 1e-9), "{pose:?} against {mean:?}");
+    // Half their difference, as printed, at the scene's centroid.
+    let half = w["translation"].as_f64().unwrap();
+    let (_, apart) = errors(&forward, &reverse, &scene);
+    assert!((half - 0.5 * apart).abs() < 1e-9, "{half} against {apart} / 2");
+    assert!((w["rotation_deg"].as_f64().unwrap() - 0.5 * forward.after(&reverse.inverse()).angle_deg()).abs() < 1e-9);
+    let (_, forward_mm) = errors(&forward, &truth, &scene);
+    eprintln!("role_swap 1 -> 2: half difference {half:.4} mm, forward {forward_mm:.4} mm");
+    assert!(mm <= half && half < forward_mm, "mean {mm}, half {half}, forward {forward_mm}");
+    // Without --symmetric there is one run and nothing to report.
+    assert!(register_json(&data(s), &data(m), &[])["role_swap"].is_null());
 }
 
 /// Regression (issue 4): two 50,000-point views of the pump cover's CAD

@@ -488,7 +488,9 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
             let c = crate::geom::fit::centroid(s.positions());
             let shift = norm(sub(fit.transform.apply(c), r.transform.apply(c)));
             let turn = fit.transform.after(&r.transform.inverse()).angle_deg();
-            let before = serde_json::json!({ "rmse": r.rmse, "pairs": r.pairs, "iterations": r.iterations });
+            // (`role_swap` describes the registration's two runs, not the fit.)
+            let before = serde_json::json!({ "rmse": r.rmse, "pairs": r.pairs, "iterations": r.iterations, "role_swap": r.role_swap.as_ref().map(role_swap_record) });
+            r.role_swap = None;
             if let Some(note) = crate::geom::registration::undetermined_note(&fit.undetermined, surfaces.size()) {
                 crate::geom::registration::add_note(&mut r.ambiguity, format!("nominal fit: {note}"));
             }
@@ -616,6 +618,7 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
         "pairs": r.pairs, "seconds": seconds, "ambiguity": r.ambiguity, "undetermined": r.undetermined, "options": options, "toward_sensor": toward_sensor_record(onto.toward_sensor, side),
         "coarse_overlap": r.coarse_overlap.map(|(xi0, xi1)| serde_json::json!({"xi0": xi0, "xi1": xi1})),
         "uncertainty": r.uncertainty.as_ref().map(|u| uncertainty_record(u, uncertainty_basis(m.nominal.is_some()))),
+        "role_swap": r.role_swap.as_ref().map(role_swap_record),
         "nominal": nominal,
         "partial_scene": partial,
     });
@@ -631,6 +634,9 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
             let ((rs, _), (ts, _)) = (u.rotation_std_deg(), u.translation_std());
             let note = if m.nominal.is_some() { "" } else { "; a lower bound for translation on partial scans" };
             println!("uncertainty (1σ, from the residuals{note}): rotation {rs:.5}°, translation {ts:.5}");
+        }
+        if let Some(w) = &r.role_swap {
+            println!("the forward and reverse runs (--symmetric) lie {:.5}° and {:.5} either side of the pose: a sign of the bias the uncertainty excludes, not a bound", w.rotation_deg, w.translation);
         }
         if let Some(p) = summary["partial_scene"].as_object() {
             let text = |k: &str| p.get(k).and_then(|v| v.as_str()).unwrap_or("").to_string();
@@ -658,6 +664,17 @@ fn uncertainty_record(u: &crate::geom::registration::pose_covariance::PoseCovari
         "basis": basis,
     })
 }
+
+/// `--symmetric`'s two runs as `--json` prints them (`RoleSwap`).
+fn role_swap_record(w: &crate::geom::registration::RoleSwap) -> serde_json::Value {
+    serde_json::json!({
+        "forward_matrix": w.forward.matrix(), "reverse_matrix": w.reverse.matrix(),
+        "rotation_deg": w.rotation_deg, "translation": w.translation, "direction": w.direction, "at": w.at,
+        "basis": ROLE_SWAP_BASIS,
+    })
+}
+
+const ROLE_SWAP_BASIS: &str = "half the difference between the forward run (scene onto model) and the inverse of the reverse run (model onto scene), whose mean is the pose; the fine step's bias on partial views changes when the roles swap, so this shows some of what the least-squares uncertainty excludes; a sign, not a bound: over 40 re-noised trials of the pump-cover view pairs it exceeded the pose's translation error in 40 of 40 on two pairs and in 7 of 40 on the third (docs/registration.md, The translation bias)";
 
 /// `geom register-views`: all views into the first one's frame.
 pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: &ModelOptions, method: &RegisterMethod, rounds: usize, out: Option<&Path>, json: bool) -> Result<u8, Error> {
@@ -697,6 +714,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
         ambiguity: Option<String>,
         undetermined: Vec<crate::geom::registration::Undetermined>,
         uncertainty: Option<crate::geom::registration::pose_covariance::PoseCovariance>,
+        role_swap: Option<crate::geom::registration::RoleSwap>,
         extra: serde_json::Value,
     }
     let (poses, rounds_run, last_change, model_record) = match &read {
@@ -711,7 +729,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                 .views
                 .iter()
                 .zip(&r.sequential)
-                .map(|(v, seq)| ViewPose { transform: v.transform, sequential: Some(*seq), rmse: v.rmse, pairs: v.pairs, overlap: v.overlap, ambiguity: v.ambiguity.clone(), undetermined: v.undetermined.clone(), uncertainty: v.uncertainty.clone(), extra: serde_json::json!({}) })
+                .map(|(v, seq)| ViewPose { transform: v.transform, sequential: Some(*seq), rmse: v.rmse, pairs: v.pairs, overlap: v.overlap, ambiguity: v.ambiguity.clone(), undetermined: v.undetermined.clone(), uncertainty: v.uncertainty.clone(), role_swap: v.role_swap, extra: serde_json::json!({}) })
                 .collect();
             (poses, r.rounds, Some(r.last_change), serde_json::Value::Null)
         }
@@ -724,7 +742,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                 let sp = crate::geom::registration::Prepared::new(s, "scene").map_err(|e| Error::Input(format!("{}: {e}", path.display())))?;
                 let Placed { r, side, nominal, partial } = place_onto_model(path, s, sp, m, &mp, onto.toward_sensor, method.partial_scene, &options, &progress)?;
                 let extra = serde_json::json!({ "iterations": r.iterations, "toward_sensor": toward_sensor_record(onto.toward_sensor, side), "nominal": nominal, "partial_scene": partial });
-                poses.push(ViewPose { transform: r.transform, sequential: None, rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: r.ambiguity, undetermined: r.undetermined, uncertainty: r.uncertainty, extra });
+                poses.push(ViewPose { transform: r.transform, sequential: None, rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: r.ambiguity, undetermined: r.undetermined, uncertainty: r.uncertainty, role_swap: r.role_swap, extra });
             }
             let record = serde_json::json!({ "file": model.display().to_string(), "points": m.points });
             (poses, 0, None, record)
@@ -754,6 +772,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                 "file": path.display().to_string(), "matrix": v.transform.matrix(), "sequential_matrix": v.sequential.map(|q| q.matrix()),
                 "rmse": v.rmse, "pairs": v.pairs, "overlap": v.overlap, "ambiguity": v.ambiguity, "undetermined": v.undetermined,
                 "uncertainty": v.uncertainty.as_ref().map(|u| uncertainty_record(u, basis)),
+                "role_swap": v.role_swap.as_ref().map(role_swap_record),
             });
             if let (Some(o), Some(extra)) = (record.as_object_mut(), v.extra.as_object()) {
                 o.extend(extra.clone());

@@ -436,6 +436,56 @@ pub struct Registration {
     /// alone allows: a lower bound, see [`pose_covariance`]); None when a
     /// motion is undetermined. With `--symmetric`, the forward run's.
     pub uncertainty: Option<pose_covariance::PoseCovariance>,
+    /// With `Options::symmetric`: how far apart the two runs that the pose
+    /// averages ended, an estimate of the fine step's bias that
+    /// `uncertainty` cannot see (see [`RoleSwap`]); None otherwise.
+    pub role_swap: Option<RoleSwap>,
+}
+
+/// The forward run (scene onto model) and the inverse of the reverse run
+/// (model onto scene, from the forward result), both scene → model, and
+/// half their difference, which is how far the kept mean lies from either.
+///
+/// Why it is reported: on partial views the fine step's fixed point is
+/// biased by how sampled edges and fillets are paired, the bias changes
+/// when scene and model swap roles, and the least-squares `uncertainty`
+/// (the residuals' scatter) cannot see it. Were the two runs' errors
+/// independent and alike, half their difference would scatter as the
+/// mean's error does. Measured on the pump-cover views
+/// (docs/registration.md, *The translation bias*).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct RoleSwap {
+    pub forward: rigid::Rigid,
+    pub reverse: rigid::Rigid,
+    /// Half the angle of the rotation between them, degrees.
+    pub rotation_deg: f64,
+    /// Half the distance between where they put the scene's centroid
+    /// (input units), along `direction` (model frame, unit; zero when
+    /// they agree exactly).
+    pub translation: f64,
+    pub direction: V3,
+    /// Midway between the two (model frame): where the kept mean pose puts
+    /// the scene's centroid, up to the square of their angle.
+    pub at: V3,
+}
+
+impl RoleSwap {
+    /// `centroid`: the scene's, in the scene frame.
+    pub fn between(forward: rigid::Rigid, reverse: rigid::Rigid, centroid: V3) -> RoleSwap {
+        let rotation_deg = 0.5 * forward.after(&reverse.inverse()).angle_deg();
+        let (f, r) = (forward.apply(centroid), reverse.apply(centroid));
+        let d = sub(f, r);
+        let length = norm(d);
+        let direction = if length > 0.0 { scale(d, 1.0 / length) } else { [0.0; 3] };
+        RoleSwap { forward, reverse, rotation_deg, translation: 0.5 * length, direction, at: scale(add(f, r), 0.5) }
+    }
+
+    /// For a scene that had been moved by `first` before it was registered:
+    /// both runs composed after it, so they map the unmoved scene (the
+    /// halves and `at` are unchanged).
+    pub fn after(&self, first: &rigid::Rigid) -> RoleSwap {
+        RoleSwap { forward: self.forward.after(first), reverse: self.reverse.after(first), ..*self }
+    }
 }
 
 /// Final rmse above this many model point spacings is reported as a poor fit.
@@ -1120,6 +1170,7 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
     // `IcpParams::start_rmse`).
     let o_fine = Options { icp: icp::IcpParams { start_rmse: coarse_rmse, ..o.icp }, ..*o };
     let (mut out, mut iterations) = fine(s, m, init, &o_fine)?;
+    let mut role_swap = None;
     if o.symmetric && o.fine == icp::Fine::PointToPlane && s.points.len() >= SPARSE_SCENE {
         // The fine step's fixed point on partial views is biased, and the
         // bias changes when scene and model swap roles (pump cover 1 → 2:
@@ -1133,7 +1184,9 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
         // costs the scene's local shape and a second last pass.
         // (Never for sparse scenes: probe points carry no surface.)
         if let Ok((back, it)) = fine(m, s, out.transform.inverse(), o) {
-            out.transform = rigid::Rigid::mean(&out.transform, &back.transform.inverse());
+            let (forward, reverse) = (out.transform, back.transform.inverse());
+            out.transform = rigid::Rigid::mean(&forward, &reverse);
+            role_swap = Some(RoleSwap::between(forward, reverse, s.centroid));
             iterations += it;
         }
     }
@@ -1206,7 +1259,7 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
         let what = format!("poor fit: rmse {:.4} is {:.1} × the model's point spacing; the alignment is unreliable", out.rmse, out.rmse / m.spacing.max(1e-300));
         add_note(&mut ambiguity, what);
     }
-    Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands, coarse_overlap: xi, conditioning: out.directions.first().map_or(0.0, |f| f.1), undetermined: out.undetermined, uncertainty: out.covariance })
+    Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands, coarse_overlap: xi, conditioning: out.directions.first().map_or(0.0, |f| f.1), undetermined: out.undetermined, uncertainty: out.covariance, role_swap })
 }
 
 #[cfg(test)]
@@ -1217,6 +1270,33 @@ mod tests {
 
     fn candidate(transform: Rigid, rmse: f64) -> Candidate {
         Candidate { transform, rmse, common: 0.0, score: 0.0, share: 0.0 }
+    }
+
+    /// Half the difference of two poses: half their relative angle, half
+    /// the gap between where they put the centroid, and its midpoint.
+    #[test]
+    fn role_swap_between_halves_the_difference() {
+        let check = |forward: Rigid, reverse: Rigid, centroid: V3, deg: f64, length: f64, direction: V3, at: V3| {
+            let w = RoleSwap::between(forward, reverse, centroid);
+            assert!((w.rotation_deg - deg).abs() < 1e-9, "{} against {deg}", w.rotation_deg);
+            assert!((w.translation - length).abs() < 1e-12, "{} against {length}", w.translation);
+            assert!(norm(sub(w.direction, direction)) < 1e-9, "{:?} against {direction:?}", w.direction);
+            assert!(norm(sub(w.at, at)) < 1e-12, "{:?} against {at:?}", w.at);
+        };
+        let shifted = |t: V3| Rigid { t, ..Rigid::IDENTITY };
+        // A pure shift of 0.02 along x: 0.01 each side of the midpoint.
+        check(shifted([0.02, 0.0, 0.0]), Rigid::IDENTITY, [5.0, 1.0, 0.0], 0.0, 0.01, [1.0, 0.0, 0.0], [5.01, 1.0, 0.0]);
+        // The same both ways: nothing apart, no direction.
+        check(shifted([3.0, -2.0, 1.0]), shifted([3.0, -2.0, 1.0]), [1.0, 2.0, 3.0], 0.0, 0.0, [0.0; 3], [4.0, 0.0, 4.0]);
+        // A 0.02° turn about z through the origin, the centroid 10 along x:
+        // it moves 10 · 0.02 · π/180 along y (to first order).
+        let turn = Rigid::rotation([0.0, 0.0, 1.0], 0.02f64.to_radians());
+        let arc = 10.0 * 0.02f64.to_radians();
+        let moved = turn.apply([10.0, 0.0, 0.0]);
+        check(turn, Rigid::IDENTITY, [10.0, 0.0, 0.0], 0.01, 0.5 * norm(sub(moved, [10.0, 0.0, 0.0])), normalize(sub(moved, [10.0, 0.0, 0.0])), scale(add(moved, [10.0, 0.0, 0.0]), 0.5));
+        assert!((0.5 * norm(sub(moved, [10.0, 0.0, 0.0])) - 0.5 * arc).abs() < 1e-9);
+        // Opposite turns: each is the difference's half.
+        check(Rigid::rotation([1.0, 0.0, 0.0], 0.3), Rigid::rotation([1.0, 0.0, 0.0], -0.3), [0.0; 3], 0.3f64.to_degrees(), 0.0, [0.0; 3], [0.0; 3]);
     }
 
     /// A scene inside the model (shares near 1): poses are equal by share
@@ -1242,7 +1322,7 @@ mod tests {
     /// then rmse.
     #[test]
     fn better_registration_puts_a_poor_fit_last() {
-        let r = |overlap: f64, rmse: f64| Registration { transform: rigid::Rigid::IDENTITY, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, undetermined: Vec::new(), uncertainty: None };
+        let r = |overlap: f64, rmse: f64| Registration { transform: rigid::Rigid::IDENTITY, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, undetermined: Vec::new(), uncertainty: None, role_swap: None };
         let spacing = 0.187;
         let check = |a: Registration, b: Registration, expected: bool| assert_eq!(better_registration(&a, &b, spacing), expected, "{a:?} against {b:?}");
         check(r(0.948, 0.2311), r(1.000, 2.1100), true);
@@ -1273,7 +1353,7 @@ mod tests {
     /// pose is not determined.
     #[test]
     fn rival_pose_needs_two_distinct_equal_fits() {
-        let r = |transform: Rigid, overlap: f64, rmse: f64| Registration { transform, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, undetermined: Vec::new(), uncertainty: None };
+        let r = |transform: Rigid, overlap: f64, rmse: f64| Registration { transform, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, undetermined: Vec::new(), uncertainty: None, role_swap: None };
         let half_turn = Rigid::rotation([0.0, 0.0, 1.0], std::f64::consts::PI);
         let (spacing, size, centroid) = (0.3, 120.0, [30.0, 0.0, 0.0]);
         let check = |a: Registration, b: Registration, expected: Option<&str>| assert_eq!(rival_pose(&a, &b, centroid, size, spacing).as_deref(), expected);

@@ -45,6 +45,9 @@ pub struct ViewPose {
     /// The pose's standard uncertainty from that registration (view 0's
     /// frame; None for view 0 and where a motion is undetermined).
     pub uncertainty: Option<super::pose_covariance::PoseCovariance>,
+    /// With `Options::symmetric`, that registration's two runs (mapping the
+    /// view into view 0's frame) and half their difference.
+    pub role_swap: Option<super::RoleSwap>,
 }
 
 /// The outcome of a multi-view registration.
@@ -154,7 +157,7 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
         .collect();
     let mut poses = vec![Rigid::IDENTITY; n];
     let mut out: Vec<Option<ViewPose>> = (0..n).map(|_| None).collect();
-    out[0] = Some(ViewPose { transform: Rigid::IDENTITY, rmse: 0.0, pairs: 0, overlap: 1.0, ambiguity: None, undetermined: Vec::new(), uncertainty: None });
+    out[0] = Some(ViewPose { transform: Rigid::IDENTITY, rmse: 0.0, pairs: 0, overlap: 1.0, ambiguity: None, undetermined: Vec::new(), uncertainty: None, role_swap: None });
     let mut placed = vec![false; n];
     placed[0] = true;
     let fine_only = Options { coarse: Coarse::None, ..*o };
@@ -214,8 +217,9 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
         for f in through {
             // Through the placed view's pose: onto it, or the inverse of its fit onto view k.
             let start = if f.scene == k { poses[f.model].after(&f.fit.transform) } else { poses[f.scene].after(&f.fit.transform.inverse()) };
-            let Ok(r) = register_prepared(&parts[k].moved(&start), &onto, &fine_only) else { continue };
+            let Ok(mut r) = register_prepared(&parts[k].moved(&start), &onto, &fine_only) else { continue };
             let pose = r.transform.after(&start);
+            r.role_swap = r.role_swap.map(|w| w.after(&start));
             if let Some((b, _, _)) = &best {
                 spread = spread.max(pose.after(&b.inverse()).angle_deg());
             }
@@ -237,7 +241,7 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
             let note = format!("placed through view {via}, whose registration with it fits poorly (rmse {:.4} = {:.1} model spacings): no pair of it with a placed view fits better", edge.fit.rmse, edge.fit.rmse / spacing);
             super::add_note(&mut ambiguity, note);
         }
-        out[k] = Some(ViewPose { transform: poses[k], rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity, undetermined: r.undetermined, uncertainty: r.uncertainty });
+        out[k] = Some(ViewPose { transform: poses[k], rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity, undetermined: r.undetermined, uncertainty: r.uncertainty, role_swap: r.role_swap });
     }
     // (Each pass above placed one more view or returned.)
     let mut out: Vec<ViewPose> = out.into_iter().enumerate().map(|(k, v)| v.ok_or(ViewError { index: k, source: RegistrationError::NoOverlap })).collect::<Result<_, _>>()?;
@@ -254,9 +258,10 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
             let c = scene.centroid;
             last_change.0 = last_change.0.max(r.transform.angle_deg());
             last_change.1 = last_change.1.max(norm(sub(r.transform.apply(c), c)));
+            let role_swap = r.role_swap.map(|w| w.after(&poses[k]));
             poses[k] = r.transform.after(&poses[k]);
             let amb = r.ambiguity.or(out[k].ambiguity.take());
-            out[k] = ViewPose { transform: poses[k], rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: amb, undetermined: r.undetermined, uncertainty: r.uncertainty };
+            out[k] = ViewPose { transform: poses[k], rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: amb, undetermined: r.undetermined, uncertainty: r.uncertainty, role_swap };
         }
         // No view moved by more than a thousandth of the sampling: converged.
         let spacing = parts.iter().map(|p| p.spacing).fold(f64::INFINITY, f64::min);
