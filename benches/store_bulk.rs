@@ -30,9 +30,7 @@ fn load(c: &mut Criterion) {
     eprintln!("synthetic model: {N_FEATURES} features, {triples} triples, {} bytes", text.len());
     let mut g = c.benchmark_group("load");
     g.sample_size(10).measurement_time(Duration::from_secs(20)).throughput(Throughput::Elements(triples));
-    g.bench_function("parse_turtle", |b| {
-        b.iter(|| parse_bytes("synthetic.ttl", text.as_bytes(), RdfFormat::Turtle).unwrap())
-    });
+    g.bench_function("parse_turtle", |b| b.iter(|| parse_bytes("synthetic.ttl", text.as_bytes(), RdfFormat::Turtle).unwrap()));
     g.bench_function("metrograph_validated_transaction", |b| {
         b.iter_batched(
             || {

@@ -52,10 +52,7 @@ fn main() -> Result<(), String> {
     let v2 = points("scan_view2.ply")?;
     let even: Vec<[f64; 3]> = v1.iter().step_by(2).copied().collect();
     let odd: Vec<[f64; 3]> = v1.iter().skip(1).step_by(2).copied().collect();
-    let cases = [
-        ("full (view 1 even → odd points)", even, odd, Rigid::IDENTITY),
-        ("partial (view 1 → view 2)", v1, v2, to_part("scan_view2.ply")?.inverse().after(&to_part("scan_view1.ply")?)),
-    ];
+    let cases = [("full (view 1 even → odd points)", even, odd, Rigid::IDENTITY), ("partial (view 1 → view 2)", v1, v2, to_part("scan_view2.ply")?.inverse().after(&to_part("scan_view1.ply")?))];
     println!("Start: true pose spoiled by {deg}° about [0.3, 0.5, 0.8] and a {mm} mm shift.\n");
     println!("| case | λ | iterations | rotation error (°) | translation error (mm) | e_al rmse (mm) | seconds |");
     println!("|---|---|---|---|---|---|---|");

@@ -61,8 +61,5 @@ fn main() {
         tt.push(t2.elapsed().as_secs_f64());
         rt = s.regions.len();
     }
-    println!(
-        "{} vertices: curvature {:.3} s; segmentation with the fit veto {:.3} s ({} regions), D_ij only {:.3} s ({} regions)",
-        mesh.n_vertices(), median(tc), median(tg), rg, median(tt), rt
-    );
+    println!("{} vertices: curvature {:.3} s; segmentation with the fit veto {:.3} s ({} regions), D_ij only {:.3} s ({} regions)", mesh.n_vertices(), median(tc), median(tg), rg, median(tt), rt);
 }

@@ -47,7 +47,11 @@ fn main() {
     let vid: Vec<i32> = pos.iter().map(|q| ids[by_bits[&q.map(f64::to_bits)]]).collect();
     let tri_truth = |t: &[u32; 3]| {
         let v = t.map(|i| vid[i as usize]);
-        if v[1] == v[2] { v[1] } else { v[0] }
+        if v[1] == v[2] {
+            v[1]
+        } else {
+            v[0]
+        }
     };
     let score = Score::of(&mesh, &s.face_region, |t| tri_truth(&mesh.faces()[t]));
     let majority = &score.majority;

@@ -37,12 +37,7 @@ pub fn mg(local: &str) -> String {
 
 /// The classes whose instances are the root of one model graph, with the
 /// graph kind (an `mg:GraphKind` local name) they give the graph.
-pub const MODEL_ROOTS: &[(&str, &str)] = &[
-    ("Workpiece", "ProductGraph"),
-    ("MeasurementPlan", "PlanGraph"),
-    ("Execution", "ExecutionGraph"),
-    ("AnalysisRun", "AnalysisGraph"),
-];
+pub const MODEL_ROOTS: &[(&str, &str)] = &[("Workpiece", "ProductGraph"), ("MeasurementPlan", "PlanGraph"), ("Execution", "ExecutionGraph"), ("AnalysisRun", "AnalysisGraph")];
 
 /// The prefixes the CLI and query library know by default, for prefixed
 /// names in `--param` values and for Turtle output.

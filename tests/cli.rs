@@ -7,15 +7,7 @@ use std::path::Path;
 use std::process::{Command, Output};
 
 fn run(store: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_metrograph"))
-        .current_dir(common::repo())
-        .arg("--store")
-        .arg(store)
-        .args(args)
-        .env_remove("METROGRAPH_STORE")
-        .env_remove("METROGRAPH_ENDPOINT")
-        .output()
-        .expect("run metrograph")
+    Command::new(env!("CARGO_BIN_EXE_metrograph")).current_dir(common::repo()).arg("--store").arg(store).args(args).env_remove("METROGRAPH_STORE").env_remove("METROGRAPH_ENDPOINT").output().expect("run metrograph")
 }
 
 /// Runs and checks the exit code and that stdout/stderr contain the fragments.

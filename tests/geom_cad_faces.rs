@@ -51,11 +51,7 @@ fn curvature_inside_each_curved_face_matches_its_nominal_value() {
                 _ => continue,
             };
             let id = face["id"].as_i64().unwrap() as i32;
-            let mut ks: Vec<f64> = (0..mesh.n_vertices())
-                .filter(|&v| vface[v] == id)
-                .map(|v| if convex { c.k1[v] } else { c.k2[v] })
-                .filter(|k| k.is_finite())
-                .collect();
+            let mut ks: Vec<f64> = (0..mesh.n_vertices()).filter(|&v| vface[v] == id).map(|v| if convex { c.k1[v] } else { c.k2[v] }).filter(|k| k.is_finite()).collect();
             if ks.len() < 10 {
                 continue;
             }

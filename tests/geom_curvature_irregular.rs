@@ -65,17 +65,11 @@ fn delaunay(n: usize, box_: [f64; 4], seed: u64, place: Place) -> (Mesh, Vec<[f6
 }
 
 fn triangulate(uv: Vec<[f64; 2]>, max_edge: f64, place: Place) -> (Mesh, Vec<[f64; 2]>) {
-    let t = DelaunayTriangulation::<Point2<f64>>::bulk_load(uv.iter().map(|&[u, v]| Point2::new(u, v)).collect())
-        .expect("finite samples");
+    let t = DelaunayTriangulation::<Point2<f64>>::bulk_load(uv.iter().map(|&[u, v]| Point2::new(u, v)).collect()).expect("finite samples");
     // Spade's vertex order is its own: re-read the positions from it.
     let uv: Vec<[f64; 2]> = t.vertices().map(|v| [v.position().x, v.position().y]).collect();
     let len = |a: usize, b: usize| ((uv[a][0] - uv[b][0]).powi(2) + (uv[a][1] - uv[b][1]).powi(2)).sqrt();
-    let faces = t
-        .inner_faces()
-        .map(|f| f.vertices().map(|v| v.fix().index()))
-        .filter(|&[a, b, c]| len(a, b) < max_edge && len(b, c) < max_edge && len(c, a) < max_edge)
-        .map(|[a, b, c]| [a as u64, b as u64, c as u64])
-        .collect();
+    let faces = t.inner_faces().map(|f| f.vertices().map(|v| v.fix().index())).filter(|&[a, b, c]| len(a, b) < max_edge && len(b, c) < max_edge && len(c, a) < max_edge).map(|[a, b, c]| [a as u64, b as u64, c as u64]).collect();
     lift(&uv, faces, place)
 }
 

@@ -118,9 +118,7 @@ fn geom_curvature_command_writes_the_documented_ply_and_json() {
     write_ply(&mut buf, mesh.positions(), mesh.faces(), &[]).unwrap();
     std::fs::write(&input, buf).unwrap();
     let out = dir.path().join("out.ply");
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-        .args(["--json", "geom", "curvature"]).arg(&input).arg("--out").arg(&out)
-        .output().unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "curvature"]).arg(&input).arg("--out").arg(&out).output().unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     assert_eq!(v["method"], "implicit-quadric");
@@ -166,9 +164,8 @@ fn stl_off_obj_read_the_same_tetrahedron() {
     let (p, fc) = stl::read_stl(&write_binary_stl(&tris)).unwrap();
     let (mesh, r) = build_mesh(p, fc, BuildOptions { weld_relative: Some(1e-7) }).unwrap();
     assert_eq!((mesh.n_vertices(), mesh.n_faces(), r.welded_vertices), (4, 4, 8));
-    let ascii = "solid t\n".to_owned()
-        + &tris.iter().map(|t| format!("facet normal 0 0 0\nouter loop\n{}endloop\nendfacet\n", t.iter().map(|p| format!("vertex {} {} {}\n", p[0], p[1], p[2])).collect::<String>())).collect::<String>()
-        + "endsolid t\n";
+    let ascii =
+        "solid t\n".to_owned() + &tris.iter().map(|t| format!("facet normal 0 0 0\nouter loop\n{}endloop\nendfacet\n", t.iter().map(|p| format!("vertex {} {} {}\n", p[0], p[1], p[2])).collect::<String>())).collect::<String>() + "endsolid t\n";
     let (p, fc) = stl::read_stl(ascii.as_bytes()).unwrap();
     assert_eq!((p.len(), fc.len()), (12, 4));
     let off = "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n";

@@ -335,11 +335,15 @@ fn issue_4_a_plate_with_symmetric_holes_reports_its_symmetry() {
             let pick = u(0.0, total);
             let p = if pick < areas[0] {
                 let (x, y) = (u(-50.0, 50.0), u(-30.0, 30.0));
-                if in_hole(x, y) { continue; }
+                if in_hole(x, y) {
+                    continue;
+                }
                 [x, y, 10.0]
             } else if pick < areas[0] + areas[1] {
                 let (x, y) = (u(-50.0, 50.0), u(-30.0, 30.0));
-                if in_hole(x, y) || !bottom { continue; }
+                if in_hole(x, y) || !bottom {
+                    continue;
+                }
                 [x, y, 0.0]
             } else if pick < areas[0] + areas[1] + areas[2] {
                 [u(-50.0, 50.0), if u(0.0, 1.0) < 0.5 { 30.0 } else { -30.0 }, u(0.0, 10.0)]
@@ -406,8 +410,14 @@ fn issue_4_a_noisy_half_cylinder_reports_its_located_axis_and_its_slide() {
     let scene = PointCloud::new(scan(20_000).iter().map(|p| motion.apply(*p)).collect()).unwrap();
     let r = register(&scene, &model, &Options::default()).unwrap();
     let a = r.ambiguity.clone().unwrap_or_default();
-    let rotation = r.undetermined.iter().find_map(|m| match m { Undetermined::Rotation { axis, through, .. } => Some((*axis, *through)), _ => None });
-    let slide = r.undetermined.iter().find_map(|m| match m { Undetermined::Translation { direction } => Some(*direction), _ => None });
+    let rotation = r.undetermined.iter().find_map(|m| match m {
+        Undetermined::Rotation { axis, through, .. } => Some((*axis, *through)),
+        _ => None,
+    });
+    let slide = r.undetermined.iter().find_map(|m| match m {
+        Undetermined::Translation { direction } => Some(*direction),
+        _ => None,
+    });
     assert_eq!(r.undetermined.len(), 2, "{a}");
     let (axis, through) = rotation.unwrap_or_else(|| panic!("no turn: {a}"));
     assert!(axis[2].abs() > 0.9999, "{axis:?}: {a}");
@@ -447,7 +457,6 @@ fn check_onto_itself_from_a_rough_start(fines: &[Fine]) {
     }
 }
 
-
 /// Point-to-plane recovers a small motion of a scan onto itself exactly
 /// (measured: 0 to print precision after 3 iterations from 1° or 0.5 mm).
 #[test]
@@ -472,13 +481,17 @@ fn geom_register_command_prints_the_documented_json() {
     start.t = [0.3, 0.0, -0.2];
     let dir = tempfile::tempdir().unwrap();
     let scene = dir.path().join("scene.xyz");
-    let text: String = m.positions().iter().map(|p| { let q = start.apply(*p); format!("{} {} {}\n", q[0], q[1], q[2]) }).collect();
+    let text: String = m
+        .positions()
+        .iter()
+        .map(|p| {
+            let q = start.apply(*p);
+            format!("{} {} {}\n", q[0], q[1], q[2])
+        })
+        .collect();
     std::fs::write(&scene, text).unwrap();
     let out = dir.path().join("moved.ply");
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-        .args(["--json", "geom", "register", "--coarse", "none", "--scene"]).arg(&scene)
-        .arg("--model").arg(data("scan_view2.ply")).arg("--out").arg(&out)
-        .output().unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "register", "--coarse", "none", "--scene"]).arg(&scene).arg("--model").arg(data("scan_view2.ply")).arg("--out").arg(&out).output().unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     let inv = start.inverse().matrix();
@@ -505,15 +518,10 @@ fn geom_register_command_prints_the_documented_json() {
     assert_eq!(u["covariance"].as_array().map(|rows| rows.len()), Some(6), "{u}");
     assert!(std::fs::metadata(&out).unwrap().len() > 1000);
     std::fs::write(&scene, "0 0 0\n1 0 0\n").unwrap();
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-        .args(["geom", "register", "--scene"]).arg(&scene).arg("--model").arg(data("scan_view2.ply"))
-        .output().unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["geom", "register", "--scene"]).arg(&scene).arg("--model").arg(data("scan_view2.ply")).output().unwrap();
     assert_eq!(run.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&run.stderr).contains("scene has 2 points"), "{}", String::from_utf8_lossy(&run.stderr));
 }
-
-
-
 
 /// Robustness: view 1 under random rotations (uniform over SO(3), Shoemake)
 /// and shifts, registered onto view 2 with the defaults. Principal poses
@@ -827,10 +835,14 @@ fn issue_4_a_planar_scene_names_the_parallel_plane_it_also_fits() {
 fn issue_4_a_few_probe_points_are_not_a_confident_pose() {
     let text = std::fs::read_to_string(data("probe.ply")).unwrap();
     let body = &text[text.find("end_header\n").unwrap() + "end_header\n".len()..];
-    let rows: Vec<[f64; 3]> = body.lines().filter(|l| !l.trim().is_empty()).map(|l| {
-        let v: Vec<f64> = l.split_whitespace().take(3).map(|v| v.parse().unwrap()).collect();
-        [v[0], v[1], v[2]]
-    }).collect();
+    let rows: Vec<[f64; 3]> = body
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let v: Vec<f64> = l.split_whitespace().take(3).map(|v| v.parse().unwrap()).collect();
+            [v[0], v[1], v[2]]
+        })
+        .collect();
     assert_eq!(rows.len(), 208);
     let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
     let truth = to_part("probe.ply");
@@ -854,9 +866,7 @@ fn issue_4_a_few_probe_points_are_not_a_confident_pose() {
     let six: Vec<[f64; 3]> = [66, 146, 36, 48, 207, 203].iter().map(|&i| truth.apply(rows[i])).collect();
     let scene = dir.path().join("six.ply");
     write_cloud(&scene, &six);
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-        .args(["--json", "geom", "register", "--coarse", "none", "--max-distance", "2", "--scene"]).arg(&scene).arg("--model").arg(&cad)
-        .output().unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "register", "--coarse", "none", "--max-distance", "2", "--scene"]).arg(&scene).arg("--model").arg(&cad).output().unwrap();
     let err = String::from_utf8_lossy(&run.stderr);
     // Failed with the reason, or (were the step ever to hold) noted as few.
     match run.status.success() {
@@ -1043,18 +1053,9 @@ fn scan_view_axis_of_a_cap_and_of_a_sphere() {
 #[test]
 fn toward_sensor_needs_a_direction_and_a_closed_mesh() {
     let cad = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cad/pump_cover_20k.ply");
-    let run = |model: &std::path::Path, dir: &str| {
-        std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-            .args(["geom", "register", "--scene"]).arg(data("probe.ply")).arg("--model").arg(model)
-            .arg(format!("--toward-sensor={dir}"))
-            .output().unwrap()
-    };
-    for (model, dir, says) in [
-        (data("scan_view1.ply"), "0,0,1", "closed mesh"),
-        (cad.clone(), "0,0,0", "zero vector"),
-        (cad.clone(), "1,nan,0", "not a finite number"),
-        (cad.clone(), "1,2", "X,Y,Z"),
-    ] {
+    let run =
+        |model: &std::path::Path, dir: &str| std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["geom", "register", "--scene"]).arg(data("probe.ply")).arg("--model").arg(model).arg(format!("--toward-sensor={dir}")).output().unwrap();
+    for (model, dir, says) in [(data("scan_view1.ply"), "0,0,1", "closed mesh"), (cad.clone(), "0,0,0", "zero vector"), (cad.clone(), "1,nan,0", "not a finite number"), (cad.clone(), "1,2", "X,Y,Z")] {
         let out = run(&model, dir);
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{dir}: {err}");
@@ -1152,11 +1153,7 @@ fn issue_4_probe_points_on_parallel_planes_leave_their_spin_and_slides_free() {
 fn geom_register_views_command_prints_one_pose_per_view() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("merged.ply");
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-        .args(["--json", "geom", "register-views", "--rounds", "1"])
-        .arg(data("scan_view1.ply")).arg(data("scan_view2.ply"))
-        .arg("--out").arg(&out)
-        .output().unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["--json", "geom", "register-views", "--rounds", "1"]).arg(data("scan_view1.ply")).arg(data("scan_view2.ply")).arg("--out").arg(&out).output().unwrap();
     assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     let v: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
     let views = v["views"].as_array().unwrap();
@@ -1182,16 +1179,12 @@ fn geom_register_views_command_prints_one_pose_per_view() {
     assert!((1e-4..0.01).contains(&rot) && (1e-4..0.01).contains(&tr), "{rot}° {tr}");
     let header = std::fs::read(&out).unwrap();
     assert!(String::from_utf8_lossy(&header[..400.min(header.len())]).contains("property int view"));
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-        .args(["geom", "register-views", "--lambda", "1.5"]).arg(data("scan_view1.ply")).arg(data("scan_view2.ply"))
-        .output().unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["geom", "register-views", "--lambda", "1.5"]).arg(data("scan_view1.ply")).arg(data("scan_view2.ply")).output().unwrap();
     assert_eq!(run.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&run.stderr).contains("--lambda"), "{}", String::from_utf8_lossy(&run.stderr));
     // The IMLS width must be a positive, finite number of spacings.
     for w in ["0", "nan", "inf"] {
-        let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-            .args(["geom", "register-views", "--fine", "imls", "--imls-width", w]).arg(data("scan_view1.ply")).arg(data("scan_view2.ply"))
-            .output().unwrap();
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["geom", "register-views", "--fine", "imls", "--imls-width", w]).arg(data("scan_view1.ply")).arg(data("scan_view2.ply")).output().unwrap();
         assert_eq!(run.status.code(), Some(2), "--imls-width {w}");
         assert!(String::from_utf8_lossy(&run.stderr).contains("--imls-width"), "{}", String::from_utf8_lossy(&run.stderr));
     }
@@ -1208,10 +1201,7 @@ fn geom_register_refuses_a_bad_max_distance_or_model_samples() {
         (vec!["--coarse", "none", "--max-distance", "NaN"], "positive length"),
         (vec!["--model-samples", "1000000000000"], "at most"),
     ] {
-        let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-            .args(["geom", "register", "--scene"]).arg(data("scan_view1.ply")).arg("--model").arg(data("scan_view2.ply"))
-            .args(&args)
-            .output().unwrap();
+        let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["geom", "register", "--scene"]).arg(data("scan_view1.ply")).arg("--model").arg(data("scan_view2.ply")).args(&args).output().unwrap();
         let err = String::from_utf8_lossy(&run.stderr);
         assert_eq!(run.status.code(), Some(2), "{args:?}: {err}");
         assert!(err.contains(says), "{args:?}: {err}");
@@ -1234,9 +1224,7 @@ fn issue_4_a_scene_in_other_units_than_its_model_is_told_so() {
         path
     };
     let hint = "if the two files are in different units";
-    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph"))
-        .args(["geom", "register", "--scene"]).arg(scaled("metres.ply", 1e-3)).arg("--model").arg(data("scan_view2.ply"))
-        .output().unwrap();
+    let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["geom", "register", "--scene"]).arg(scaled("metres.ply", 1e-3)).arg("--model").arg(data("scan_view2.ply")).output().unwrap();
     let err = String::from_utf8_lossy(&run.stderr);
     // 3: bad input (README's exit codes).
     assert_eq!(run.status.code(), Some(3), "{err}");
@@ -1356,9 +1344,7 @@ fn issue_4_reported_uncertainty_matches_the_spread_of_noisy_trials() {
         (p, n)
     };
     let m = 60;
-    let model: Vec<[f64; 3]> = (0..6)
-        .flat_map(|f| (0..m * m).map(move |k| face(f / 2, if f % 2 == 0 { -1.0 } else { 1.0 }, (2 * (k / m) + 1) as f64 / m as f64 - 1.0, (2 * (k % m) + 1) as f64 / m as f64 - 1.0).0))
-        .collect();
+    let model: Vec<[f64; 3]> = (0..6).flat_map(|f| (0..m * m).map(move |k| face(f / 2, if f % 2 == 0 { -1.0 } else { 1.0 }, (2 * (k / m) + 1) as f64 / m as f64 - 1.0, (2 * (k % m) + 1) as f64 / m as f64 - 1.0).0)).collect();
     let model = PointCloud::new(model).unwrap();
     let mut rng = metrograph::geom::mesh::generate::SplitMix(17);
     let (mut t2, mut w2, mut rep_t2, mut rep_w2) = (0.0, 0.0, 0.0, 0.0);

@@ -285,12 +285,7 @@ fn bad_input_is_reported_not_guessed() {
 
     // A strip one cell wide: every vertex on the boundary, none with a
     // curvature: the same clear error.
-    let (strip, _) = build_mesh(
-        (0..20).flat_map(|i| [[i as f64, 0.0, 0.0], [i as f64, 1.0, 0.0]]).collect(),
-        (0..19u64).flat_map(|i| [[2 * i, 2 * i + 2, 2 * i + 1], [2 * i + 1, 2 * i + 2, 2 * i + 3]]).collect(),
-        BuildOptions::default(),
-    )
-    .unwrap();
+    let (strip, _) = build_mesh((0..20).flat_map(|i| [[i as f64, 0.0, 0.0], [i as f64, 1.0, 0.0]]).collect(), (0..19u64).flat_map(|i| [[2 * i, 2 * i + 2, 2 * i + 1], [2 * i + 1, 2 * i + 2, 2 * i + 3]]).collect(), BuildOptions::default()).unwrap();
     let c = estimate(&strip, Method::ImplicitQuadric);
     assert_eq!(segment(&strip, &c, &Params::default()).unwrap_err(), SegmentError::NoFiniteCurvature(40));
 

@@ -29,14 +29,7 @@ fn pyshacl(store: &Store, files: &[&str]) -> serde_json::Value {
         text.push('\n');
     }
     std::fs::write(&nq, text).unwrap();
-    let out = Command::new("python3")
-        .arg(common::repo().join("tests/interop/pyshacl_summary.py"))
-        .arg(&nq)
-        .arg(common::repo().join("ontology/shapes.ttl"))
-        .args(files)
-        .current_dir(common::repo())
-        .output()
-        .expect("python3");
+    let out = Command::new("python3").arg(common::repo().join("tests/interop/pyshacl_summary.py")).arg(&nq).arg(common::repo().join("ontology/shapes.ttl")).args(files).current_dir(common::repo()).output().expect("python3");
     assert!(out.status.success(), "pyshacl_summary.py failed:\n{}", String::from_utf8_lossy(&out.stderr));
     serde_json::from_slice(&out.stdout).unwrap()
 }
@@ -53,12 +46,7 @@ fn pyshacl_and_rdflib_agree_with_us_on_the_example_and_the_ontology() {
         return;
     }
     let store = common::example_store_with_fixture();
-    let files: Vec<&str> = metrograph::ontology_files::ONTOLOGY
-        .iter()
-        .chain(metrograph::ontology_files::CATALOGUE)
-        .map(|f| f.path)
-        .chain(["examples/pump-cover/product.ttl"])
-        .collect();
+    let files: Vec<&str> = metrograph::ontology_files::ONTOLOGY.iter().chain(metrograph::ontology_files::CATALOGUE).map(|f| f.path).chain(["examples/pump-cover/product.ttl"]).collect();
     let theirs = pyshacl(&store, &files);
     assert_eq!(theirs["conforms"], true, "pySHACL finds violations: {theirs}");
     assert_eq!(our_focus(&store), (true, BTreeSet::new()));

@@ -48,11 +48,11 @@ fn issue_6_pump_cover_plan_follows_the_rules() {
     let p = plan(&store, None, Some(&m));
     // (characteristic, sensors expected)
     let cases: &[(&str, &[SensorKind])] = &[
-        ("bore-diameter", &[SensorKind::Probe]),           // 0.04 mm / 4 = 10 um: only the probe (laser MPE 15 um)
+        ("bore-diameter", &[SensorKind::Probe]), // 0.04 mm / 4 = 10 um: only the probe (laser MPE 15 um)
         ("bore-cylindricity", &[SensorKind::Probe]),
-        ("hole-1-diameter", &[SensorKind::Probe]),         // laser passes accuracy, but the deep-hole MustNot fires
+        ("hole-1-diameter", &[SensorKind::Probe]), // laser passes accuracy, but the deep-hole MustNot fires
         ("flange-bottom-plane-flatness", &[SensorKind::Probe]),
-        ("boss-top-plane-parallelism", &[SensorKind::Probe]), // reflective: the laser is poor on it
+        ("boss-top-plane-parallelism", &[SensorKind::Probe]),     // reflective: the laser is poor on it
         ("boss-fillet-profile-of-surface", &[SensorKind::Laser]), // free-form profile, rough
         ("outlet-fillet-profile-of-surface", &[SensorKind::Laser]),
         ("top-edge-chamfer-size", &[SensorKind::Laser]),
@@ -180,7 +180,8 @@ fn issue_6_bad_input_is_refused_and_leaves_the_store_as_it_was() {
         assert!(!p.steps.is_empty());
     }
     // A mesh without face labels.
-    let e = WorkpieceMesh::from_ply("plain.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").unwrap_err();
+    let e = WorkpieceMesh::from_ply("plain.ply", b"ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n")
+        .unwrap_err();
     assert!(matches!(e, PlanError::Mesh(ref m) if m.contains("face_id")), "{e}");
 }
 

@@ -11,13 +11,7 @@ fn cad(f: &str) -> PathBuf {
 
 #[test]
 fn example_product_model_is_up_to_date_with_its_cad_files() {
-    let made = metrograph::cli::import_product(
-        &cad("pump_cover.features.json"),
-        &cad("pump_cover.faces.json"),
-        &cad("part.json"),
-        Some(&cad("pump_cover.step")),
-    )
-    .unwrap();
+    let made = metrograph::cli::import_product(&cad("pump_cover.features.json"), &cad("pump_cover.faces.json"), &cad("part.json"), Some(&cad("pump_cover.step"))).unwrap();
     common::check_file(&common::repo().join("examples/pump-cover/product.ttl"), &made);
 }
 
@@ -28,7 +22,10 @@ fn every_toleranced_characteristic_and_face_of_the_cad_lists_is_in_the_model() {
     let n_tol: usize = features["features"].as_array().unwrap().iter().map(|f| f["tolerances"].as_array().unwrap().len()).sum();
     let q = "SELECT (COUNT(?c) AS ?n) WHERE { ?c <https://w3id.org/metrograph#appliesTo> ?f }";
     let metrograph::store::QueryOutcome::Solutions { rows, .. } = store.query(q).unwrap() else { panic!() };
-    let got = match &rows[0][0] { Some(oxigraph::model::Term::Literal(l)) => l.value().parse::<usize>().unwrap(), _ => panic!() };
+    let got = match &rows[0][0] {
+        Some(oxigraph::model::Term::Literal(l)) => l.value().parse::<usize>().unwrap(),
+        _ => panic!(),
+    };
     assert_eq!(got, n_tol);
     let q = "SELECT (COUNT(?f) AS ?n) WHERE { ?f a <https://w3id.org/metrograph#Face> }";
     let metrograph::store::QueryOutcome::Solutions { rows, .. } = store.query(q).unwrap() else { panic!() };

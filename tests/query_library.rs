@@ -76,9 +76,7 @@ fn bound_library_queries_survive_the_trip_through_text() {
 /// `(?u - ?l) * 1000` must not become `?u - ?l * 1000`.
 #[test]
 fn issue_2_arithmetic_keeps_its_grouping_through_text() {
-    let q = spargebra::SparqlParser::new()
-        .parse_query("SELECT ?x WHERE { BIND((5 - 3) * 1000 AS ?x) }")
-        .unwrap();
+    let q = spargebra::SparqlParser::new().parse_query("SELECT ?x WHERE { BIND((5 - 3) * 1000 AS ?x) }").unwrap();
     let store = metrograph::store::Store::memory().unwrap();
     let text = sparql_text::to_sparql_text(&q);
     let out = store.query(&text).unwrap();
@@ -109,13 +107,15 @@ fn decision_rule_is_data_changing_it_changes_the_candidates() {
     assert!(before.contains(&"Kreon Zephyr KZ25=candidate".to_owned()), "{before:?}");
     // Make 10:1 the store's default rule: data, no recompilation.
     store
-        .update("PREFIX mg: <https://w3id.org/metrograph#>
+        .update(
+            "PREFIX mg: <https://w3id.org/metrograph#>
                  DELETE { GRAPH ?g { ?r mg:isDefaultRule ?v } } INSERT { GRAPH ?g { ?r mg:isDefaultRule ?nv } }
-                 WHERE { GRAPH ?g { ?r a mg:DecisionRule ; mg:isDefaultRule ?v } BIND(?r = mg:tur-10-1 AS ?nv) }")
+                 WHERE { GRAPH ?g { ?r a mg:DecisionRule ; mg:isDefaultRule ?v } BIND(?r = mg:tur-10-1 AS ?nv) }",
+        )
         .unwrap();
     let after = verdicts(&[("feature".into(), cyl.clone())]);
     assert!(after.contains(&"Kreon Zephyr KZ25=rejected".to_owned()), "{after:?}"); // 0.1/10 = 10 um < 15 um
-    // Naming a rule explicitly wins over the default.
+                                                                                    // Naming a rule explicitly wins over the default.
     let explicit = verdicts(&[("feature".into(), cyl), ("rule".into(), "mg:tur-4-1".into())]);
     assert!(explicit.contains(&"Kreon Zephyr KZ25=candidate".to_owned()), "{explicit:?}");
 }

@@ -14,8 +14,7 @@ const PREFIXES: &str = "@prefix mg: <https://w3id.org/metrograph#> .\n@prefix rd
 fn check_refused(ttl: &str, expected: &[&str]) {
     let store = common::example_store();
     let before = common::dump(&store);
-    let result = parse_bytes("input.ttl", ttl.as_bytes(), RdfFormat::Turtle)
-        .and_then(|doc| store.load(&[doc], &LoadOptions::default()));
+    let result = parse_bytes("input.ttl", ttl.as_bytes(), RdfFormat::Turtle).and_then(|doc| store.load(&[doc], &LoadOptions::default()));
     let err = match result {
         Ok(r) => panic!("load succeeded: {r:?}"),
         Err(e) => e.to_string(),
@@ -28,10 +27,7 @@ fn check_refused(ttl: &str, expected: &[&str]) {
 
 #[test]
 fn malformed_turtle_is_refused_with_its_position() {
-    check_refused(
-        &format!("{PREFIXES}<https://ex.org/w> a mg:Workpiece ;\n  dcterms:identifier \"x\" \n  mg:version \"1\" ."),
-        &["input.ttl", "line 8"],
-    );
+    check_refused(&format!("{PREFIXES}<https://ex.org/w> a mg:Workpiece ;\n  dcterms:identifier \"x\" \n  mg:version \"1\" ."), &["input.ttl", "line 8"]);
 }
 
 #[test]
@@ -59,9 +55,11 @@ fn a_tolerance_without_a_value_or_unit_violates_the_shapes() {
 #[test]
 fn a_sensor_without_repeatability_violates_the_shapes() {
     check_refused(
-        &format!("{PREFIXES}<https://ex.org/plan> a mg:MeasurementPlan ; mg:planStatus mg:Draft ; mg:planFor <https://w3id.org/metrograph/example/pump-cover> ; mg:hasStep <https://ex.org/plan/s1> .
+        &format!(
+            "{PREFIXES}<https://ex.org/plan> a mg:MeasurementPlan ; mg:planStatus mg:Draft ; mg:planFor <https://w3id.org/metrograph/example/pump-cover> ; mg:hasStep <https://ex.org/plan/s1> .
 <https://ex.org/plan/s1> a mg:PlanStep ; mg:stepIndex 1 ; mg:reason \"r\" ; mg:usesSensor <https://ex.org/s> ; mg:measuresFeature <https://w3id.org/metrograph/example/pump-cover/feature/bore> .
-<https://ex.org/s> a mg:TouchTriggerProbe ; rdfs:label \"probe without data sheet\" ; mg:scale mg:MacroScale ; mg:isContact true ."),
+<https://ex.org/s> a mg:TouchTriggerProbe ; rdfs:label \"probe without data sheet\" ; mg:scale mg:MacroScale ; mg:isContact true ."
+        ),
         &["<https://ex.org/s>", "mg:repeatability"],
     );
 }
@@ -69,8 +67,10 @@ fn a_sensor_without_repeatability_violates_the_shapes() {
 #[test]
 fn a_plan_step_naming_an_unknown_feature_is_refused() {
     check_refused(
-        &format!("{PREFIXES}<https://ex.org/plan> a mg:MeasurementPlan ; mg:planStatus mg:Draft ; mg:planFor <https://w3id.org/metrograph/example/pump-cover> ; mg:hasStep <https://ex.org/plan/s1> .
-<https://ex.org/plan/s1> a mg:PlanStep ; mg:stepIndex 1 ; mg:reason \"r\" ; mg:usesSensor <https://w3id.org/metrograph/catalogue/lurpa#tp2> ; mg:measuresFeature <https://ex.org/no-such-feature> ."),
+        &format!(
+            "{PREFIXES}<https://ex.org/plan> a mg:MeasurementPlan ; mg:planStatus mg:Draft ; mg:planFor <https://w3id.org/metrograph/example/pump-cover> ; mg:hasStep <https://ex.org/plan/s1> .
+<https://ex.org/plan/s1> a mg:PlanStep ; mg:stepIndex 1 ; mg:reason \"r\" ; mg:usesSensor <https://w3id.org/metrograph/catalogue/lurpa#tp2> ; mg:measuresFeature <https://ex.org/no-such-feature> ."
+        ),
         &["<https://ex.org/plan/s1>", "<https://ex.org/no-such-feature>", "mg:Feature"],
     );
 }
@@ -78,8 +78,10 @@ fn a_plan_step_naming_an_unknown_feature_is_refused() {
 #[test]
 fn software_with_two_builds_is_refused() {
     check_refused(
-        &format!("{PREFIXES}<https://ex.org/plan> a mg:MeasurementPlan ; mg:planStatus mg:Draft ; mg:planFor <https://w3id.org/metrograph/example/pump-cover> .
-<https://ex.org/sw> a mg:Software ; rdfs:label \"metrograph\" ; mg:softwareVersion \"0.1.0\" ; mg:softwareBuild \"1111111111111111111111111111111111111111\", \"2222222222222222222222222222222222222222\" ."),
+        &format!(
+            "{PREFIXES}<https://ex.org/plan> a mg:MeasurementPlan ; mg:planStatus mg:Draft ; mg:planFor <https://w3id.org/metrograph/example/pump-cover> .
+<https://ex.org/sw> a mg:Software ; rdfs:label \"metrograph\" ; mg:softwareVersion \"0.1.0\" ; mg:softwareBuild \"1111111111111111111111111111111111111111\", \"2222222222222222222222222222222222222222\" ."
+        ),
         &["<https://ex.org/sw>", "at most one mg:softwareBuild"],
     );
 }
@@ -130,12 +132,7 @@ fn several_files_load_together_or_not_at_all() {
     let store = common::example_store();
     let before = common::dump(&store);
     let good = parse_file(&common::data("kb/pump-cover-inspection.trig")).unwrap();
-    let bad = parse_bytes(
-        "bad.ttl",
-        format!("{PREFIXES}<https://ex.org/w> a mg:Workpiece ; dcterms:identifier \"W\" ; mg:version \"1\" ; mg:unitOfLength unit:MilliM .").as_bytes(),
-        RdfFormat::Turtle,
-    )
-    .unwrap();
+    let bad = parse_bytes("bad.ttl", format!("{PREFIXES}<https://ex.org/w> a mg:Workpiece ; dcterms:identifier \"W\" ; mg:version \"1\" ; mg:unitOfLength unit:MilliM .").as_bytes(), RdfFormat::Turtle).unwrap();
     let err = store.load(&[good, bad], &LoadOptions::default()).unwrap_err().to_string();
     assert!(err.contains("bad.ttl"), "the message names the offending file: {err}");
     assert_eq!(before, common::dump(&store));

@@ -46,12 +46,7 @@ fn remote_store_loads_refuses_and_answers_like_the_embedded_one() {
 
     // A refused load leaves the remote store as it was.
     let before = common::dump(&store);
-    let bad = parse_bytes(
-        "bad.ttl",
-        b"<https://ex.org/w> a <https://w3id.org/metrograph#Workpiece> .",
-        RdfFormat::Turtle,
-    )
-    .unwrap();
+    let bad = parse_bytes("bad.ttl", b"<https://ex.org/w> a <https://w3id.org/metrograph#Workpiece> .", RdfFormat::Turtle).unwrap();
     let err = store.load(&[bad], &LoadOptions::default()).unwrap_err();
     assert!(matches!(err, StoreError::ShapesViolated(_)), "{err}");
     assert_eq!(before, common::dump(&store));

@@ -92,9 +92,7 @@ pub enum Command {
     /// List the named graphs with their kind, source file and hash.
     Graphs,
     /// Delete one named graph whole (never an execution graph).
-    Drop {
-        graph: String,
-    },
+    Drop { graph: String },
     /// The main job on a part's directory: build the store from the ontology
     /// and the directory's models and validate it; plan each workpiece,
     /// validate the plan against the mesh in DIR/cad/*.ply, approve it and
@@ -135,9 +133,7 @@ pub enum PlanCommand {
         mesh: Option<PathBuf>,
     },
     /// Print a plan's steps, decisions and gaps.
-    Show {
-        plan: String,
-    },
+    Show { plan: String },
     /// Collision-check every probe touch and move against the mesh; a clean plan becomes validated.
     Validate {
         plan: String,

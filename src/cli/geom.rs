@@ -3,9 +3,9 @@
 use std::path::Path;
 use std::time::Instant;
 
+use super::args::{CoarseMethod, FineMethod, ModelOptions, RegisterMethod};
 use crate::error::{exit, Error};
 use crate::geom::curvature::{estimate_with, shape_index, Method, Params};
-use super::args::{CoarseMethod, FineMethod, ModelOptions, RegisterMethod};
 use crate::geom::io::ply::{read_ply, write_ply, VertexProperty};
 use crate::geom::mesh::{build_mesh, BuildOptions, Mesh, RepairReport};
 
@@ -120,12 +120,21 @@ pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, ring
         let (nx, ny, nz): (Vec<f64>, Vec<f64>, Vec<f64>) = (c.normals.iter().map(|p| p[0]).collect(), c.normals.iter().map(|p| p[1]).collect(), c.normals.iter().map(|p| p[2]).collect());
         let file = std::fs::File::create(path).map_err(|e| Error::Output(format!("{}: {e}", path.display())))?;
         let mut w = std::io::BufWriter::new(file);
-        write_ply(&mut w, mesh.positions(), mesh.faces(), &[
-            VertexProperty::Float("nx", &nx), VertexProperty::Float("ny", &ny), VertexProperty::Float("nz", &nz),
-            VertexProperty::Float("k1", &c.k1), VertexProperty::Float("k2", &c.k2),
-            VertexProperty::Float("shape_index", &si), VertexProperty::Float("curvedness", &cv),
-            VertexProperty::Int("surface_type", &st),
-        ])
+        write_ply(
+            &mut w,
+            mesh.positions(),
+            mesh.faces(),
+            &[
+                VertexProperty::Float("nx", &nx),
+                VertexProperty::Float("ny", &ny),
+                VertexProperty::Float("nz", &nz),
+                VertexProperty::Float("k1", &c.k1),
+                VertexProperty::Float("k2", &c.k2),
+                VertexProperty::Float("shape_index", &si),
+                VertexProperty::Float("curvedness", &cv),
+                VertexProperty::Int("surface_type", &st),
+            ],
+        )
         .map_err(|e| Error::Output(format!("{}: {e}", path.display())))?;
     }
     progress.finish();
@@ -220,8 +229,8 @@ struct ModelPoints {
 /// `positions`, `faces` and `options` are the file's arrays as
 /// [`read_mesh_arrays`] reads them (`path` names the file in messages).
 fn model_points(path: &Path, positions: Vec<[f64; 3]>, faces: Vec<[u64; 3]>, options: BuildOptions, samples: usize) -> Result<ModelPoints, Error> {
-    use crate::geom::registration::Facing;
     use crate::geom::point_cloud::PointCloud;
+    use crate::geom::registration::Facing;
     let named = |e: crate::geom::point_cloud::CloudError| Error::Input(format!("{}: {e}", path.display()));
     // A PLY without faces, or an XYZ, is a cloud; the mesh formats must be meshes.
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
@@ -265,8 +274,7 @@ fn nominal_surfaces(model: &Path, positions: &[[f64; 3]], faces: &[[u64; 3]], la
         .iter()
         .map(|n| n.id.parse::<i64>().map(|k| (k, n.primitive)).map_err(|_| Error::Input(format!("{}: surface `{}`: its id must be an integer, the `face_id` of its triangles in {}", faces_json.display(), n.id, model.display()))))
         .collect::<Result<Vec<_>, _>>()?;
-    let (ns, without) = NominalSurfaces::from_labelled_mesh(positions, faces, &labels, &surfaces, NOMINAL_SAMPLES, MODEL_SAMPLE_SEED)
-        .map_err(|e| Error::Input(format!("{} with {}: {e}", model.display(), faces_json.display())))?;
+    let (ns, without) = NominalSurfaces::from_labelled_mesh(positions, faces, &labels, &surfaces, NOMINAL_SAMPLES, MODEL_SAMPLE_SEED).map_err(|e| Error::Input(format!("{} with {}: {e}", model.display(), faces_json.display())))?;
     let record = serde_json::json!({ "file": faces_json.display().to_string(), "surfaces": surfaces.len(), "samples": ns.len(), "samples_without_surface": without, "seed": MODEL_SAMPLE_SEED });
     Ok((ns, record))
 }
@@ -286,9 +294,7 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
     let start_rmse = match m.max_distance {
         None => 0.0,
         Some(d) if !(d > 0.0 && d.is_finite()) => return Err(Error::Usage(format!("--max-distance must be a positive length, not {d}"))),
-        Some(_) if !matches!(m.coarse, CoarseMethod::None) => {
-            return Err(Error::Usage("--max-distance bounds the first fine iteration after `--coarse none`; a coarse step sets that bound itself".into()))
-        }
+        Some(_) if !matches!(m.coarse, CoarseMethod::None) => return Err(Error::Usage("--max-distance bounds the first fine iteration after `--coarse none`; a coarse step sets that bound itself".into())),
         // The first reach is 3 × the start rmse, like any later iteration's.
         Some(d) => d / 3.0,
     };
@@ -332,9 +338,7 @@ impl Model<'_> {
     /// Its tree and shape cells (timed as part of a registration, as
     /// `seconds` always was).
     fn prepare(&self) -> Result<crate::geom::registration::Prepared, Error> {
-        crate::geom::registration::Prepared::new(&self.cloud, "model")
-            .and_then(|p| p.with_facing(self.facing.clone()))
-            .map_err(|e| Error::Input(format!("{}: {e}", self.path.display())))
+        crate::geom::registration::Prepared::new(&self.cloud, "model").and_then(|p| p.with_facing(self.facing.clone())).map_err(|e| Error::Input(format!("{}: {e}", self.path.display())))
     }
 }
 
@@ -397,7 +401,17 @@ struct Placed {
 /// sensor's side as `toward_sensor` says, then the fit onto the nominal
 /// surfaces if the model has them, then the warning when too little of the
 /// scene lies on a mesh model.
-fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: crate::geom::registration::Prepared, model: &Model, mp: &crate::geom::registration::Prepared, toward_sensor: super::args::TowardSensor, partial: super::args::PartialScene, options: &crate::geom::registration::Options, progress: &super::progress::Progress) -> Result<Placed, Error> {
+fn place_onto_model(
+    scene: &Path,
+    s: &crate::geom::point_cloud::PointCloud,
+    sp: crate::geom::registration::Prepared,
+    model: &Model,
+    mp: &crate::geom::registration::Prepared,
+    toward_sensor: super::args::TowardSensor,
+    partial: super::args::PartialScene,
+    options: &crate::geom::registration::Options,
+    progress: &super::progress::Progress,
+) -> Result<Placed, Error> {
     use super::args::{PartialScene, TowardSensor};
     use crate::geom::registration::{better_registration, register_either_side_remembering, register_prepared_remembering, rival_pose, spread_ratio, CoarseMemo, Facing, Options, Prepared, POOR_FIT, SPARSE_SCENE};
     let (spread, centroid) = (spread_ratio(&sp, mp), sp.centroid);
@@ -480,8 +494,7 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
         Some((file, surfaces, record)) => {
             use crate::geom::registration::refine_onto_nominal::{refine_onto_nominal, NominalParams};
             progress.phase(format!("fitting {} onto the nominal surfaces of {}", scene.display(), file.display()));
-            let fit = refine_onto_nominal(s.positions(), surfaces, r.transform, &NominalParams::default())
-                .map_err(|e| Error::Input(format!("{} onto the nominal surfaces of {}: {e}", scene.display(), file.display())))?;
+            let fit = refine_onto_nominal(s.positions(), surfaces, r.transform, &NominalParams::default()).map_err(|e| Error::Input(format!("{} onto the nominal surfaces of {}: {e}", scene.display(), file.display())))?;
             // How far the nominal fit moved the registration's pose, at the
             // scene's centroid.
             use crate::geom::vec3::{norm, sub};
@@ -532,10 +545,7 @@ fn place_onto_model(scene: &Path, s: &crate::geom::point_cloud::PointCloud, sp: 
         crate::geom::registration::add_note(&mut r.ambiguity, note);
     }
     if model.is_mesh && r.overlap < MESH_MODEL_OVERLAP {
-        let note = format!(
-            "only {:.0} % of the scene lies on the model mesh (within 3 × rmse); a measurement of this part should lie on it entirely, so the pose is probably wrong",
-            100.0 * r.overlap
-        );
+        let note = format!("only {:.0} % of the scene lies on the model mesh (within 3 × rmse); a measurement of this part should lie on it entirely, so the pose is probably wrong", 100.0 * r.overlap);
         crate::geom::registration::add_note(&mut r.ambiguity, note);
     }
     // A fit that failed so may be a unit mismatch (a scan in metres onto
@@ -729,7 +739,18 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                 .views
                 .iter()
                 .zip(&r.sequential)
-                .map(|(v, seq)| ViewPose { transform: v.transform, sequential: Some(*seq), rmse: v.rmse, pairs: v.pairs, overlap: v.overlap, ambiguity: v.ambiguity.clone(), undetermined: v.undetermined.clone(), uncertainty: v.uncertainty.clone(), role_swap: v.role_swap, extra: serde_json::json!({}) })
+                .map(|(v, seq)| ViewPose {
+                    transform: v.transform,
+                    sequential: Some(*seq),
+                    rmse: v.rmse,
+                    pairs: v.pairs,
+                    overlap: v.overlap,
+                    ambiguity: v.ambiguity.clone(),
+                    undetermined: v.undetermined.clone(),
+                    uncertainty: v.uncertainty.clone(),
+                    role_swap: v.role_swap,
+                    extra: serde_json::json!({}),
+                })
                 .collect();
             (poses, r.rounds, Some(r.last_change), serde_json::Value::Null)
         }
@@ -848,15 +869,15 @@ pub fn read_nominals(path: &Path) -> Result<Vec<crate::geom::recognition::Nomina
         };
         let ty = f.get("type").or_else(|| f.get("kind")).and_then(|v| v.as_str()).ok_or_else(|| bad(format!("feature `{id}` has no `type`")))?;
         let p3 = |k: &str| f.get(k).and_then(v3).ok_or_else(|| bad(format!("feature `{id}` ({ty}): `{k}` is missing or not three finite numbers")));
-        let num = |k: &[&str]| {
-            k.iter().find_map(|k| f.get(*k).and_then(|v| v.as_f64())).filter(|x| x.is_finite() && *x > 0.0).ok_or_else(|| bad(format!("feature `{id}` ({ty}): `{}` is missing or not a positive number", k[0])))
-        };
+        let num = |k: &[&str]| k.iter().find_map(|k| f.get(*k).and_then(|v| v.as_f64())).filter(|x| x.is_finite() && *x > 0.0).ok_or_else(|| bad(format!("feature `{id}` ({ty}): `{}` is missing or not a positive number", k[0])));
         // A direction of zero length names no plane or axis (its distance
         // would be 0 or NaN everywhere).
-        let dir = |k: &str| p3(k).and_then(|d| match normalize(d) {
-            [0.0, 0.0, 0.0] => Err(bad(format!("feature `{id}` ({ty}): `{k}` has zero length; a direction is needed"))),
-            u => Ok(u),
-        });
+        let dir = |k: &str| {
+            p3(k).and_then(|d| match normalize(d) {
+                [0.0, 0.0, 0.0] => Err(bad(format!("feature `{id}` ({ty}): `{k}` has zero length; a direction is needed"))),
+                u => Ok(u),
+            })
+        };
         let primitive = match ty {
             "plane" => Primitive::Plane { point: p3("point")?, normal: dir("normal")? },
             "sphere" => Primitive::Sphere { center: p3("center")?, radius: num(&["radius"])? },

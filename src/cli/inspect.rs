@@ -53,12 +53,7 @@ fn find_mesh(dir: &Path) -> Result<Option<PathBuf>, Error> {
     match plys.len() {
         0 => Ok(None),
         1 => Ok(plys.pop()),
-        _ => Err(Error::Input(format!(
-            "{}: {} PLY meshes ({}); inspect plans against one workpiece mesh, leave one",
-            cad.display(),
-            plys.len(),
-            plys.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
-        ))),
+        _ => Err(Error::Input(format!("{}: {} PLY meshes ({}); inspect plans against one workpiece mesh, leave one", cad.display(), plys.len(), plys.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")))),
     }
 }
 
@@ -200,8 +195,7 @@ pub fn inspect(store: &Store, dir: &Path, approved_by: Option<&str>, json: bool)
     let loaded = store.load(&docs, &LoadOptions { graph: None, replace: true, skip_unchanged: true })?;
     eprintln!("metrograph: validating");
     let validation = store.validate()?;
-    let workpieces: Vec<String> =
-        loaded.graphs.iter().filter(|g| g.kind == "ProductGraph").filter_map(|g| g.root.clone()).collect();
+    let workpieces: Vec<String> = loaded.graphs.iter().filter(|g| g.kind == "ProductGraph").filter_map(|g| g.root.clone()).collect();
     // Planning needs a conforming store: a model that breaks the shapes is
     // reported, not planned.
     let mut plans: Vec<PlanOutcome> = Vec::new();
@@ -215,7 +209,13 @@ pub fn inspect(store: &Store, dir: &Path, approved_by: Option<&str>, json: bool)
     let mut text = String::new();
     text.push_str(&format!("metrograph inspect {}\n\nstore: {}\n", dir.display(), store.location()));
     for g in init.iter().chain(loaded.graphs.iter()) {
-        let state = if g.unchanged { "unchanged" } else if g.replaced { "replaced" } else { "loaded" };
+        let state = if g.unchanged {
+            "unchanged"
+        } else if g.replaced {
+            "replaced"
+        } else {
+            "loaded"
+        };
         text.push_str(&format!("  {state:9} {:15} <{}> {} triples\n", g.kind, g.graph, g.triples));
     }
     if validation.conforms() {

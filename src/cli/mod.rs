@@ -60,9 +60,7 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
         Command::Load { files, graph, replace } => {
             let store = open_store(&cli.store, false)?;
             require_initialised(&store)?;
-            let graph = graph
-                .map(|g| query::parse_iri(&g).map_err(|m| Error::Input(format!("--graph: {m}"))))
-                .transpose()?;
+            let graph = graph.map(|g| query::parse_iri(&g).map_err(|m| Error::Input(format!("--graph: {m}")))).transpose()?;
             let docs = files.iter().map(|f| store::parse_file(f)).collect::<Result<Vec<_>, _>>()?;
             let report = store.load(&docs, &LoadOptions { graph, replace, skip_unchanged: false })?;
             if json {
@@ -86,7 +84,9 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
             let params = query::split_params(&name, &params)?;
             let bound = query::bind(&name, &text, &doc, &params)?;
             let outcome = store.query_bound(bound)?;
-            let format = if json { OutputFormat::Json } else {
+            let format = if json {
+                OutputFormat::Json
+            } else {
                 match format {
                     args::QueryFormat::Table => OutputFormat::Table,
                     args::QueryFormat::Csv => OutputFormat::Csv,
@@ -184,16 +184,12 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
             Ok(exit::OK)
         }
         Command::Geom(args::GeomCommand::Register { scene, model, onto, method, out }) => geom::register(&scene, &model, &onto, &method, out.as_deref(), json),
-        Command::Geom(args::GeomCommand::RegisterViews { views, model, onto, method, rounds, out }) => {
-            geom::register_views(&views, model.as_deref(), &onto, &method, rounds, out.as_deref(), json)
-        }
+        Command::Geom(args::GeomCommand::RegisterViews { views, model, onto, method, rounds, out }) => geom::register_views(&views, model.as_deref(), &onto, &method, rounds, out.as_deref(), json),
         Command::Geom(args::GeomCommand::Segment { input, out, regions, threshold, nominal, fit_tolerance, no_fit_guard, no_refine, crease_angle, edge_delta }) => {
             let options = geom::SegmentOptions { regions, threshold, fit_tolerance, fit_guard: !no_fit_guard, refine: !no_refine, crease_angle, edge_delta };
             geom::segment(&input, out.as_deref(), nominal.as_deref(), &options, json)
         }
-        Command::Geom(args::GeomCommand::Curvature { input, method, out, rings, plane_curvedness }) => {
-            geom::curvature(&input, method, out.as_deref(), rings, plane_curvedness, json)
-        }
+        Command::Geom(args::GeomCommand::Curvature { input, method, out, rings, plane_curvedness }) => geom::curvature(&input, method, out.as_deref(), rings, plane_curvedness, json),
         Command::Plan(pc) => {
             let store = open_store(&cli.store, false)?;
             match pc {
@@ -289,16 +285,11 @@ pub fn import_product(features: &Path, faces: &Path, overlay: &Path, cad: Option
         Some(p) => {
             let bytes = read_input(p)?;
             let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("").to_ascii_lowercase();
-            Some(crate::product::CadReference {
-                file_name: file_name(p),
-                sha256: store::sha256_hex(&bytes),
-                format: if ext == "step" || ext == "stp" { "model/step".into() } else { format!("application/{ext}") },
-            })
+            Some(crate::product::CadReference { file_name: file_name(p), sha256: store::sha256_hex(&bytes), format: if ext == "step" || ext == "stp" { "model/step".into() } else { format!("application/{ext}") } })
         }
         None => None,
     };
-    crate::product::product_model_turtle(&feature_list, &face_list, &overlay_data, cad_ref.as_ref(), &file_name(features))
-        .map_err(|m| Error::Input(format!("{}: {m}", features.display())))
+    crate::product::product_model_turtle(&feature_list, &face_list, &overlay_data, cad_ref.as_ref(), &file_name(features)).map_err(|m| Error::Input(format!("{}: {m}", features.display())))
 }
 
 fn file_name(p: &Path) -> String {

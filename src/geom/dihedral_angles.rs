@@ -27,7 +27,11 @@ pub fn dihedral_angles(mesh: &Mesh) -> Vec<f64> {
             // Convex when the far vertex lies below the near face.
             let on_edge = p[mesh.corner_vertex(next(c)) as usize];
             let far = p[mesh.corner_vertex(o) as usize];
-            if dot(sub(far, on_edge), n1) > 0.0 { -beta } else { beta }
+            if dot(sub(far, on_edge), n1) > 0.0 {
+                -beta
+            } else {
+                beta
+            }
         })
         .collect()
 }

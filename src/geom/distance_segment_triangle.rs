@@ -136,11 +136,11 @@ mod tests {
     fn distance_segment_triangle_on_an_analytic_triangle() {
         // (segment, expected distance)
         let cases: &[([V3; 2], f64)] = &[
-            ([[0.2, 0.2, 1.0], [0.2, 0.2, 2.0]], 1.0),        // above the face
-            ([[0.2, 0.2, -1.0], [0.2, 0.2, 1.0]], 0.0),       // pierces it
-            ([[2.0, 0.0, 0.5], [2.0, 0.0, -0.5]], 1.0),       // beside vertex (1,0,0)
-            ([[-1.0, -1.0, 3.0], [3.0, 3.0, 3.0]], 3.0),      // parallel above, crossing over
-            ([[0.5, -2.0, 0.0], [0.5, -1.0, 0.0]], 1.0),      // in-plane, below edge y = 0
+            ([[0.2, 0.2, 1.0], [0.2, 0.2, 2.0]], 1.0),   // above the face
+            ([[0.2, 0.2, -1.0], [0.2, 0.2, 1.0]], 0.0),  // pierces it
+            ([[2.0, 0.0, 0.5], [2.0, 0.0, -0.5]], 1.0),  // beside vertex (1,0,0)
+            ([[-1.0, -1.0, 3.0], [3.0, 3.0, 3.0]], 3.0), // parallel above, crossing over
+            ([[0.5, -2.0, 0.0], [0.5, -1.0, 0.0]], 1.0), // in-plane, below edge y = 0
         ];
         for (s, want) in cases {
             let got = distance_segment_triangle(s[0], s[1], &T);

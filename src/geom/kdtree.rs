@@ -83,11 +83,7 @@ const fn oblique() -> [[f64; 3]; 3] {
     let n = 0.91104335791442992; // |(0.3, -0.5, 0.7)|
     let (x, y, z) = (0.3 / n, -0.5 / n, 0.7 / n);
     let k = 1.0 - c;
-    [
-        [c + x * x * k, x * y * k - z * s, x * z * k + y * s],
-        [y * x * k + z * s, c + y * y * k, y * z * k - x * s],
-        [z * x * k - y * s, z * y * k + x * s, c + z * z * k],
-    ]
+    [[c + x * x * k, x * y * k - z * s, x * z * k + y * s], [y * x * k + z * s, c + y * y * k, y * z * k - x * s], [z * x * k - y * s, z * y * k + x * s, c + z * z * k]]
 }
 
 /// `p` in the tree's frame.

@@ -41,7 +41,11 @@ pub fn morton_order(points: &[V3]) -> Vec<u32> {
         .map(|(i, p)| {
             let c = |k: usize| {
                 let v = (p[k] - lo[k]) * scale[k];
-                if v.is_finite() { v.clamp(0.0, cells) as u64 } else { 0 }
+                if v.is_finite() {
+                    v.clamp(0.0, cells) as u64
+                } else {
+                    0
+                }
             };
             (spread_21(c(0)) | spread_21(c(1)) << 1 | spread_21(c(2)) << 2, i as u32)
         })
@@ -70,10 +74,13 @@ mod tests {
             corners.push([(i & 1) as f64, (i >> 1 & 1) as f64, (i >> 2 & 1) as f64]);
         }
         let order = morton_order(&corners);
-        let codes: Vec<usize> = order.iter().map(|&i| {
-            let p = corners[i as usize];
-            p[0] as usize | (p[1] as usize) << 1 | (p[2] as usize) << 2
-        }).collect();
+        let codes: Vec<usize> = order
+            .iter()
+            .map(|&i| {
+                let p = corners[i as usize];
+                p[0] as usize | (p[1] as usize) << 1 | (p[2] as usize) << 2
+            })
+            .collect();
         assert_eq!(codes, (0..8).collect::<Vec<_>>());
     }
 

@@ -256,7 +256,11 @@ fn pseudo_angle(x: f64, y: f64) -> f64 {
 #[inline]
 fn tangent_direction(x: f64, y: f64) -> (f64, f64, f64) {
     let r = (x * x + y * y).sqrt();
-    if r > 0.0 { (pseudo_angle(x, y), x / r, y / r) } else { (0.0, 1.0, 0.0) }
+    if r > 0.0 {
+        (pseudo_angle(x, y), x / r, y / r)
+    } else {
+        (0.0, 1.0, 0.0)
+    }
 }
 
 /// Whether the widest angular gap between the finite directions `dirs`

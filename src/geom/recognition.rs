@@ -249,11 +249,7 @@ fn renumber_regions(mesh: &Mesh, seg: &mut Segmentation) {
     for l in seg.face_region.iter_mut() {
         *l = new_id[*l as usize];
     }
-    seg.regions = order
-        .iter()
-        .enumerate()
-        .map(|(k, &r)| crate::geom::segmentation::Region { id: k as u32, surface_type: seg.regions[r].surface_type, area: area[r], faces: faces[r] })
-        .collect();
+    seg.regions = order.iter().enumerate().map(|(k, &r)| crate::geom::segmentation::Region { id: k as u32, surface_type: seg.regions[r].surface_type, area: area[r], faces: faces[r] }).collect();
 }
 
 /// Fits `kind`, then refits up to three times on the points within 2.5 rms
@@ -411,12 +407,7 @@ pub fn match_nominals(fits: &[RegionFit], nominals: &[Nominal], tol: &MatchToler
     fits.iter()
         .map(|rf| {
             let f = rf.fit.as_ref()?;
-            nominals
-                .iter()
-                .enumerate()
-                .filter_map(|(i, n)| misfit(&f.primitive, &n.primitive, tol).map(|m| (m, i)))
-                .min_by(|a, b| a.0.total_cmp(&b.0))
-                .map(|(_, i)| i)
+            nominals.iter().enumerate().filter_map(|(i, n)| misfit(&f.primitive, &n.primitive, tol).map(|m| (m, i))).min_by(|a, b| a.0.total_cmp(&b.0)).map(|(_, i)| i)
         })
         .collect()
 }

@@ -138,14 +138,7 @@ impl<const N: usize> Cholesky<N> {
 /// the first N columns of the full factor are A's, so only the border is
 /// factored (about a fifth of the work of a fresh 8×8 factorisation for
 /// N = 5, M = 3). None under the same pivot test, applied to C's diagonal.
-pub(crate) fn solve_bordered<const N: usize, const M: usize>(
-    fa: &Cholesky<N>,
-    b: &[[f64; N]; M],
-    c: &[[f64; M]; M],
-    rhs_a: &[f64; N],
-    rhs_c: &[f64; M],
-    rel: f64,
-) -> Option<([f64; N], [f64; M])> {
+pub(crate) fn solve_bordered<const N: usize, const M: usize>(fa: &Cholesky<N>, b: &[[f64; N]; M], c: &[[f64; M]; M], rhs_a: &[f64; N], rhs_c: &[f64; M], rel: f64) -> Option<([f64; N], [f64; M])> {
     // L21 rows: L11 l_j = b_j.
     let mut l21 = [[0.0; N]; M];
     for j in 0..M {

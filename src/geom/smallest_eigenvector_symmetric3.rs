@@ -70,11 +70,8 @@ mod tests {
         let u = normalize(axis);
         let (c, s) = (angle.cos(), angle.sin());
         let k = 1.0 - c;
-        let r = [
-            [c + u[0] * u[0] * k, u[0] * u[1] * k - u[2] * s, u[0] * u[2] * k + u[1] * s],
-            [u[1] * u[0] * k + u[2] * s, c + u[1] * u[1] * k, u[1] * u[2] * k - u[0] * s],
-            [u[2] * u[0] * k - u[1] * s, u[2] * u[1] * k + u[0] * s, c + u[2] * u[2] * k],
-        ];
+        let r =
+            [[c + u[0] * u[0] * k, u[0] * u[1] * k - u[2] * s, u[0] * u[2] * k + u[1] * s], [u[1] * u[0] * k + u[2] * s, c + u[1] * u[1] * k, u[1] * u[2] * k - u[0] * s], [u[2] * u[0] * k - u[1] * s, u[2] * u[1] * k + u[0] * s, c + u[2] * u[2] * k]];
         let mut a = [[0.0; 3]; 3];
         for i in 0..3 {
             for j in 0..3 {
@@ -126,7 +123,7 @@ mod tests {
         let (v, lambda) = smallest_eigenvector_symmetric3(&a);
         assert!((norm(v) - 1.0).abs() < 1e-12 && dot(v, [r[0][0], r[1][0], r[2][0]]).abs() < 1e-9, "{v:?}");
         // (A repeated root is found to about √ε of the spread only.)
-    assert!(lambda.abs() < 1e-7, "{lambda}");
+        assert!(lambda.abs() < 1e-7, "{lambda}");
     }
 
     /// Against nalgebra's iterative solver on random covariance matrices of

@@ -94,10 +94,7 @@ impl TriangleBvh {
     /// Builds the hierarchy over `triangles` (any order; degenerate ones are kept and never hit).
     pub fn new(triangles: &[[V3; 3]]) -> Self {
         let mut idx: Vec<u32> = (0..triangles.len() as u32).collect();
-        let centroids: Vec<V3> = triangles
-            .iter()
-            .map(|t| [(t[0][0] + t[1][0] + t[2][0]) / 3.0, (t[0][1] + t[1][1] + t[2][1]) / 3.0, (t[0][2] + t[1][2] + t[2][2]) / 3.0])
-            .collect();
+        let centroids: Vec<V3> = triangles.iter().map(|t| [(t[0][0] + t[1][0] + t[2][0]) / 3.0, (t[0][1] + t[1][1] + t[2][1]) / 3.0, (t[0][2] + t[1][2] + t[2][2]) / 3.0]).collect();
         let mut nodes = Vec::new();
         if !triangles.is_empty() {
             build(&mut nodes, triangles, &centroids, &mut idx, 0);
@@ -203,7 +200,13 @@ fn build(nodes: &mut Vec<Node>, tris: &[[V3; 3]], centroids: &[V3], idx: &mut [u
         return me;
     }
     let ext = [cbox.hi[0] - cbox.lo[0], cbox.hi[1] - cbox.lo[1], cbox.hi[2] - cbox.lo[2]];
-    let axis = if ext[0] >= ext[1] && ext[0] >= ext[2] { 0 } else if ext[1] >= ext[2] { 1 } else { 2 };
+    let axis = if ext[0] >= ext[1] && ext[0] >= ext[2] {
+        0
+    } else if ext[1] >= ext[2] {
+        1
+    } else {
+        2
+    };
     let mid = idx.len() / 2;
     idx.select_nth_unstable_by(mid, |&a, &b| centroids[a as usize][axis].total_cmp(&centroids[b as usize][axis]));
     nodes.push(Node::Leaf { bbox, start: 0, end: 0 }); // placeholder, replaced below

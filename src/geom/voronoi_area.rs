@@ -35,12 +35,5 @@ pub fn mixed_area_at(pv: V3, pa: V3, pb: V3) -> f64 {
 /// #V mixed Voronoi areas.
 pub fn mixed_voronoi_areas(mesh: &Mesh) -> Vec<f64> {
     let p = mesh.positions();
-    (0..mesh.n_vertices() as u32)
-        .into_par_iter()
-        .map(|v| {
-            mesh.corners_around(v)
-                .map(|c| mixed_area_at(p[v as usize], p[mesh.corner_vertex(next(c)) as usize], p[mesh.corner_vertex(prev(c)) as usize]))
-                .sum()
-        })
-        .collect()
+    (0..mesh.n_vertices() as u32).into_par_iter().map(|v| mesh.corners_around(v).map(|c| mixed_area_at(p[v as usize], p[mesh.corner_vertex(next(c)) as usize], p[mesh.corner_vertex(prev(c)) as usize])).sum()).collect()
 }

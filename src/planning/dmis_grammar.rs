@@ -62,15 +62,9 @@ fn grammar() -> Grammar {
         dmismn: r(r"DMISMN/'[^']*',\d{2}\.\d".to_owned()),
         units: r("UNITS/MM,ANGDEG".to_owned()),
         snsdef: r(format!(r"S\(({LABEL})\)=SNSDEF/PROBE,INDEX,POL,{}", nums(7))),
-        feat: r(format!(
-            r"F\(({LABEL})\)=FEAT/(?:PLANE,CART,{}|CYLNDR,(?:INNER|OUTER),CART,{}|PATERN,F\({LABEL}\)(?:,F\({LABEL}\))*|GSURF)",
-            nums(6),
-            nums(8)
-        )),
+        feat: r(format!(r"F\(({LABEL})\)=FEAT/(?:PLANE,CART,{}|CYLNDR,(?:INNER|OUTER),CART,{}|PATERN,F\({LABEL}\)(?:,F\({LABEL}\))*|GSURF)", nums(6), nums(8))),
         datdef: r(format!(r"DATDEF/FA\(({LABEL})\),DAT\(({LABEL})\)")),
-        tol: r(format!(
-            r"T\(({LABEL})\)=TOL/(?:DIAM|RAD|DISTB|WIDTH|ANGL|FLAT|STRGHT|CIRLTY|CYLCTY|PROFL|PROFS|PARLEL|PERP|ANGLB|POS|COAXL|SYM|CRNOUT|TRNOUT)(?:,(?:2D|3D))?,{NUM}(?:,{NUM})?(?:,DAT\({LABEL}\))*"
-        )),
+        tol: r(format!(r"T\(({LABEL})\)=TOL/(?:DIAM|RAD|DISTB|WIDTH|ANGL|FLAT|STRGHT|CIRLTY|CYLCTY|PROFL|PROFS|PARLEL|PERP|ANGLB|POS|COAXL|SYM|CRNOUT|TRNOUT)(?:,(?:2D|3D))?,{NUM}(?:,{NUM})?(?:,DAT\({LABEL}\))*")),
         snslct: r(format!(r"SNSLCT/S\(({LABEL})\)")),
         snset: r(format!(r"SNSET/(?:APPRCH|RETRCT),{NUM}")),
         meas: r(format!(r"MEAS/(?:PLANE|CYLNDR|GSURF),F\(({LABEL})\),(\d+)")),
@@ -125,7 +119,11 @@ pub fn check(text: &str) -> Result<Summary, Vec<String>> {
                 if skip_first && i == 0 {
                     continue;
                 }
-                let kind = match &c[1] { "F" => "F", "DAT" => "D", _ => "S" };
+                let kind = match &c[1] {
+                    "F" => "F",
+                    "DAT" => "D",
+                    _ => "S",
+                };
                 if !defined.get(kind).is_some_and(|d| d.contains(&c[2])) {
                     errs.push(format!("line {no}: {}({}) is used before it is defined", &c[1], &c[2]));
                 }
@@ -201,7 +199,11 @@ pub fn check(text: &str) -> Result<Summary, Vec<String>> {
             errs.push(format!("T({t}) is reported but never defined"));
         }
     }
-    if errs.is_empty() { Ok(sum) } else { Err(errs) }
+    if errs.is_empty() {
+        Ok(sum)
+    } else {
+        Err(errs)
+    }
 }
 
 #[cfg(test)]

@@ -12,9 +12,9 @@ use std::collections::BTreeMap;
 use std::fmt::Write;
 
 use super::inputs::{self, local, num as fl, select as rows, text as st, FeatureGeom, Row};
+use super::lifecycle::{status, Status};
 use super::lifecycle::{stored_probe_steps, stored_scan_steps};
 use super::sequence::stylus_of;
-use super::lifecycle::{status, Status};
 use super::PlanError;
 use crate::store::Store;
 use crate::vocab;
@@ -148,9 +148,13 @@ pub fn export(store: &Store, plan: &str) -> Result<Program, PlanError> {
     let step_rows = rows(store, &q)?;
     let probe_steps = stored_probe_steps(store, plan)?;
     let scan_steps = stored_scan_steps(store, plan)?;
-    let approval = rows(store, &format!(
-        "PREFIX mg: <{mg}> PREFIX prov: <{prov}> PREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#> SELECT ?who ?t WHERE {{ ?a a mg:PlanApproval ; prov:used <{plan}> ; prov:wasAssociatedWith/rdfs:label ?who ; prov:endedAtTime ?t }}",
-        prov = vocab::PROV))?;
+    let approval = rows(
+        store,
+        &format!(
+            "PREFIX mg: <{mg}> PREFIX prov: <{prov}> PREFIX rdfs: <http://www.w3.org/2000/01/rdf-schema#> SELECT ?who ?t WHERE {{ ?a a mg:PlanApproval ; prov:used <{plan}> ; prov:wasAssociatedWith/rdfs:label ?who ; prov:endedAtTime ?t }}",
+            prov = vocab::PROV
+        ),
+    )?;
     let tols = rows(store, &format!(
         "PREFIX mg: <{mg}> PREFIX qudt: <{q}>
          SELECT ?c ?class ?f ?w ?u ?l ?nom ?dz ?d1 ?d2 ?d3 WHERE {{
@@ -169,15 +173,8 @@ pub fn export(store: &Store, plan: &str) -> Result<Program, PlanError> {
         if tol_kind(&class).is_none() {
             continue; // a super-class row
         }
-        tol_of.insert(c, Tol {
-            class,
-            feature: st(r, "f").unwrap_or_default(),
-            zone: fl(r, "w"),
-            lo: fl(r, "l"),
-            hi: fl(r, "u"),
-            datums: ["d1", "d2", "d3"].iter().filter_map(|k| st(r, k)).collect(),
-            diametral: st(r, "dz").as_deref() == Some("true"),
-        });
+        tol_of
+            .insert(c, Tol { class, feature: st(r, "f").unwrap_or_default(), zone: fl(r, "w"), lo: fl(r, "l"), hi: fl(r, "u"), datums: ["d1", "d2", "d3"].iter().filter_map(|k| st(r, k)).collect(), diametral: st(r, "dz").as_deref() == Some("true") });
     }
 
     let mut t = String::new();
@@ -206,7 +203,14 @@ pub fn export(store: &Store, plan: &str) -> Result<Program, PlanError> {
                 let _ = writeln!(t, "S({})=SNSDEF/PROBE,INDEX,POL,0.0000,0.0000,0.0000,0.0000,1.0000,{},{}", label(s), n(info.mm("tipDiameter").unwrap_or(2.0)), n(info.mm("stylusReach").unwrap_or(20.0)));
             }
             _ => {
-                let _ = writeln!(t, "$$ MG-SENSOR S({}) {} ({}): standoff {} mm; DMIS SNSDEF is not written for it", label(s), info.label, format!("{:?}", info.kind.unwrap_or(super::SensorKind::Laser)).to_lowercase(), n(info.mm("standoffDistance").unwrap_or(0.0)));
+                let _ = writeln!(
+                    t,
+                    "$$ MG-SENSOR S({}) {} ({}): standoff {} mm; DMIS SNSDEF is not written for it",
+                    label(s),
+                    info.label,
+                    format!("{:?}", info.kind.unwrap_or(super::SensorKind::Laser)).to_lowercase(),
+                    n(info.mm("standoffDistance").unwrap_or(0.0))
+                );
             }
         }
     }
@@ -311,7 +315,24 @@ pub fn export(store: &Store, plan: &str) -> Result<Program, PlanError> {
                 for sp in mine {
                     let Some((a, b)) = sp.heads else { continue };
                     let (p0, p1, vw) = (sp.pass.start, sp.pass.end, sp.pass.view);
-                    let _ = writeln!(t, "$$ {tag} S({}) F({}) PASS {} START {},{},{} END {},{},{} VIEW {},{},{} HEAD {},{}", label(&s), label(&f), n(sp.index as f64), n(p0[0]), n(p0[1]), n(p0[2]), n(p1[0]), n(p1[1]), n(p1[2]), n(vw[0]), n(vw[1]), n(vw[2]), n(a), n(b));
+                    let _ = writeln!(
+                        t,
+                        "$$ {tag} S({}) F({}) PASS {} START {},{},{} END {},{},{} VIEW {},{},{} HEAD {},{}",
+                        label(&s),
+                        label(&f),
+                        n(sp.index as f64),
+                        n(p0[0]),
+                        n(p0[1]),
+                        n(p0[2]),
+                        n(p1[0]),
+                        n(p1[1]),
+                        n(p1[2]),
+                        n(vw[0]),
+                        n(vw[1]),
+                        n(vw[2]),
+                        n(a),
+                        n(b)
+                    );
                 }
                 for c in &chars {
                     if !output_done.contains(c) {

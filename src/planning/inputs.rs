@@ -20,10 +20,7 @@ fn to_rows(outcome: QueryOutcome, what: &str) -> Result<Vec<Row>, PlanError> {
     let QueryOutcome::Solutions { variables, rows } = outcome else {
         return Err(PlanError::Input(format!("{what} is not a SELECT query")));
     };
-    Ok(rows
-        .into_iter()
-        .map(|r| variables.iter().zip(r).filter_map(|(v, t)| t.map(|t| (v.as_str().to_owned(), t))).collect())
-        .collect())
+    Ok(rows.into_iter().map(|r| variables.iter().zip(r).filter_map(|(v, t)| t.map(|t| (v.as_str().to_owned(), t))).collect()).collect())
 }
 
 /// Runs a SELECT text (planning's own reads of plan graphs and the catalogue).

@@ -133,11 +133,7 @@ pub fn only_workpiece(store: &Store) -> Result<String, PlanError> {
     match r.as_slice() {
         [one] => Ok(s(one, "w").unwrap_or_default()),
         [] => Err(PlanError::Input("the store holds no mg:Workpiece; load a product model first".into())),
-        many => Err(PlanError::Input(format!(
-            "the store holds {} workpieces ({}); name one",
-            many.len(),
-            many.iter().filter_map(|r| s(r, "w")).collect::<Vec<_>>().join(", ")
-        ))),
+        many => Err(PlanError::Input(format!("the store holds {} workpieces ({}); name one", many.len(), many.iter().filter_map(|r| s(r, "w")).collect::<Vec<_>>().join(", ")))),
     }
 }
 
@@ -403,9 +399,8 @@ pub fn validate(store: &Store, plan: &str, mesh: &WorkpieceMesh, clearance: Opti
     let mut clearance_used = clearance;
     for step in &steps {
         // Each step is checked with its own probe's stylus, as the catalogue describes it.
-        let probe = sensors.get(&step.sensor).filter(|s| s.kind == Some(SensorKind::Probe)).ok_or_else(|| {
-            PlanError::Input(format!("step {} of <{plan}> touches with <{}>, which the catalogue does not describe as a touch probe", step.index, step.sensor))
-        })?;
+        let probe =
+            sensors.get(&step.sensor).filter(|s| s.kind == Some(SensorKind::Probe)).ok_or_else(|| PlanError::Input(format!("step {} of <{plan}> touches with <{}>, which the catalogue does not describe as a touch probe", step.index, step.sensor)))?;
         let stylus = stylus_of(probe, clearance);
         clearance_used = Some(stylus.clearance);
         let own: HashSet<u32> = features.get(&step.feature).map(|f| mesh.triangles_of(&f.faces).into_iter().collect()).unwrap_or_default();

@@ -124,24 +124,11 @@ fn evaluate<'a>(s: &'a SensorInfo, check: Option<&SensorCheck>, rules: &'a [Fire
         }
     }
     let passes = checks.iter().all(|c| c.passes);
-    Eval {
-        sensor: s,
-        passes,
-        must,
-        score: score.as_ref().map_or(NEUTRAL_DESIRABILITY, |s| s.0),
-        score_from: score.map(|s| s.1),
-        error_mm: check.and_then(|c| c.sensor_error_mm).unwrap_or(f64::INFINITY),
-        checks,
-        rules,
-    }
+    Eval { sensor: s, passes, must, score: score.as_ref().map_or(NEUTRAL_DESIRABILITY, |s| s.0), score_from: score.map(|s| s.1), error_mm: check.and_then(|c| c.sensor_error_mm).unwrap_or(f64::INFINITY), checks, rules }
 }
 
 fn rank(a: &Eval, b: &Eval) -> std::cmp::Ordering {
-    b.must
-        .cmp(&a.must)
-        .then(b.score.total_cmp(&a.score))
-        .then(a.error_mm.total_cmp(&b.error_mm))
-        .then(a.sensor.iri.cmp(&b.sensor.iri))
+    b.must.cmp(&a.must).then(b.score.total_cmp(&a.score)).then(a.error_mm.total_cmp(&b.error_mm)).then(a.sensor.iri.cmp(&b.sensor.iri))
 }
 
 fn score_text(e: &Eval) -> String {
@@ -157,13 +144,7 @@ fn score_text(e: &Eval) -> String {
 
 /// Decides every requirement. `features` gives pattern members; sensors
 /// are the catalogue's.
-pub fn select(
-    reqs: &[Requirement],
-    checks: &HashMap<(String, String), SensorCheck>,
-    rules: &HashMap<(String, String), Vec<FiredRule>>,
-    sensors: &BTreeMap<String, SensorInfo>,
-    features: &BTreeMap<String, FeatureGeom>,
-) -> Selection {
+pub fn select(reqs: &[Requirement], checks: &HashMap<(String, String), SensorCheck>, rules: &HashMap<(String, String), Vec<FiredRule>>, sensors: &BTreeMap<String, SensorInfo>, features: &BTreeMap<String, FeatureGeom>) -> Selection {
     let mut out = Selection::default();
     let none: Vec<FiredRule> = Vec::new();
     let mut patterns = Vec::new();
@@ -208,9 +189,7 @@ pub fn select(
         } else if target > 0.0 {
             // No single sensor is accurate enough: pool the sensors that
             // fail on accuracy alone (inverse-variance combination).
-            let mut only_accuracy: Vec<usize> = (0..evals.len())
-                .filter(|&i| evals[i].error_mm.is_finite() && evals[i].checks.iter().all(|c| c.passes || c.kind == "accuracy"))
-                .collect();
+            let mut only_accuracy: Vec<usize> = (0..evals.len()).filter(|&i| evals[i].error_mm.is_finite() && evals[i].checks.iter().all(|c| c.passes || c.kind == "accuracy")).collect();
             only_accuracy.sort_by(|&a, &b| evals[a].error_mm.total_cmp(&evals[b].error_mm));
             let mut inv = 0.0;
             for (n, &i) in only_accuracy.iter().enumerate() {
@@ -219,11 +198,7 @@ pub fn select(
                 if n >= 1 && pooled <= target {
                     let used = &only_accuracy[..=n];
                     let names: Vec<String> = used.iter().map(|&k| format!("{} {} mm", evals[k].sensor.label, evals[k].error_mm)).collect();
-                    let why = format!(
-                        "no sensor alone reaches the target uncertainty {target} mm; combined ({}) their uncertainty is {:.6} mm <= {target} mm",
-                        names.join(", "),
-                        pooled
-                    );
+                    let why = format!("no sensor alone reaches the target uncertainty {target} mm; combined ({}) their uncertainty is {:.6} mm <= {target} mm", names.join(", "), pooled);
                     for &k in used {
                         chosen.push((k, Configuration::Competitive, why.clone()));
                     }
@@ -239,9 +214,7 @@ pub fn select(
                 if chosen.iter().any(|c| c.0 == i) {
                     continue;
                 }
-                let guiding = e.rules.iter().find(|r| {
-                    !r.undetermined && r.configuration.as_deref() == Some("Cooperative") && r.guides.as_deref().map(local) == Some(cls)
-                });
+                let guiding = e.rules.iter().find(|r| !r.undetermined && r.configuration.as_deref() == Some("Cooperative") && r.guides.as_deref().map(local) == Some(cls));
                 let fit = e.checks.iter().all(|c| c.passes || c.kind == "accuracy");
                 if let (Some(r), true) = (guiding, fit) {
                     guides.push((i, format!("{} guides {}: rule '{}' (cooperative configuration)", e.sensor.label, evals[*best].sensor.label, r.label)));
@@ -278,13 +251,7 @@ pub fn select(
             });
         }
         for (i, conf, why) in chosen.iter().map(|(i, c, w)| (*i, *c, w.clone())).chain(guides.iter().map(|(i, w)| (*i, Configuration::Cooperative, w.clone()))) {
-            out.assignments.push(Assignment {
-                characteristic: req.characteristic.clone(),
-                feature: req.feature.clone(),
-                sensor: evals[i].sensor.iri.clone(),
-                configuration: conf,
-                reason: why,
-            });
+            out.assignments.push(Assignment { characteristic: req.characteristic.clone(), feature: req.feature.clone(), sensor: evals[i].sensor.iri.clone(), configuration: conf, reason: why });
         }
         if chosen.is_empty() {
             let why: Vec<String> = evals

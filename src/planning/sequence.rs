@@ -113,12 +113,7 @@ pub fn build_steps(
                 })
             }
             SensorKind::Laser => {
-                let sc = Scanner {
-                    standoff: or(s.mm("standoffDistance"), 90.0),
-                    depth_of_field: or(s.mm("depthOfField"), 50.0),
-                    stripe: or(s.mm("stripeLength"), 25.0),
-                    max_incidence: or(s.si("maxSurfaceSlope"), 60f64.to_radians()),
-                };
+                let sc = Scanner { standoff: or(s.mm("standoffDistance"), 90.0), depth_of_field: or(s.mm("depthOfField"), 50.0), stripe: or(s.mm("stripeLength"), 25.0), max_incidence: or(s.si("maxSurfaceSlope"), 60f64.to_radians()) };
                 let r = match mesh {
                     Some(m) => {
                         let tris = m.triangles_of(&f.faces);

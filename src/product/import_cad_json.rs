@@ -194,13 +194,7 @@ fn scalar(v: &serde_json::Value, what: &str) -> Result<f64, String> {
 
 /// Builds the Turtle product model. `source` names the feature file for
 /// `dcterms:source`.
-pub fn product_model_turtle(
-    features: &FeatureList,
-    faces: &FaceList,
-    overlay: &Overlay,
-    cad: Option<&CadReference>,
-    source: &str,
-) -> Result<String, String> {
+pub fn product_model_turtle(features: &FeatureList, faces: &FaceList, overlay: &Overlay, cad: Option<&CadReference>, source: &str) -> Result<String, String> {
     let unit = unit_term(&features.units)?;
     let base = overlay.iri.trim_end_matches('/');
     let wp = format!("<{base}>");
@@ -223,14 +217,16 @@ pub fn product_model_turtle(
         ("qudt", "http://qudt.org/schema/qudt/"),
         ("unit", "http://qudt.org/vocab/unit/"),
     ]);
-    w.comment(&format!(
-        "Product model of {} derived by `metrograph product import` from {source}. Do not edit: regenerate.",
-        features.part
-    ));
+    w.comment(&format!("Product model of {} derived by `metrograph product import` from {source}. Do not edit: regenerate.", features.part));
 
     // Workpiece and administrative data.
-    let mut s = format!("{wp} a mg:Workpiece ;\n    dcterms:identifier \"{}\" ;\n    dcterms:title \"{}\"@en ;\n    mg:version \"{}\" ;\n    dcterms:source \"{}\" ;\n    mg:unitOfLength {unit}",
-        esc(&overlay.identifier), esc(&overlay.title), esc(&overlay.version), esc(source));
+    let mut s = format!(
+        "{wp} a mg:Workpiece ;\n    dcterms:identifier \"{}\" ;\n    dcterms:title \"{}\"@en ;\n    mg:version \"{}\" ;\n    dcterms:source \"{}\" ;\n    mg:unitOfLength {unit}",
+        esc(&overlay.identifier),
+        esc(&overlay.title),
+        esc(&overlay.version),
+        esc(source)
+    );
     if let Some(m) = &overlay.material {
         let _ = write!(s, " ;\n    mg:material <{base}/material/{}>", slug(&m.id));
     }
@@ -246,10 +242,7 @@ pub fn product_model_turtle(
         w.block(&format!("<{base}/material/{}> a mg:Material ;\n    rdfs:label \"{}\"@en .\n", slug(&m.id), esc(&m.label)));
     }
     if let Some(c) = cad {
-        w.block(&format!(
-            "<{base}/cad> a mg:CadModel ;\n    rdfs:label \"{}\" ;\n    mg:filePath \"{}\" ;\n    dcterms:format \"{}\" ;\n    mg:sha256 \"{}\" .\n",
-            esc(&c.file_name), esc(&c.file_name), esc(&c.format), c.sha256
-        ));
+        w.block(&format!("<{base}/cad> a mg:CadModel ;\n    rdfs:label \"{}\" ;\n    mg:filePath \"{}\" ;\n    dcterms:format \"{}\" ;\n    mg:sha256 \"{}\" .\n", esc(&c.file_name), esc(&c.file_name), esc(&c.format), c.sha256));
     }
 
     // Datums.
@@ -260,11 +253,7 @@ pub fn product_model_turtle(
             if datum_of.insert(label.clone(), iri.clone()).is_some() {
                 return Err(format!("datum {label} is defined twice"));
             }
-            w.block(&format!(
-                "{iri} a mg:Datum ;\n    rdfs:label \"datum {l}\"@en ;\n    mg:datumLabel \"{l}\" ;\n    mg:datumFeature {} .\n",
-                feature_iri(&f.name),
-                l = esc(label)
-            ));
+            w.block(&format!("{iri} a mg:Datum ;\n    rdfs:label \"datum {l}\"@en ;\n    mg:datumLabel \"{l}\" ;\n    mg:datumFeature {} .\n", feature_iri(&f.name), l = esc(label)));
         }
     }
     if !datum_of.is_empty() {
@@ -340,8 +329,7 @@ pub fn product_model_turtle(
             "torus" => {
                 let fe = face_entries.first().ok_or_else(|| ctx("torus needs a face".into()))?;
                 if let (Some(c), Some(a), Some(big), Some(small)) = (fe.center, fe.axis_direction, fe.major_radius, fe.minor_radius) {
-                    let _ = write!(s, " ;\n    mg:center {} ;\n    mg:axisDirection {} ;\n    mg:majorRadius {} ;\n    mg:minorRadius {}",
-                        point(c), dir(a), qv(big, unit), qv(small, unit));
+                    let _ = write!(s, " ;\n    mg:center {} ;\n    mg:axisDirection {} ;\n    mg:majorRadius {} ;\n    mg:minorRadius {}", point(c), dir(a), qv(big, unit), qv(small, unit));
                 }
                 if let Some(v) = nominal("radius") {
                     let _ = write!(s, " ;\n    mg:nominalRadius {}", qv(scalar(v, "radius").map_err(ctx)?, unit));
@@ -392,13 +380,11 @@ pub fn product_model_turtle(
             characteristics.push(iri.clone());
             let angle = t.kind == "angle";
             let u = if angle { "unit:DEG" } else { unit };
-            let mut c = format!("{iri} a {class} ;\n    rdfs:label \"{} {}\"@en ;\n    mg:appliesTo {}",
-                esc(&f.name.replace('_', " ")), esc(&t.kind.replace('_', " ")), feature_iri(&f.name));
+            let mut c = format!("{iri} a {class} ;\n    rdfs:label \"{} {}\"@en ;\n    mg:appliesTo {}", esc(&f.name.replace('_', " ")), esc(&t.kind.replace('_', " ")), feature_iri(&f.name));
             if is_dimension {
                 let nominal_value = match (t.value, t.kind.as_str()) {
                     (Some(v), _) => Some(v),
-                    (None, "diameter") => nominal("diameter").and_then(|v| v.as_f64())
-                        .or_else(|| nominal("radius").and_then(|v| v.as_f64()).map(|r| 2.0 * r)),
+                    (None, "diameter") => nominal("diameter").and_then(|v| v.as_f64()).or_else(|| nominal("radius").and_then(|v| v.as_f64()).map(|r| 2.0 * r)),
                     (None, "radius") => nominal("radius").and_then(|v| v.as_f64()),
                     _ => None,
                 };
@@ -420,9 +406,7 @@ pub fn product_model_turtle(
             }
             for (i, d) in t.datums.iter().enumerate() {
                 let datum = datum_of.get(d).ok_or_else(|| ctx(format!("{} references datum {d}, which no feature defines", t.kind)))?;
-                let prop = ["mg:primaryDatum", "mg:secondaryDatum", "mg:tertiaryDatum"]
-                    .get(i)
-                    .ok_or_else(|| ctx("more than three datums".into()))?;
+                let prop = ["mg:primaryDatum", "mg:secondaryDatum", "mg:tertiaryDatum"].get(i).ok_or_else(|| ctx("more than three datums".into()))?;
                 let _ = write!(c, " ;\n    {prop} {datum}");
             }
             if let Some(note) = &t.note {

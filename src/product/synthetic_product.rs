@@ -21,19 +21,41 @@ pub fn synthetic_product_turtle(iri: &str, n_features: usize) -> String {
         let _ = writeln!(s, "<{iri}> mg:hasFeature {f} .");
         match i % 3 {
             0 => {
-                let _ = writeln!(s, "{f} a mg:PlaneFeature ; rdfs:label \"plane {i}\" ; mg:surfaceCondition mg:Machined ; mg:nominalPoint {} ; mg:nominalNormal {dir} ; mg:nominalArea [ a qudt:QuantityValue ; qudt:numericValue 1E2 ; qudt:unit unit:MilliM2 ] .", pt(x, y, 10.0));
+                let _ = writeln!(
+                    s,
+                    "{f} a mg:PlaneFeature ; rdfs:label \"plane {i}\" ; mg:surfaceCondition mg:Machined ; mg:nominalPoint {} ; mg:nominalNormal {dir} ; mg:nominalArea [ a qudt:QuantityValue ; qudt:numericValue 1E2 ; qudt:unit unit:MilliM2 ] .",
+                    pt(x, y, 10.0)
+                );
                 let _ = writeln!(s, "<{iri}/c/{i}-flatness> a mg:Flatness ; rdfs:label \"plane {i} flatness\" ; mg:appliesTo {f} ; mg:toleranceValue {} .", qv(0.01 + (i % 7) as f64 * 0.01));
                 let _ = writeln!(s, "<{iri}/c/{i}-parallelism> a mg:Parallelism ; rdfs:label \"plane {i} parallelism\" ; mg:appliesTo {f} ; mg:toleranceValue {} ; mg:primaryDatum <{iri}/datum/A> .", qv(0.05));
             }
             1 => {
                 let d = 4.0 + (i % 5) as f64;
-                let _ = writeln!(s, "{f} a mg:Hole ; rdfs:label \"hole {i}\" ; mg:isInternal true ; mg:surfaceCondition mg:Machined ; mg:axisPoint {} ; mg:axisDirection {dir} ; mg:nominalDiameter {} ; mg:nominalLength {} .", pt(x, y, 0.0), qv(d), qv(10.0));
-                let _ = writeln!(s, "<{iri}/c/{i}-diameter> a mg:DiameterDimension ; rdfs:label \"hole {i} diameter\" ; mg:appliesTo {f} ; mg:nominalValue {} ; mg:upperDeviation {} ; mg:lowerDeviation {} .", qv(d), qv(0.012 * (1 + i % 4) as f64), qv(0.0));
+                let _ = writeln!(
+                    s,
+                    "{f} a mg:Hole ; rdfs:label \"hole {i}\" ; mg:isInternal true ; mg:surfaceCondition mg:Machined ; mg:axisPoint {} ; mg:axisDirection {dir} ; mg:nominalDiameter {} ; mg:nominalLength {} .",
+                    pt(x, y, 0.0),
+                    qv(d),
+                    qv(10.0)
+                );
+                let _ = writeln!(
+                    s,
+                    "<{iri}/c/{i}-diameter> a mg:DiameterDimension ; rdfs:label \"hole {i} diameter\" ; mg:appliesTo {f} ; mg:nominalValue {} ; mg:upperDeviation {} ; mg:lowerDeviation {} .",
+                    qv(d),
+                    qv(0.012 * (1 + i % 4) as f64),
+                    qv(0.0)
+                );
                 let _ = writeln!(s, "<{iri}/c/{i}-position> a mg:Position ; rdfs:label \"hole {i} position\" ; mg:appliesTo {f} ; mg:toleranceValue {} ; mg:diametralZone true ; mg:primaryDatum <{iri}/datum/A> .", qv(0.1));
                 let _ = writeln!(s, "<{iri}/c/{i}-perpendicularity> a mg:Perpendicularity ; rdfs:label \"hole {i} perpendicularity\" ; mg:appliesTo {f} ; mg:toleranceValue {} ; mg:primaryDatum <{iri}/datum/A> .", qv(0.05));
             }
             _ => {
-                let _ = writeln!(s, "{f} a mg:Boss ; rdfs:label \"boss {i}\" ; mg:isInternal false ; mg:surfaceCondition mg:Rough ; mg:axisPoint {} ; mg:axisDirection {dir} ; mg:nominalDiameter {} ; mg:nominalLength {} .", pt(x, y, 10.0), qv(8.0), qv(5.0));
+                let _ = writeln!(
+                    s,
+                    "{f} a mg:Boss ; rdfs:label \"boss {i}\" ; mg:isInternal false ; mg:surfaceCondition mg:Rough ; mg:axisPoint {} ; mg:axisDirection {dir} ; mg:nominalDiameter {} ; mg:nominalLength {} .",
+                    pt(x, y, 10.0),
+                    qv(8.0),
+                    qv(5.0)
+                );
                 let _ = writeln!(s, "<{iri}/c/{i}-diameter> a mg:DiameterDimension ; rdfs:label \"boss {i} diameter\" ; mg:appliesTo {f} ; mg:nominalValue {} ; mg:upperDeviation {} ; mg:lowerDeviation {} .", qv(8.0), qv(0.1), qv(-0.1));
                 let _ = writeln!(s, "<{iri}/c/{i}-profile> a mg:ProfileOfSurface ; rdfs:label \"boss {i} profile\" ; mg:appliesTo {f} ; mg:toleranceValue {} .", qv(0.2));
             }

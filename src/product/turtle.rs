@@ -60,10 +60,7 @@ pub fn esc(s: &str) -> String {
 
 /// A name made safe for an IRI path segment: ASCII letters, digits, `-`.
 pub fn slug(s: &str) -> String {
-    let mut o: String = s
-        .chars()
-        .map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' })
-        .collect();
+    let mut o: String = s.chars().map(|c| if c.is_ascii_alphanumeric() { c.to_ascii_lowercase() } else { '-' }).collect();
     while o.contains("--") {
         o = o.replace("--", "-");
     }
@@ -75,7 +72,11 @@ pub fn slug(s: &str) -> String {
 pub fn num(v: f64) -> String {
     let v = if v == 0.0 { 0.0 } else { v }; // no "-0"
     let s = format!("{v:e}");
-    if s.contains('e') { s.replace("e", "E") } else { format!("{s}E0") }
+    if s.contains('e') {
+        s.replace("e", "E")
+    } else {
+        format!("{s}E0")
+    }
 }
 
 #[cfg(test)]

@@ -58,18 +58,14 @@ pub fn format_outcome(outcome: &QueryOutcome, format: OutputFormat) -> Result<Ve
             OutputFormat::Table => Ok(format!("{b}\n").into_bytes()),
             other => {
                 let f = results_format(other);
-                QueryResultsSerializer::from_format(f)
-                    .serialize_boolean_to_writer(Vec::new(), *b)
-                    .map_err(|e| e.to_string())
+                QueryResultsSerializer::from_format(f).serialize_boolean_to_writer(Vec::new(), *b).map_err(|e| e.to_string())
             }
         },
         QueryOutcome::Solutions { variables, rows } => match format {
             OutputFormat::Table => Ok(table(variables, rows).into_bytes()),
             other => {
                 let f = results_format(other);
-                let mut w = QueryResultsSerializer::from_format(f)
-                    .serialize_solutions_to_writer(Vec::new(), variables.clone())
-                    .map_err(|e| e.to_string())?;
+                let mut w = QueryResultsSerializer::from_format(f).serialize_solutions_to_writer(Vec::new(), variables.clone()).map_err(|e| e.to_string())?;
                 for row in rows {
                     let solution = QuerySolution::from((variables.clone(), row.clone()));
                     w.serialize(&solution).map_err(|e| e.to_string())?;
@@ -90,8 +86,7 @@ fn results_format(f: OutputFormat) -> QueryResultsFormat {
 
 fn table(variables: &[oxigraph::sparql::Variable], rows: &[Vec<Option<Term>>]) -> String {
     let header: Vec<String> = variables.iter().map(|v| v.as_str().to_owned()).collect();
-    let cells: Vec<Vec<String>> =
-        rows.iter().map(|r| r.iter().map(|c| c.as_ref().map(short).unwrap_or_default()).collect()).collect();
+    let cells: Vec<Vec<String>> = rows.iter().map(|r| r.iter().map(|c| c.as_ref().map(short).unwrap_or_default()).collect()).collect();
     let mut widths: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
     for r in &cells {
         for (i, c) in r.iter().enumerate() {

@@ -102,9 +102,7 @@ pub fn parse_doc(name: &str, text: &str) -> Result<QueryDoc, QueryError> {
                 "decimal" => ParamKind::Decimal,
                 "integer" => ParamKind::Integer,
                 "boolean" => ParamKind::Boolean,
-                other => {
-                    return Err(QueryError::BadHeader { query: name.into(), message: format!("parameter kind `{other}` is not iri|string|decimal|integer|boolean") })
-                }
+                other => return Err(QueryError::BadHeader { query: name.into(), message: format!("parameter kind `{other}` is not iri|string|decimal|integer|boolean") }),
             };
             let mut rest_words: Vec<&str> = words.collect();
             let optional = rest_words.first() == Some(&"optional");
@@ -117,10 +115,7 @@ pub fn parse_doc(name: &str, text: &str) -> Result<QueryDoc, QueryError> {
             let mut i = 0;
             while i < words.len() {
                 if words[i] == "--param" && i + 1 < words.len() {
-                    let (k, v) = words[i + 1].split_once('=').ok_or_else(|| QueryError::BadHeader {
-                        query: name.into(),
-                        message: format!("example parameter `{}` needs NAME=VALUE", words[i + 1]),
-                    })?;
+                    let (k, v) = words[i + 1].split_once('=').ok_or_else(|| QueryError::BadHeader { query: name.into(), message: format!("example parameter `{}` needs NAME=VALUE", words[i + 1]) })?;
                     doc.example.push((k.to_owned(), v.to_owned()));
                     i += 2;
                 } else {
@@ -180,13 +175,7 @@ fn parse_value(kind: ParamKind, value: &str) -> Result<Term, String> {
 
 /// Splits `NAME=VALUE` arguments.
 pub fn split_params(query: &str, args: &[String]) -> Result<Vec<(String, String)>, QueryError> {
-    args.iter()
-        .map(|a| {
-            a.split_once('=')
-                .map(|(k, v)| (k.trim().to_owned(), v.to_owned()))
-                .ok_or_else(|| QueryError::BadArgument { query: query.into(), arg: a.clone() })
-        })
-        .collect()
+    args.iter().map(|a| a.split_once('=').map(|(k, v)| (k.trim().to_owned(), v.to_owned())).ok_or_else(|| QueryError::BadArgument { query: query.into(), arg: a.clone() })).collect()
 }
 
 /// A library query with its parameters bound: the parameters' terms are
@@ -205,11 +194,7 @@ pub fn bind(name: &str, text: &str, doc: &QueryDoc, params: &[(String, String)])
     let mut bound: Vec<(spargebra::term::Variable, GroundTerm)> = Vec::new();
     for (k, v) in params {
         let Some(decl) = doc.params.iter().find(|d| &d.name == k) else {
-            let declared = if doc.params.is_empty() {
-                "no parameters".to_owned()
-            } else {
-                doc.params.iter().map(|d| format!("`{}`", d.name)).collect::<Vec<_>>().join(", ")
-            };
+            let declared = if doc.params.is_empty() { "no parameters".to_owned() } else { doc.params.iter().map(|d| format!("`{}`", d.name)).collect::<Vec<_>>().join(", ") };
             return Err(QueryError::UnknownParam { query: name.into(), name: k.clone(), declared });
         };
         let term = parse_value(decl.kind, v).map_err(|m| QueryError::BadValue { query: name.into(), name: k.clone(), message: m })?;
@@ -239,9 +224,7 @@ pub fn bind(name: &str, text: &str, doc: &QueryDoc, params: &[(String, String)])
     let f = |p: GraphPattern| inject(substitute::pattern(p, &subst), values.clone());
     let rebuilt = match parsed {
         spargebra::Query::Select { dataset, pattern, base_iri } => spargebra::Query::Select { dataset, pattern: f(pattern), base_iri },
-        spargebra::Query::Construct { template, dataset, pattern, base_iri } => {
-            spargebra::Query::Construct { template, dataset, pattern: f(pattern), base_iri }
-        }
+        spargebra::Query::Construct { template, dataset, pattern, base_iri } => spargebra::Query::Construct { template, dataset, pattern: f(pattern), base_iri },
         spargebra::Query::Describe { dataset, pattern, base_iri } => spargebra::Query::Describe { dataset, pattern: f(pattern), base_iri },
         spargebra::Query::Ask { dataset, pattern, base_iri } => spargebra::Query::Ask { dataset, pattern: f(pattern), base_iri },
     };

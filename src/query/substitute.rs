@@ -49,12 +49,7 @@ pub fn pattern(p: GraphPattern, s: &Subst) -> GraphPattern {
     use GraphPattern as G;
     let b = |x: Box<G>| Box::new(pattern(*x, s));
     match p {
-        G::Bgp { patterns } => G::Bgp {
-            patterns: patterns
-                .into_iter()
-                .map(|t| TriplePattern { subject: term(t.subject, s), predicate: named(t.predicate, s), object: term(t.object, s) })
-                .collect(),
-        },
+        G::Bgp { patterns } => G::Bgp { patterns: patterns.into_iter().map(|t| TriplePattern { subject: term(t.subject, s), predicate: named(t.predicate, s), object: term(t.object, s) }).collect() },
         G::Path { subject, path, object } => G::Path { subject: term(subject, s), path, object: term(object, s) },
         G::Join { left, right } => G::Join { left: b(left), right: b(right) },
         G::LeftJoin { left, right, expression } => G::LeftJoin { left: b(left), right: b(right), expression: expression.map(|e| expr(e, s)) },

@@ -1,8 +1,8 @@
 //! Shape parsing and evaluation.
 
 use std::cell::RefCell;
-use std::rc::Rc;
 use std::collections::VecDeque;
+use std::rc::Rc;
 
 use rustc_hash::{FxHashMap as HashMap, FxHashSet as HashSet};
 
@@ -93,10 +93,7 @@ struct Shape {
 }
 
 /// sh: terms on a shape that carry no constraint of their own.
-const NON_VALIDATING: &[&str] = &[
-    "name", "description", "order", "group", "defaultValue", "message", "severity", "deactivated", "path",
-    "targetClass", "targetNode", "targetSubjectsOf", "targetObjectsOf", "flags", "declare", "prefixes",
-];
+const NON_VALIDATING: &[&str] = &["name", "description", "order", "group", "defaultValue", "message", "severity", "deactivated", "path", "targetClass", "targetNode", "targetSubjectsOf", "targetObjectsOf", "flags", "declare", "prefixes"];
 
 struct Shapes {
     shapes: Vec<Shape>,
@@ -133,10 +130,7 @@ fn one_literal(values: &[Term], what: &str, shape: &Term) -> Result<Literal, Sto
 }
 
 fn one_count(values: &[Term], what: &str, shape: &Term) -> Result<u64, StoreError> {
-    one_literal(values, what, shape)?
-        .value()
-        .parse()
-        .map_err(|_| StoreError::Shapes(format!("shape {shape}: sh:{what} needs a non-negative integer")))
+    one_literal(values, what, shape)?.value().parse().map_err(|_| StoreError::Shapes(format!("shape {shape}: sh:{what} needs a non-negative integer")))
 }
 
 impl Shapes {
@@ -164,16 +158,7 @@ impl Shapes {
         }
         let idx = self.shapes.len();
         self.index.insert(node.clone(), idx);
-        self.shapes.push(Shape {
-            node: node.clone(),
-            path: None,
-            path_text: None,
-            targets: Vec::new(),
-            constraints: Vec::new(),
-            message: None,
-            severity: Severity::Violation,
-            deactivated: false,
-        });
+        self.shapes.push(Shape { node: node.clone(), path: None, path_text: None, targets: Vec::new(), constraints: Vec::new(), message: None, severity: Severity::Violation, deactivated: false });
         let mut grouped: Vec<(String, Vec<Term>)> = Vec::new();
         let mut other_types = Vec::new();
         for (p, o) in view.predicate_objects(node)? {
@@ -220,8 +205,7 @@ impl Shapes {
                     }
                 }
                 "deactivated" => {
-                    self.shapes[idx].deactivated =
-                        matches!(values.first(), Some(Term::Literal(l)) if l.value() == "true");
+                    self.shapes[idx].deactivated = matches!(values.first(), Some(Term::Literal(l)) if l.value() == "true");
                 }
                 "targetClass" => self.shapes[idx].targets.extend(values.into_iter().map(Target::Class)),
                 "targetNode" => self.shapes[idx].targets.extend(values.into_iter().map(Target::Node)),
@@ -230,11 +214,7 @@ impl Shapes {
                         let Term::NamedNode(p) = v else {
                             return Err(StoreError::Shapes(format!("shape {node}: sh:{local} needs an IRI")));
                         };
-                        self.shapes[idx].targets.push(if local == "targetSubjectsOf" {
-                            Target::SubjectsOf(p)
-                        } else {
-                            Target::ObjectsOf(p)
-                        });
+                        self.shapes[idx].targets.push(if local == "targetSubjectsOf" { Target::SubjectsOf(p) } else { Target::ObjectsOf(p) });
                     }
                 }
                 "class" => constraints.extend(values.into_iter().map(Constraint::Class)),
@@ -264,8 +244,7 @@ impl Shapes {
                         Some(f) if !f.is_empty() => format!("(?{f}){}", pat.value()),
                         _ => pat.value().to_owned(),
                     };
-                    let re = Regex::new(&src)
-                        .map_err(|e| StoreError::Shapes(format!("shape {node}: sh:pattern does not compile: {e}")))?;
+                    let re = Regex::new(&src).map_err(|e| StoreError::Shapes(format!("shape {node}: sh:pattern does not compile: {e}")))?;
                     constraints.push(Constraint::Pattern(re, pat.value().to_owned()));
                 }
                 "in" => {
@@ -325,12 +304,7 @@ fn parse_path(view: &dyn View, p: &Term) -> Result<Path, StoreError> {
                 let items = list_items(view, p)?;
                 return Ok(Path::Sequence(items.iter().map(|i| parse_path(view, i)).collect::<Result<_, _>>()?));
             }
-            for (name, make) in [
-                ("inversePath", Path::Inverse as fn(Box<Path>) -> Path),
-                ("zeroOrMorePath", Path::ZeroOrMore),
-                ("oneOrMorePath", Path::OneOrMore),
-                ("zeroOrOnePath", Path::ZeroOrOne),
-            ] {
+            for (name, make) in [("inversePath", Path::Inverse as fn(Box<Path>) -> Path), ("zeroOrMorePath", Path::ZeroOrMore), ("oneOrMorePath", Path::OneOrMore), ("zeroOrOnePath", Path::ZeroOrOne)] {
                 if let [inner] = view.objects(p, &sh(name))?.as_slice() {
                     return Ok(make(Box::new(parse_path(view, inner)?)));
                 }
@@ -634,16 +608,20 @@ impl Ctx<'_> {
                             // shape gives one (else what was compared), with its
                             // value; a nested sh:node failure by its own chain,
                             // so the innermost reason reaches the user.
-                            let why: Vec<String> = inner.iter().take(3).map(|r| {
-                                let mut w = if r.component == "sh:NodeConstraintComponent" { r.detail.clone() } else { r.message.clone() };
-                                if let Some(val) = r.value.as_ref().filter(|val| **val != v.to_string() && !val.starts_with("_:")) {
-                                    w.push_str(&format!(" (value {val})"));
-                                }
-                                match &r.path {
-                                    Some(p) => format!("{p}: {w}"),
-                                    None => w,
-                                }
-                            }).collect();
+                            let why: Vec<String> = inner
+                                .iter()
+                                .take(3)
+                                .map(|r| {
+                                    let mut w = if r.component == "sh:NodeConstraintComponent" { r.detail.clone() } else { r.message.clone() };
+                                    if let Some(val) = r.value.as_ref().filter(|val| **val != v.to_string() && !val.starts_with("_:")) {
+                                        w.push_str(&format!(" (value {val})"));
+                                    }
+                                    match &r.path {
+                                        Some(p) => format!("{p}: {w}"),
+                                        None => w,
+                                    }
+                                })
+                                .collect();
                             report!("Node", Some(v), format!("value does not conform to {}: {}", self.shapes.shapes[*i].node, why.join("; ")), None);
                         }
                     }
@@ -674,8 +652,7 @@ impl Ctx<'_> {
                             _ => ("Xone", n_ok == 1),
                         };
                         if !passes {
-                            report!(name, if shape.path.is_some() { Some(v) } else { None },
-                                format!("{n_ok} of {} alternatives hold (sh:{})", members.len(), name.to_lowercase()), None);
+                            report!(name, if shape.path.is_some() { Some(v) } else { None }, format!("{n_ok} of {} alternatives hold (sh:{})", members.len(), name.to_lowercase()), None);
                         }
                     }
                 }
@@ -724,8 +701,7 @@ fn datatype_ok(v: &Term, dt: &NamedNode) -> bool {
         }
         Some("decimal") => {
             let s = lex.strip_prefix(['+', '-']).unwrap_or(lex);
-            !s.is_empty() && s.bytes().filter(|b| *b == b'.').count() <= 1 && s.bytes().any(|b| b.is_ascii_digit())
-                && s.bytes().all(|b| b.is_ascii_digit() || b == b'.')
+            !s.is_empty() && s.bytes().filter(|b| *b == b'.').count() <= 1 && s.bytes().any(|b| b.is_ascii_digit()) && s.bytes().all(|b| b.is_ascii_digit() || b == b'.')
         }
         Some("double") | Some("float") => lex.parse::<f64>().is_ok() || matches!(lex, "INF" | "-INF" | "NaN"),
         Some("boolean") => matches!(lex, "true" | "false" | "1" | "0"),
@@ -776,8 +752,7 @@ pub(crate) fn validate(view: &dyn View, focus: Option<&std::collections::HashSet
             // Shapes targeted by class alone apply by a node's types: that
             // answer is cached per set of types (a plan graph has 100,000
             // nodes of a dozen kinds). The others are asked node by node.
-            let (by_class, other): (Vec<usize>, Vec<usize>) =
-                targeted.iter().partition(|&&i| shapes.shapes[i].targets.iter().all(|t| matches!(t, Target::Class(_))));
+            let (by_class, other): (Vec<usize>, Vec<usize>) = targeted.iter().partition(|&&i| shapes.shapes[i].targets.iter().all(|t| matches!(t, Target::Class(_))));
             let mut for_types: HashMap<Vec<Term>, Rc<Vec<usize>>> = HashMap::default();
             let rdf_type = iri(vocab::RDF_TYPE);
             // Results are sorted at the end; the visiting order does not matter.
@@ -791,13 +766,7 @@ pub(crate) fn validate(view: &dyn View, focus: Option<&std::collections::HashSet
                         for t in &types {
                             classes.extend(ctx.super_closure(t)?.iter().cloned());
                         }
-                        let a: Rc<Vec<usize>> = Rc::new(
-                            by_class
-                                .iter()
-                                .copied()
-                                .filter(|&i| shapes.shapes[i].targets.iter().any(|t| matches!(t, Target::Class(c) if classes.contains(c))))
-                                .collect(),
-                        );
+                        let a: Rc<Vec<usize>> = Rc::new(by_class.iter().copied().filter(|&i| shapes.shapes[i].targets.iter().any(|t| matches!(t, Target::Class(c) if classes.contains(c)))).collect());
                         for_types.insert(types, Rc::clone(&a));
                         a
                     }

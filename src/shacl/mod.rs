@@ -29,10 +29,7 @@ use crate::store::StoreError;
 
 /// Validates every focus node of every shape found in `store` (restricted
 /// to `focus` when given). The store is read once into memory.
-pub fn validate_store(
-    store: &oxigraph::store::Store,
-    focus: Option<&HashSet<Term>>,
-) -> Result<ValidationReport, StoreError> {
+pub fn validate_store(store: &oxigraph::store::Store, focus: Option<&HashSet<Term>>) -> Result<ValidationReport, StoreError> {
     let quads = store.iter().collect::<Result<Vec<_>, _>>().map_err(|e| StoreError::storage("validation", e))?;
     engine::validate(&view::IndexedView::of_store(store, &quads), focus)
 }
@@ -40,13 +37,7 @@ pub fn validate_store(
 /// Validates `focus` (the subjects of `new`) in the store as it would be
 /// after adding `new` to `base` with the graphs `hidden` removed. Nothing
 /// is written. SPARQL-based constraints see `new` plus `sparql_context`.
-pub fn validate_load(
-    new: &[Quad],
-    base: &oxigraph::store::Store,
-    hidden: HashSet<NamedNode>,
-    sparql_context: Vec<Quad>,
-    focus: &HashSet<Term>,
-) -> Result<ValidationReport, StoreError> {
+pub fn validate_load(new: &[Quad], base: &oxigraph::store::Store, hidden: HashSet<NamedNode>, sparql_context: Vec<Quad>, focus: &HashSet<Term>) -> Result<ValidationReport, StoreError> {
     let view = view::IndexedView::layered(new, view::Base { store: base, hidden }, sparql_context);
     engine::validate(&view, Some(focus))
 }

@@ -64,11 +64,7 @@ impl ValidationReport {
     /// A human-readable, multi-line account (at most 50 results listed).
     pub fn describe(&self) -> String {
         let violations = self.results.iter().filter(|r| r.severity == Severity::Violation).count();
-        let mut s = format!(
-            "{} violation(s), {} other result(s) of the SHACL shapes",
-            violations,
-            self.results.len() - violations
-        );
+        let mut s = format!("{} violation(s), {} other result(s) of the SHACL shapes", violations, self.results.len() - violations);
         for r in self.results.iter().take(50) {
             let _ = write!(s, "\n  {:?}: ", r.severity);
             if let Some(src) = &r.source {

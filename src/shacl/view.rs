@@ -49,9 +49,7 @@ fn push_unique<T: PartialEq>(v: &mut Vec<T>, x: T) {
 }
 
 fn select_on(store: &oxigraph::store::Store, query: &str) -> Result<QueryOutcome, StoreError> {
-    let mut prepared = SparqlEvaluator::new()
-        .parse_query(query)
-        .map_err(|e| StoreError::Shapes(format!("SPARQL constraint does not parse: {e}")))?;
+    let mut prepared = SparqlEvaluator::new().parse_query(query).map_err(|e| StoreError::Shapes(format!("SPARQL constraint does not parse: {e}")))?;
     prepared.dataset_mut().set_default_graph_as_union();
     let results = prepared.on_store(store).execute().map_err(|e| StoreError::Sparql(e.to_string()))?;
     collect_results(results)
@@ -91,11 +89,7 @@ pub(crate) struct IndexedView<'a> {
     base_objects: RefCell<HashMap<(Term, NamedNode), Vec<Term>>>,
 }
 
-type Indexes<'a> = (
-    HashMap<TermRef<'a>, Vec<(NamedNodeRef<'a>, TermRef<'a>)>>,
-    HashMap<TermRef<'a>, Vec<(NamedNodeRef<'a>, TermRef<'a>)>>,
-    HashMap<NamedNodeRef<'a>, Vec<(TermRef<'a>, TermRef<'a>)>>,
-);
+type Indexes<'a> = (HashMap<TermRef<'a>, Vec<(NamedNodeRef<'a>, TermRef<'a>)>>, HashMap<TermRef<'a>, Vec<(NamedNodeRef<'a>, TermRef<'a>)>>, HashMap<NamedNodeRef<'a>, Vec<(TermRef<'a>, TermRef<'a>)>>);
 
 impl<'a> IndexedView<'a> {
     fn index(quads: &'a [Quad]) -> Indexes<'a> {
@@ -247,8 +241,7 @@ impl View for IndexedView<'_> {
     }
 
     fn predicate_objects(&self, s: &Term) -> Result<Vec<(NamedNode, Term)>, StoreError> {
-        let mut out: Vec<(NamedNode, Term)> =
-            self.by_subject.get(&s.as_ref()).map_or_else(Vec::new, |v| v.iter().map(|(p, o)| (p.into_owned(), o.into_owned())).collect());
+        let mut out: Vec<(NamedNode, Term)> = self.by_subject.get(&s.as_ref()).map_or_else(Vec::new, |v| v.iter().map(|(p, o)| (p.into_owned(), o.into_owned())).collect());
         if self.base_has(s, true)? {
             let base = self.base.as_ref().expect("base_has implies a base");
             if let Some(sr) = subject_ref(s) {
@@ -266,8 +259,7 @@ impl View for IndexedView<'_> {
     }
 
     fn with_predicate(&self, p: &NamedNode) -> Result<Vec<(Term, Term)>, StoreError> {
-        let mut out: Vec<(Term, Term)> =
-            self.by_predicate.get(&p.as_ref()).map_or_else(Vec::new, |v| v.iter().map(|(s, o)| (s.into_owned(), o.into_owned())).collect());
+        let mut out: Vec<(Term, Term)> = self.by_predicate.get(&p.as_ref()).map_or_else(Vec::new, |v| v.iter().map(|(s, o)| (s.into_owned(), o.into_owned())).collect());
         if let Some(base) = &self.base {
             for q in base.store.quads_for_pattern(None, Some(p.as_ref()), None, None) {
                 let q = q.map_err(storage)?;
@@ -295,8 +287,5 @@ impl View for IndexedView<'_> {
 
 /// The quads of one named graph of `store` (the ontology, for SPARQL constraints).
 pub(crate) fn graph_quads(store: &oxigraph::store::Store, graph: &NamedNode) -> Result<Vec<Quad>, StoreError> {
-    store
-        .quads_for_pattern(None, None, None, Some(GraphNameRef::NamedNode(graph.as_ref())))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(storage)
+    store.quads_for_pattern(None, None, None, Some(GraphNameRef::NamedNode(graph.as_ref()))).collect::<Result<Vec<_>, _>>().map_err(storage)
 }

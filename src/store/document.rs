@@ -43,10 +43,7 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
 /// Reads and parses one file, choosing the format from its extension.
 pub fn parse_file(path: &Path) -> Result<RdfDocument, StoreError> {
     let source = path.display().to_string();
-    let format = format_for_path(path).ok_or_else(|| StoreError::Unloadable {
-        source_name: source.clone(),
-        message: "unknown RDF format: use .ttl, .trig, .nt, .nq, .rdf or .jsonld".into(),
-    })?;
+    let format = format_for_path(path).ok_or_else(|| StoreError::Unloadable { source_name: source.clone(), message: "unknown RDF format: use .ttl, .trig, .nt, .nq, .rdf or .jsonld".into() })?;
     let bytes = std::fs::read(path).map_err(|e| StoreError::Io { path: path.to_owned(), source: e })?;
     parse_bytes(&source, &bytes, format)
 }

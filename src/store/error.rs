@@ -16,13 +16,25 @@ pub enum StoreError {
     MissingStore(PathBuf),
     /// The embedded database could not be opened or written.
     #[error("store {location}: {source}")]
-    Storage { location: String, #[source] source: oxigraph::store::StorageError },
+    Storage {
+        location: String,
+        #[source]
+        source: oxigraph::store::StorageError,
+    },
     /// The store directory could not be created.
     #[error("store {path}: cannot create the directory: {source}", path = .path.display())]
-    CreateStore { path: PathBuf, #[source] source: std::io::Error },
+    CreateStore {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     /// An input file could not be read.
     #[error("{path}: cannot read: {source}", path = .path.display())]
-    Io { path: PathBuf, #[source] source: std::io::Error },
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     /// An input document does not parse.
     #[error("{source_name}: {message}")]
     Syntax { source_name: String, message: String },

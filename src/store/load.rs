@@ -4,9 +4,7 @@
 
 use std::collections::{BTreeMap, HashSet};
 
-use oxigraph::model::{
-    GraphName, GraphNameRef, Literal, NamedNode, NamedNodeRef, NamedOrBlankNode, Quad, Term, Triple,
-};
+use oxigraph::model::{GraphName, GraphNameRef, Literal, NamedNode, NamedNodeRef, NamedOrBlankNode, Quad, Term, Triple};
 
 use super::{QueryOutcome, RdfDocument, Store, StoreError};
 use crate::shacl::{self, ValidationReport};
@@ -162,16 +160,10 @@ impl Store {
             if p.exists && !unchanged {
                 let kind = self.registered_kind(&p.graph)?;
                 if kind.as_deref() == Some("ExecutionGraph") || p.kind == "ExecutionGraph" {
-                    return Err(StoreError::GraphExists {
-                        graph: p.graph.as_str().to_owned(),
-                        why: "it holds an execution; acquired data are never overwritten (give the new execution its own IRI)".into(),
-                    });
+                    return Err(StoreError::GraphExists { graph: p.graph.as_str().to_owned(), why: "it holds an execution; acquired data are never overwritten (give the new execution its own IRI)".into() });
                 }
                 if !opts.replace {
-                    return Err(StoreError::GraphExists {
-                        graph: p.graph.as_str().to_owned(),
-                        why: format!("loaded from {}; pass --replace to replace it whole", p.source),
-                    });
+                    return Err(StoreError::GraphExists { graph: p.graph.as_str().to_owned(), why: format!("loaded from {}; pass --replace to replace it whole", p.source) });
                 }
             }
             report.graphs.push(LoadedGraph {
@@ -275,23 +267,16 @@ impl Store {
                 let g = match q.graph_name {
                     GraphName::DefaultGraph => opts.graph.clone(),
                     GraphName::NamedNode(n) => Some(n),
-                    GraphName::BlankNode(_) => {
-                        return Err(StoreError::Unloadable {
-                            source_name: doc.source.clone(),
-                            message: "a graph is named by a blank node; metrograph graphs need IRIs".into(),
-                        })
-                    }
+                    GraphName::BlankNode(_) => return Err(StoreError::Unloadable { source_name: doc.source.clone(), message: "a graph is named by a blank node; metrograph graphs need IRIs".into() }),
                 };
                 groups.entry(g).or_default().push(Triple::new(q.subject, q.predicate, q.object));
             }
             for (g, triples) in groups {
-                let (root, kind) = model_root(&triples)
-                    .map_err(|m| StoreError::Unloadable { source_name: doc.source.clone(), message: m })?;
+                let (root, kind) = model_root(&triples).map_err(|m| StoreError::Unloadable { source_name: doc.source.clone(), message: m })?;
                 let graph = match g {
                     Some(g) => g,
                     None => match &root {
-                        Some(r) => graph_for_root(r)
-                            .map_err(|m| StoreError::Unloadable { source_name: doc.source.clone(), message: m })?,
+                        Some(r) => graph_for_root(r).map_err(|m| StoreError::Unloadable { source_name: doc.source.clone(), message: m })?,
                         None => {
                             return Err(StoreError::Unloadable {
                                 source_name: doc.source.clone(),
@@ -301,22 +286,20 @@ impl Store {
                     },
                 };
                 if is_reserved(&graph) && !reserved_ok {
-                    return Err(StoreError::Unloadable {
-                        source_name: doc.source.clone(),
-                        message: format!("graph <{}> is reserved for metrograph itself (use `metrograph init`)", graph.as_str()),
-                    });
+                    return Err(StoreError::Unloadable { source_name: doc.source.clone(), message: format!("graph <{}> is reserved for metrograph itself (use `metrograph init`)", graph.as_str()) });
                 }
                 let kind = if reserved_ok {
-                    if graph.as_str() == vocab::GRAPH_ONTOLOGY { "OntologyGraph" } else { "CatalogueGraph" }
+                    if graph.as_str() == vocab::GRAPH_ONTOLOGY {
+                        "OntologyGraph"
+                    } else {
+                        "CatalogueGraph"
+                    }
                 } else {
                     kind
                 };
                 if let Some(existing) = by_graph.get_mut(graph.as_str()) {
                     if !reserved_ok {
-                        return Err(StoreError::Unloadable {
-                            source_name: doc.source.clone(),
-                            message: format!("{} also goes to graph <{}>; one graph comes from one file", existing.source, graph.as_str()),
-                        });
+                        return Err(StoreError::Unloadable { source_name: doc.source.clone(), message: format!("{} also goes to graph <{}>; one graph comes from one file", existing.source, graph.as_str()) });
                     }
                     existing.triples.extend(triples);
                     existing.source = format!("{} {}", existing.source, doc.source);
@@ -324,21 +307,14 @@ impl Store {
                     continue;
                 }
                 let exists = self.contains_graph(graph.as_ref())?;
-                by_graph.insert(
-                    graph.as_str().to_owned(),
-                    PlannedGraph { graph, kind, root, source: doc.source.clone(), sha256: doc.sha256.clone(), triples, exists },
-                );
+                by_graph.insert(graph.as_str().to_owned(), PlannedGraph { graph, kind, root, source: doc.source.clone(), sha256: doc.sha256.clone(), triples, exists });
             }
         }
         Ok(by_graph.into_values().collect())
     }
 
     fn registry_hashes(&self) -> Result<BTreeMap<String, String>, StoreError> {
-        let q = format!(
-            "SELECT ?g ?h WHERE {{ GRAPH <{}> {{ ?g <{}> ?h }} }}",
-            vocab::GRAPH_REGISTRY,
-            vocab::mg("sha256")
-        );
+        let q = format!("SELECT ?g ?h WHERE {{ GRAPH <{}> {{ ?g <{}> ?h }} }}", vocab::GRAPH_REGISTRY, vocab::mg("sha256"));
         let mut out = BTreeMap::new();
         if let QueryOutcome::Solutions { rows, .. } = self.query(&q)? {
             for row in rows {
@@ -392,14 +368,7 @@ impl Store {
             if g.as_str() == vocab::GRAPH_REGISTRY {
                 continue;
             }
-            out.push(known.remove(g.as_str()).unwrap_or(GraphInfo {
-                graph: g.as_str().to_owned(),
-                kind: None,
-                describes: None,
-                source: None,
-                sha256: None,
-                triples: 0,
-            }));
+            out.push(known.remove(g.as_str()).unwrap_or(GraphInfo { graph: g.as_str().to_owned(), kind: None, describes: None, source: None, sha256: None, triples: 0 }));
         }
         Ok(out)
     }
@@ -412,16 +381,10 @@ impl Store {
         }
         let g = graph.into_owned();
         if self.registered_kind(&g)?.as_deref() == Some("ExecutionGraph") {
-            return Err(StoreError::GraphExists {
-                graph: g.as_str().to_owned(),
-                why: "it holds an execution; acquired data are never deleted".into(),
-            });
+            return Err(StoreError::GraphExists { graph: g.as_str().to_owned(), why: "it holds an execution; acquired data are never deleted".into() });
         }
         if is_reserved(&g) {
-            return Err(StoreError::Unloadable {
-                source_name: g.as_str().to_owned(),
-                message: "reserved graphs are managed by `metrograph init`".into(),
-            });
+            return Err(StoreError::Unloadable { source_name: g.as_str().to_owned(), message: "reserved graphs are managed by `metrograph init`".into() });
         }
         if let Some(local) = self.local() {
             let mut tx = local.start_transaction().map_err(|e| StoreError::storage(self.location(), e))?;
@@ -430,10 +393,7 @@ impl Store {
             remove_registry_entry(&mut tx, &g).map_err(|e| StoreError::storage(self.location(), e))?;
             tx.commit().map_err(|e| StoreError::storage(self.location(), e))
         } else {
-            self.update(&format!(
-                "DROP SILENT GRAPH {g} ; DELETE WHERE {{ GRAPH <{}> {{ {g} ?p ?o }} }}",
-                vocab::GRAPH_REGISTRY
-            ))
+            self.update(&format!("DROP SILENT GRAPH {g} ; DELETE WHERE {{ GRAPH <{}> {{ {g} ?p ?o }} }}", vocab::GRAPH_REGISTRY))
         }
     }
 
@@ -468,10 +428,7 @@ fn registry_quads(p: &PlannedGraph) -> Vec<Quad> {
         q(vocab::mg("filePath"), Literal::new_simple_literal(&p.source).into()),
         q(vocab::mg("sha256"), Literal::new_simple_literal(&p.sha256).into()),
         q(vocab::mg("tripleCount"), Literal::from(p.triples.len() as i64).into()),
-        q(
-            format!("{}generatedAtTime", vocab::PROV),
-            Literal::new_typed_literal(crate::util::now_rfc3339(), nn(&format!("{}dateTime", vocab::XSD))).into(),
-        ),
+        q(format!("{}generatedAtTime", vocab::PROV), Literal::new_typed_literal(crate::util::now_rfc3339(), nn(&format!("{}dateTime", vocab::XSD))).into()),
     ];
     if let Some(r) = &p.root {
         out.push(q(vocab::mg("describes"), r.clone().into()));
@@ -479,14 +436,9 @@ fn registry_quads(p: &PlannedGraph) -> Vec<Quad> {
     out
 }
 
-fn remove_registry_entry(
-    tx: &mut oxigraph::store::Transaction<'_>,
-    graph: &NamedNode,
-) -> Result<(), oxigraph::store::StorageError> {
+fn remove_registry_entry(tx: &mut oxigraph::store::Transaction<'_>, graph: &NamedNode) -> Result<(), oxigraph::store::StorageError> {
     let reg = nn(vocab::GRAPH_REGISTRY);
-    let old: Vec<Quad> = tx
-        .quads_for_pattern(Some(graph.as_ref().into()), None, None, Some(GraphNameRef::NamedNode(reg.as_ref())))
-        .collect::<Result<_, _>>()?;
+    let old: Vec<Quad> = tx.quads_for_pattern(Some(graph.as_ref().into()), None, None, Some(GraphNameRef::NamedNode(reg.as_ref()))).collect::<Result<_, _>>()?;
     for q in &old {
         tx.remove(q);
     }

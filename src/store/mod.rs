@@ -121,12 +121,7 @@ impl Store {
     /// Runs a SPARQL update as one transaction.
     pub fn update(&self, update: &str) -> Result<(), StoreError> {
         match &self.backend {
-            Backend::Local(store) => SparqlEvaluator::new()
-                .parse_update(update)
-                .map_err(|e| StoreError::Sparql(e.to_string()))?
-                .on_store(store)
-                .execute()
-                .map_err(|e| StoreError::Sparql(e.to_string())),
+            Backend::Local(store) => SparqlEvaluator::new().parse_update(update).map_err(|e| StoreError::Sparql(e.to_string()))?.on_store(store).execute().map_err(|e| StoreError::Sparql(e.to_string())),
             Backend::Remote(endpoint) => endpoint.update(update),
         }
     }
@@ -137,9 +132,7 @@ impl Store {
             Backend::Local(store) => {
                 let mut v = Vec::new();
                 for g in store.named_graphs() {
-                    if let oxigraph::model::NamedOrBlankNode::NamedNode(n) =
-                        g.map_err(|e| StoreError::storage(&self.location, e))?
-                    {
+                    if let oxigraph::model::NamedOrBlankNode::NamedNode(n) = g.map_err(|e| StoreError::storage(&self.location, e))? {
                         v.push(n);
                     }
                 }
@@ -165,9 +158,7 @@ impl Store {
     /// Whether a named graph exists (holds at least one triple, for remote stores).
     pub fn contains_graph(&self, graph: NamedNodeRef<'_>) -> Result<bool, StoreError> {
         match &self.backend {
-            Backend::Local(store) => {
-                store.contains_named_graph(graph).map_err(|e| StoreError::storage(&self.location, e))
-            }
+            Backend::Local(store) => store.contains_named_graph(graph).map_err(|e| StoreError::storage(&self.location, e)),
             Backend::Remote(_) => {
                 let q = format!("ASK {{ GRAPH {graph} {{ ?s ?p ?o }} }}");
                 Ok(matches!(self.query(&q)?, QueryOutcome::Boolean(true)))
@@ -243,10 +234,7 @@ impl Store {
                 continue;
             }
             let graph = NamedNode::new_unchecked(g.graph);
-            let quads = store
-                .quads_for_pattern(None, None, None, Some(GraphNameRef::NamedNode(graph.as_ref())))
-                .collect::<Result<Vec<_>, _>>()
-                .map_err(|e| StoreError::storage(&self.location, e))?;
+            let quads = store.quads_for_pattern(None, None, None, Some(GraphNameRef::NamedNode(graph.as_ref()))).collect::<Result<Vec<_>, _>>().map_err(|e| StoreError::storage(&self.location, e))?;
             scratch.extend(quads).map_err(|e| StoreError::storage("memory", e))?;
         }
         Ok(Some(Store { backend: Backend::Local(scratch), location: format!("{} (in-memory snapshot)", self.location) }))
@@ -288,9 +276,7 @@ impl Store {
         let mut serializer = RdfSerializer::from_format(rdf_format);
         if matches!(format, ExportFormat::Turtle | ExportFormat::TriG) {
             for (prefix, iri) in vocab::PREFIXES {
-                serializer = serializer
-                    .with_prefix(*prefix, *iri)
-                    .map_err(|e| StoreError::Export(e.to_string()))?;
+                serializer = serializer.with_prefix(*prefix, *iri).map_err(|e| StoreError::Export(e.to_string()))?;
             }
         }
         let mut writer = serializer.for_writer(Vec::new());
@@ -344,14 +330,8 @@ impl Store {
     /// graphs (replacing older versions, leaving identical ones alone).
     pub fn init(&self) -> Result<Vec<LoadedGraph>, StoreError> {
         let mut out = Vec::new();
-        for (files, graph) in [
-            (crate::ontology_files::ONTOLOGY, vocab::GRAPH_ONTOLOGY),
-            (crate::ontology_files::CATALOGUE, vocab::GRAPH_CATALOGUE),
-        ] {
-            let docs = files
-                .iter()
-                .map(|f| parse_bytes(f.path, f.text.as_bytes(), RdfFormat::Turtle))
-                .collect::<Result<Vec<_>, _>>()?;
+        for (files, graph) in [(crate::ontology_files::ONTOLOGY, vocab::GRAPH_ONTOLOGY), (crate::ontology_files::CATALOGUE, vocab::GRAPH_CATALOGUE)] {
+            let docs = files.iter().map(|f| parse_bytes(f.path, f.text.as_bytes(), RdfFormat::Turtle)).collect::<Result<Vec<_>, _>>()?;
             out.extend(self.load_reserved(&docs, NamedNode::new_unchecked(graph))?.graphs);
         }
         Ok(out)

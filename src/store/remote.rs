@@ -38,34 +38,16 @@ impl RemoteEndpoint {
         } else {
             (format!("{base}/query"), format!("{base}/update"))
         };
-        let config = ureq::Agent::config_builder()
-            .timeout_global(Some(Duration::from_secs(300)))
-            .http_status_as_error(false)
-            .build();
-        RemoteEndpoint {
-            query_url,
-            update_url: update_url.map_or(default_update, str::to_owned),
-            agent: config.into(),
-        }
+        let config = ureq::Agent::config_builder().timeout_global(Some(Duration::from_secs(300))).http_status_as_error(false).build();
+        RemoteEndpoint { query_url, update_url: update_url.map_or(default_update, str::to_owned), agent: config.into() }
     }
 
     fn post(&self, url: &str, content_type: &str, accept: &str, body: &str) -> Result<Vec<u8>, StoreError> {
         let wire = |e: ureq::Error| StoreError::Wire { url: url.to_owned(), message: e.to_string() };
-        let mut response = self
-            .agent
-            .post(url)
-            .header("Content-Type", content_type)
-            .header("Accept", accept)
-            .send(body)
-            .map_err(wire)?;
+        let mut response = self.agent.post(url).header("Content-Type", content_type).header("Accept", accept).send(body).map_err(wire)?;
         let status = response.status().as_u16();
         let mut bytes = Vec::new();
-        response
-            .body_mut()
-            .as_reader()
-            .take(MAX_RESPONSE_BYTES)
-            .read_to_end(&mut bytes)
-            .map_err(|e| StoreError::Wire { url: url.to_owned(), message: e.to_string() })?;
+        response.body_mut().as_reader().take(MAX_RESPONSE_BYTES).read_to_end(&mut bytes).map_err(|e| StoreError::Wire { url: url.to_owned(), message: e.to_string() })?;
         if !(200..300).contains(&status) {
             let message = String::from_utf8_lossy(&bytes).trim().chars().take(2000).collect();
             return Err(StoreError::Refused { url: url.to_owned(), status, message });
@@ -85,9 +67,7 @@ impl RemoteEndpoint {
             return Ok(QueryOutcome::Graph(triples));
         }
         let bytes = self.post(&self.query_url, "application/sparql-query", "application/sparql-results+json", query)?;
-        let parsed = QueryResultsParser::from_format(QueryResultsFormat::Json)
-            .for_reader(bytes.as_slice())
-            .map_err(|e| StoreError::Sparql(format!("endpoint sent bad SPARQL results: {e}")))?;
+        let parsed = QueryResultsParser::from_format(QueryResultsFormat::Json).for_reader(bytes.as_slice()).map_err(|e| StoreError::Sparql(format!("endpoint sent bad SPARQL results: {e}")))?;
         match parsed {
             ReaderQueryResultsParserOutput::Boolean(b) => Ok(QueryOutcome::Boolean(b)),
             ReaderQueryResultsParserOutput::Solutions(solutions) => {

@@ -22,20 +22,14 @@ pub fn to_sparql_text(query: &Query) -> String {
 pub fn parenthesize(query: &Query) -> Query {
     match query.clone() {
         Query::Select { dataset, pattern, base_iri } => Query::Select { dataset, pattern: pat(pattern), base_iri },
-        Query::Construct { template, dataset, pattern, base_iri } => {
-            Query::Construct { template, dataset, pattern: pat(pattern), base_iri }
-        }
+        Query::Construct { template, dataset, pattern, base_iri } => Query::Construct { template, dataset, pattern: pat(pattern), base_iri },
         Query::Describe { dataset, pattern, base_iri } => Query::Describe { dataset, pattern: pat(pattern), base_iri },
         Query::Ask { dataset, pattern, base_iri } => Query::Ask { dataset, pattern: pat(pattern), base_iri },
     }
 }
 
 fn is_arith(e: &Expression) -> bool {
-    matches!(
-        e,
-        Expression::Add(..) | Expression::Subtract(..) | Expression::Multiply(..) | Expression::Divide(..)
-            | Expression::UnaryPlus(_) | Expression::UnaryMinus(_)
-    )
+    matches!(e, Expression::Add(..) | Expression::Subtract(..) | Expression::Multiply(..) | Expression::Divide(..) | Expression::UnaryPlus(_) | Expression::UnaryMinus(_))
 }
 
 fn operand(e: Expression) -> Box<Expression> {
@@ -73,9 +67,7 @@ fn expr(e: Expression) -> Expression {
 
 fn agg(a: AggregateExpression) -> AggregateExpression {
     match a {
-        AggregateExpression::FunctionCall { name, expr: e, distinct } => {
-            AggregateExpression::FunctionCall { name, expr: expr(e), distinct }
-        }
+        AggregateExpression::FunctionCall { name, expr: e, distinct } => AggregateExpression::FunctionCall { name, expr: expr(e), distinct },
         other => other,
     }
 }
@@ -103,11 +95,7 @@ fn pat(p: GraphPattern) -> GraphPattern {
         G::Distinct { inner } => G::Distinct { inner: b(inner) },
         G::Reduced { inner } => G::Reduced { inner: b(inner) },
         G::Slice { inner, start, length } => G::Slice { inner: b(inner), start, length },
-        G::Group { inner, variables, aggregates } => G::Group {
-            inner: b(inner),
-            variables,
-            aggregates: aggregates.into_iter().map(|(v, a)| (v, agg(a))).collect(),
-        },
+        G::Group { inner, variables, aggregates } => G::Group { inner: b(inner), variables, aggregates: aggregates.into_iter().map(|(v, a)| (v, agg(a))).collect() },
         G::Service { name, inner, silent } => G::Service { name, inner: b(inner), silent },
         other => other,
     }

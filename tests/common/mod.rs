@@ -68,8 +68,7 @@ pub fn check_file(expected: &Path, actual: &str) {
         std::fs::write(expected, actual).expect("bless");
         return;
     }
-    let want = std::fs::read_to_string(expected)
-        .unwrap_or_else(|e| panic!("{}: {e} (run with METROGRAPH_BLESS=1 to create it)", expected.display()));
+    let want = std::fs::read_to_string(expected).unwrap_or_else(|e| panic!("{}: {e} (run with METROGRAPH_BLESS=1 to create it)", expected.display()));
     if want != actual {
         panic!("{} differs from the actual output:\n--- expected\n{want}\n--- actual\n{actual}", expected.display());
     }

@@ -66,75 +66,66 @@ fn tensor_curvatures_in(mesh: &Mesh, weighted: bool, region: Region) -> Curvatur
     let p = mesh.positions();
     let fnormals = face_normals(mesh);
     let n_v = mesh.n_vertices();
-    let mut out = Curvatures {
-        k1: vec![0.0; n_v],
-        k2: vec![0.0; n_v],
-        d1: vec![[0.0; 3]; n_v],
-        d2: vec![[0.0; 3]; n_v],
-        normals: vec![[0.0; 3]; n_v],
-    };
+    let mut out = Curvatures { k1: vec![0.0; n_v], k2: vec![0.0; n_v], d1: vec![[0.0; 3]; n_v], d2: vec![[0.0; 3]; n_v], normals: vec![[0.0; 3]; n_v] };
     // One fan walk per vertex gathers everything: the A/d² normal, the
     // region's area and the edge tensor, accumulated in 3D (Σ w ê êᵀ) and
     // projected onto the tangent plane once the normal is known.
-    (&mut out.k1[..], &mut out.k2[..], &mut out.d1[..], &mut out.d2[..], &mut out.normals[..])
-        .into_par_iter()
-        .enumerate()
-        .for_each_init(Vec::new, |edges: &mut Vec<(V3, f64, V3)>, (v, (k1, k2, d1, d2, nv))| {
-            let v = v as u32;
-            let pv = p[v as usize];
-            let (mut acc_n, mut area) = ([0.0; 3], 0.0);
-            let mut t3 = [0.0; 6]; // xx, xy, xz, yy, yz, zz
-            edges.clear();
-            for c in mesh.corners_around(v) {
-                let (pa, pb) = (p[mesh.corner_vertex(next(c)) as usize], p[mesh.corner_vertex(prev(c)) as usize]);
-                let cr = cross(sub(pa, pv), sub(pb, pv));
-                let area2 = norm(cr);
-                if area2 > 0.0 {
-                    let g = scale(add(add(pv, pa), pb), 1.0 / 3.0);
-                    let d2g = dot(sub(g, pv), sub(g, pv));
-                    acc_n = add(acc_n, scale(cr, 0.5 / d2g)); // (cr/|cr|) · (|cr|/2) / d²
-                }
-                area += match region {
-                    Region::Voronoi => mixed_area_at(pv, pa, pb),
-                    Region::OneRingFullEdges => 0.5 * area2,
-                };
+    (&mut out.k1[..], &mut out.k2[..], &mut out.d1[..], &mut out.d2[..], &mut out.normals[..]).into_par_iter().enumerate().for_each_init(Vec::new, |edges: &mut Vec<(V3, f64, V3)>, (v, (k1, k2, d1, d2, nv))| {
+        let v = v as u32;
+        let pv = p[v as usize];
+        let (mut acc_n, mut area) = ([0.0; 3], 0.0);
+        let mut t3 = [0.0; 6]; // xx, xy, xz, yy, yz, zz
+        edges.clear();
+        for c in mesh.corners_around(v) {
+            let (pa, pb) = (p[mesh.corner_vertex(next(c)) as usize], p[mesh.corner_vertex(prev(c)) as usize]);
+            let cr = cross(sub(pa, pv), sub(pb, pv));
+            let area2 = norm(cr);
+            if area2 > 0.0 {
+                let g = scale(add(add(pv, pa), pb), 1.0 / 3.0);
+                let d2g = dot(sub(g, pv), sub(g, pv));
+                acc_n = add(acc_n, scale(cr, 0.5 / d2g)); // (cr/|cr|) · (|cr|/2) / d²
             }
-            incident_edges(mesh, &fnormals, v, |e, beta, len, n1, n2| {
-                let w = match region {
-                    Region::Voronoi => beta * len / 2.0,
-                    Region::OneRingFullEdges => beta * len,
-                };
-                if weighted {
-                    edges.push((e, w, add(n1, n2)));
-                } else {
-                    add_outer(&mut t3, e, w);
-                }
-            });
-            let n = normalize(acc_n);
-            let (t1, t2) = tangent_frame(n);
-            *nv = n;
+            area += match region {
+                Region::Voronoi => mixed_area_at(pv, pa, pb),
+                Region::OneRingFullEdges => 0.5 * area2,
+            };
+        }
+        incident_edges(mesh, &fnormals, v, |e, beta, len, n1, n2| {
+            let w = match region {
+                Region::Voronoi => beta * len / 2.0,
+                Region::OneRingFullEdges => beta * len,
+            };
             if weighted {
-                // λ_e = θ_e / Σθ (eq. 3-34), θ_e the angle between the vertex
-                // normal and the edge normal, scaled by the edge count so the
-                // weights average 1 and the estimate keeps Cohen-Steiner's scale.
-                let thetas_sum: f64 = edges.iter().map(|&(_, _, ne)| angle(n, ne)).sum();
-                let k = edges.len() as f64;
-                for &(e, w, ne) in edges.iter() {
-                    let lambda = if thetas_sum > 1e-15 { k * angle(n, ne) / thetas_sum } else { 1.0 };
-                    add_outer(&mut t3, e, lambda * w);
-                }
+                edges.push((e, w, add(n1, n2)));
+            } else {
+                add_outer(&mut t3, e, w);
             }
-            let count = mesh.corners_around(v).next().is_some();
-            if !count || area <= 0.0 {
-                (*k1, *k2, *d1, *d2) = (f64::NAN, f64::NAN, t1, t2);
-                return;
-            }
-            let (ta, tb, tc) = (quad_form(&t3, t1, t1), quad_form(&t3, t1, t2), quad_form(&t3, t2, t2));
-            let (l1, l2, e1) = sym2_eigen(ta / area, tb / area, tc / area);
-            let (dir_l1, dir_l2) = lift(t1, t2, e1);
-            // Swapped: the largest eigenvalue's eigenvector is the least-curved direction.
-            (*k1, *k2, *d1, *d2) = (l1, l2, dir_l2, dir_l1);
         });
+        let n = normalize(acc_n);
+        let (t1, t2) = tangent_frame(n);
+        *nv = n;
+        if weighted {
+            // λ_e = θ_e / Σθ (eq. 3-34), θ_e the angle between the vertex
+            // normal and the edge normal, scaled by the edge count so the
+            // weights average 1 and the estimate keeps Cohen-Steiner's scale.
+            let thetas_sum: f64 = edges.iter().map(|&(_, _, ne)| angle(n, ne)).sum();
+            let k = edges.len() as f64;
+            for &(e, w, ne) in edges.iter() {
+                let lambda = if thetas_sum > 1e-15 { k * angle(n, ne) / thetas_sum } else { 1.0 };
+                add_outer(&mut t3, e, lambda * w);
+            }
+        }
+        let count = mesh.corners_around(v).next().is_some();
+        if !count || area <= 0.0 {
+            (*k1, *k2, *d1, *d2) = (f64::NAN, f64::NAN, t1, t2);
+            return;
+        }
+        let (ta, tb, tc) = (quad_form(&t3, t1, t1), quad_form(&t3, t1, t2), quad_form(&t3, t2, t2));
+        let (l1, l2, e1) = sym2_eigen(ta / area, tb / area, tc / area);
+        let (dir_l1, dir_l2) = lift(t1, t2, e1);
+        // Swapped: the largest eigenvalue's eigenvector is the least-curved direction.
+        (*k1, *k2, *d1, *d2) = (l1, l2, dir_l2, dir_l1);
+    });
     out
 }
 
@@ -152,11 +143,7 @@ fn add_outer(t3: &mut [f64; 6], e: V3, w: f64) {
 /// uᵀ T v for the symmetric T stored as in [`add_outer`].
 #[inline(always)]
 fn quad_form(t: &[f64; 6], u: V3, v: V3) -> f64 {
-    let tv = [
-        t[0] * v[0] + t[1] * v[1] + t[2] * v[2],
-        t[1] * v[0] + t[3] * v[1] + t[4] * v[2],
-        t[2] * v[0] + t[4] * v[1] + t[5] * v[2],
-    ];
+    let tv = [t[0] * v[0] + t[1] * v[1] + t[2] * v[2], t[1] * v[0] + t[3] * v[1] + t[4] * v[2], t[2] * v[0] + t[4] * v[1] + t[5] * v[2]];
     dot(u, tv)
 }
 

@@ -38,10 +38,10 @@
 use rayon::prelude::*;
 
 use super::local_fit::{curvature_at_origin, local_coordinates, monomials};
-use crate::geom::small_lsq::{solve_bordered, Cholesky, NormalEquations};
 use super::{tangent_frame, Curvatures};
 use crate::geom::mesh::{k_ring, KRingScratch, Mesh, VertexAdjacency};
 use crate::geom::normals::{vertex_normals, NormalWeighting};
+use crate::geom::small_lsq::{solve_bordered, Cholesky, NormalEquations};
 use crate::geom::vec3::*;
 
 /// At most this many refits of (1) after the height quadric. The next one
@@ -65,7 +65,11 @@ const MIN_POINTS: usize = 12;
 fn predict(q: &[f64; 8], x: f64, y: f64, z0: f64) -> f64 {
     let quad = q[0] * x * x + q[1] * x * y + q[2] * y * y + q[3] * x + q[4] * y;
     let den = 1.0 - q[6] * x - q[7] * y - q[5] * z0;
-    if den.abs() > 1e-6 { quad / den } else { z0 }
+    if den.abs() > 1e-6 {
+        quad / den
+    } else {
+        z0
+    }
 }
 
 /// Column-independence threshold of the fits (relative Cholesky pivot):
@@ -175,13 +179,7 @@ pub fn curvature_implicit_quadric(mesh: &Mesh, rings: usize) -> Curvatures {
     // (parallel) normals.
     let (normals0, adj) = rayon::join(|| vertex_normals(mesh, NormalWeighting::Area), || VertexAdjacency::of(mesh));
     let n = mesh.n_vertices();
-    let mut out = Curvatures {
-        k1: vec![0.0; n],
-        k2: vec![0.0; n],
-        d1: vec![[0.0; 3]; n],
-        d2: vec![[0.0; 3]; n],
-        normals: vec![[0.0; 3]; n],
-    };
+    let mut out = Curvatures { k1: vec![0.0; n], k2: vec![0.0; n], d1: vec![[0.0; 3]; n], d2: vec![[0.0; 3]; n], normals: vec![[0.0; 3]; n] };
     (&mut out.k1[..], &mut out.k2[..], &mut out.d1[..], &mut out.d2[..], &mut out.normals[..])
         .into_par_iter()
         .enumerate()

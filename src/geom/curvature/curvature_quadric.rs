@@ -12,10 +12,10 @@
 use rayon::prelude::*;
 
 use super::local_fit::{curvature_at_origin, local_coordinates, monomials};
-use crate::geom::small_lsq::NormalEquations;
 use super::{tangent_frame, Curvatures};
 use crate::geom::mesh::{k_ring, KRingScratch, Mesh, VertexAdjacency};
 use crate::geom::normals::{vertex_normals, NormalWeighting};
+use crate::geom::small_lsq::NormalEquations;
 use crate::geom::vec3::*;
 
 /// Column-independence threshold (relative Cholesky pivot).
@@ -36,16 +36,9 @@ fn fit(p: &[V3], pv: V3, nb: &[u32], t1: V3, t2: V3, n: V3, xyz: &mut Vec<[f64; 
 /// Quadric-fit curvatures of every vertex over its `rings`-ring (default 2).
 pub fn curvature_quadric(mesh: &Mesh, rings: usize) -> Curvatures {
     let p = mesh.positions();
-    let (normals0, adj) =
-        rayon::join(|| vertex_normals(mesh, NormalWeighting::AreaOverDistanceSquared), || VertexAdjacency::of(mesh));
+    let (normals0, adj) = rayon::join(|| vertex_normals(mesh, NormalWeighting::AreaOverDistanceSquared), || VertexAdjacency::of(mesh));
     let n = mesh.n_vertices();
-    let mut out = Curvatures {
-        k1: vec![0.0; n],
-        k2: vec![0.0; n],
-        d1: vec![[0.0; 3]; n],
-        d2: vec![[0.0; 3]; n],
-        normals: vec![[0.0; 3]; n],
-    };
+    let mut out = Curvatures { k1: vec![0.0; n], k2: vec![0.0; n], d1: vec![[0.0; 3]; n], d2: vec![[0.0; 3]; n], normals: vec![[0.0; 3]; n] };
     (&mut out.k1[..], &mut out.k2[..], &mut out.d1[..], &mut out.d2[..], &mut out.normals[..])
         .into_par_iter()
         .enumerate()

@@ -47,4 +47,3 @@ pub(crate) fn curvature_at_origin(q: &[f64; 8]) -> (f64, f64, V3, V3) {
     let (k1, k2, e1) = sym2_eigen(l, m, nn);
     (k1, k2, add(scale(u1, e1[0]), scale(u2, e1[1])), nrm)
 }
-

@@ -19,8 +19,8 @@ pub mod curvature_implicit_quadric;
 pub mod curvature_meyer;
 pub mod curvature_quadric;
 pub mod curvature_zhao;
-pub mod shape_index;
 pub(crate) mod local_fit;
+pub mod shape_index;
 
 use super::vec3::*;
 

@@ -11,7 +11,13 @@
 pub fn shape_index(k1: f64, k2: f64) -> f64 {
     let (k1, k2) = (-k2, -k1); // thesis convention, keeping κ1 ≥ κ2
     if (k1 - k2).abs() < 1e-300 {
-        return if k1 > 0.0 { -1.0 } else if k1 < 0.0 { 1.0 } else { 0.0 };
+        return if k1 > 0.0 {
+            -1.0
+        } else if k1 < 0.0 {
+            1.0
+        } else {
+            0.0
+        };
     }
     -(2.0 / std::f64::consts::PI) * ((k1 + k2) / (k1 - k2)).atan()
 }

@@ -40,10 +40,5 @@ pub fn fit_torus(s: &Sample<'_>) -> Result<Primitive, FitError> {
         }
     }
     let (_, x) = best.ok_or(FitError::Degenerate { kind: "torus", why: "the spine points do not lie on a circle" })?;
-    Ok(Primitive::Torus {
-        center: add(scale([x[0], x[1], x[2]], k), o),
-        axis_direction: canonical_axis([x[3], x[4], x[5]]),
-        major_radius: k * x[6].abs(),
-        minor_radius: k * x[7].abs(),
-    })
+    Ok(Primitive::Torus { center: add(scale([x[0], x[1], x[2]], k), o), axis_direction: canonical_axis([x[3], x[4], x[5]]), major_radius: k * x[6].abs(), minor_radius: k * x[7].abs() })
 }

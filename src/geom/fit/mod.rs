@@ -23,13 +23,32 @@ use crate::geom::vec3::*;
 #[serde(tag = "primitive", rename_all = "snake_case")]
 pub enum Primitive {
     /// `normal` points out of the material (along the points' normals).
-    Plane { point: V3, normal: V3 },
-    Sphere { center: V3, radius: f64 },
+    Plane {
+        point: V3,
+        normal: V3,
+    },
+    Sphere {
+        center: V3,
+        radius: f64,
+    },
     /// `axis_point`: the axis point nearest the points' centroid.
-    Cylinder { axis_point: V3, axis_direction: V3, radius: f64 },
+    Cylinder {
+        axis_point: V3,
+        axis_direction: V3,
+        radius: f64,
+    },
     /// `axis_direction` points from the apex into the cone (radius grows along it).
-    Cone { apex: V3, axis_direction: V3, half_angle_deg: f64 },
-    Torus { center: V3, axis_direction: V3, major_radius: f64, minor_radius: f64 },
+    Cone {
+        apex: V3,
+        axis_direction: V3,
+        half_angle_deg: f64,
+    },
+    Torus {
+        center: V3,
+        axis_direction: V3,
+        major_radius: f64,
+        minor_radius: f64,
+    },
 }
 
 /// The kinds, simplest first (fewest parameters).
@@ -273,7 +292,14 @@ pub fn quality(primitive: Primitive, points: &[V3]) -> Fit {
 /// 1e-6 to 1e15. A point lies at `o + s · p'`; lengths scale by `s`.
 pub(crate) fn centred_and_scaled(points: &[V3]) -> (V3, f64, Vec<V3>) {
     let o = centroid(points);
-    let ms = points.iter().map(|p| { let d = sub(*p, o); dot(d, d) }).sum::<f64>() / points.len().max(1) as f64;
+    let ms = points
+        .iter()
+        .map(|p| {
+            let d = sub(*p, o);
+            dot(d, d)
+        })
+        .sum::<f64>()
+        / points.len().max(1) as f64;
     let s = if ms.sqrt() > 0.0 { ms.sqrt() } else { 1.0 };
     (o, s, points.iter().map(|p| scale(sub(*p, o), 1.0 / s)).collect())
 }
@@ -311,7 +337,11 @@ pub(crate) fn scatter_axes(xs: &[V3], centred: bool) -> ([f64; 3], [V3; 3]) {
 pub(crate) fn canonical_axis(d: V3) -> V3 {
     let d = normalize(d);
     let k = (0..3).max_by(|&a, &b| d[a].abs().total_cmp(&d[b].abs())).unwrap();
-    if d[k] < 0.0 { scale(d, -1.0) } else { d }
+    if d[k] < 0.0 {
+        scale(d, -1.0)
+    } else {
+        d
+    }
 }
 
 /// Circle through 2D points by the algebraic (Kåsa) fit: (centre, radius).

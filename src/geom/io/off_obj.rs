@@ -20,7 +20,13 @@ fn fan(idx: &[u64], faces: &mut Vec<[u64; 3]>, line: usize) -> Result<(), IoErro
 pub fn read_off(text: &str) -> Result<PlyMesh, IoError> {
     let mut lines = text.lines().enumerate().map(|(i, l)| (i + 1, l.split('#').next().unwrap_or("").trim())).filter(|(_, l)| !l.is_empty());
     let (n0, first) = lines.next().ok_or_else(|| IoError("empty file".into()))?;
-    let counts_line = if first == "OFF" { lines.next().ok_or_else(|| IoError("no counts line".into()))? } else if let Some(rest) = first.strip_prefix("OFF") { (n0, rest.trim()) } else { return Err(IoError("not an OFF file (no `OFF` header)".into())) };
+    let counts_line = if first == "OFF" {
+        lines.next().ok_or_else(|| IoError("no counts line".into()))?
+    } else if let Some(rest) = first.strip_prefix("OFF") {
+        (n0, rest.trim())
+    } else {
+        return Err(IoError("not an OFF file (no `OFF` header)".into()));
+    };
     let c: Vec<&str> = counts_line.1.split_whitespace().collect();
     if c.len() < 2 {
         return Err(IoError(format!("line {}: `NV NF [NE]`", counts_line.0)));
@@ -74,7 +80,13 @@ pub fn read_obj(text: &str) -> Result<PlyMesh, IoError> {
                     let s = t.split('/').next().unwrap_or("");
                     let k: i64 = s.parse().map_err(|_| IoError(format!("line {ln}: `{t}` is not a vertex reference")))?;
                     let n = positions.len() as i64;
-                    let abs = if k > 0 { k - 1 } else if k < 0 { n + k } else { -1 };
+                    let abs = if k > 0 {
+                        k - 1
+                    } else if k < 0 {
+                        n + k
+                    } else {
+                        -1
+                    };
                     if abs < 0 || abs >= n {
                         return Err(IoError(format!("line {ln}: vertex {k} does not exist ({n} so far)")));
                     }

@@ -147,7 +147,15 @@ pub fn read_ply_with_face_label(bytes: &[u8], label: Option<&str>) -> Result<(Pl
         // count beyond that cannot be true, whatever the header says.
         let min_record: u64 = match format {
             Format::Ascii => 2,
-            _ => el.props.iter().map(|p| match p { Property::Scalar { ty, .. } => ty.size(), Property::List { count, .. } => count.size() } as u64).sum::<u64>().max(1),
+            _ => el
+                .props
+                .iter()
+                .map(|p| match p {
+                    Property::Scalar { ty, .. } => ty.size(),
+                    Property::List { count, .. } => count.size(),
+                } as u64)
+                .sum::<u64>()
+                .max(1),
         };
         let remaining = (body.len() - reader.pos) as u64;
         if el.count > remaining / min_record {
@@ -155,21 +163,14 @@ pub fn read_ply_with_face_label(bytes: &[u8], label: Option<&str>) -> Result<(Pl
         }
         let is_vertex = el.name == "vertex";
         let is_face = el.name == "face";
-        let xyz: Vec<Option<usize>> = ["x", "y", "z"]
-            .iter()
-            .map(|n| el.props.iter().position(|p| matches!(p, Property::Scalar { name, .. } if name == n)))
-            .collect();
+        let xyz: Vec<Option<usize>> = ["x", "y", "z"].iter().map(|n| el.props.iter().position(|p| matches!(p, Property::Scalar { name, .. } if name == n))).collect();
         if is_vertex && xyz.iter().any(Option::is_none) {
             return err("vertex element lacks x, y or z");
         }
         if is_vertex {
             positions.reserve(el.count as usize);
         }
-        let label_at = if is_face {
-            label.and_then(|l| el.props.iter().position(|p| matches!(p, Property::Scalar { name, .. } if name == l)))
-        } else {
-            None
-        };
+        let label_at = if is_face { label.and_then(|l| el.props.iter().position(|p| matches!(p, Property::Scalar { name, .. } if name == l))) } else { None };
         if label_at.is_some() {
             labels = Some(Vec::new());
         }
@@ -293,9 +294,18 @@ impl Body<'_> {
             Scalar::U8 => b[0] as f64,
             Scalar::I16 => i16::from_le_bytes([a(2)[0], a(2)[1]]) as f64,
             Scalar::U16 => u16::from_le_bytes([a(2)[0], a(2)[1]]) as f64,
-            Scalar::I32 => { let x = a(4); i32::from_le_bytes([x[0], x[1], x[2], x[3]]) as f64 }
-            Scalar::U32 => { let x = a(4); u32::from_le_bytes([x[0], x[1], x[2], x[3]]) as f64 }
-            Scalar::F32 => { let x = a(4); f32::from_le_bytes([x[0], x[1], x[2], x[3]]) as f64 }
+            Scalar::I32 => {
+                let x = a(4);
+                i32::from_le_bytes([x[0], x[1], x[2], x[3]]) as f64
+            }
+            Scalar::U32 => {
+                let x = a(4);
+                u32::from_le_bytes([x[0], x[1], x[2], x[3]]) as f64
+            }
+            Scalar::F32 => {
+                let x = a(4);
+                f32::from_le_bytes([x[0], x[1], x[2], x[3]]) as f64
+            }
             Scalar::F64 => f64::from_le_bytes(a(8)),
         })
     }

@@ -56,4 +56,3 @@ impl VertexAdjacency {
         self.offsets.len() - 1
     }
 }
-

@@ -128,11 +128,7 @@ fn for_each_edge(edges: &[(u32, u32, u32)], mut f: impl FnMut(&[(u32, u32, u32)]
 
 /// Validates and repairs `positions` (#V × 3) and `faces` (#F × 3 vertex
 /// indices, counter-clockwise) into a [`Mesh`], with the count of every repair.
-pub fn build_mesh(
-    positions: Vec<[f64; 3]>,
-    faces: Vec<[u64; 3]>,
-    options: BuildOptions,
-) -> Result<(Mesh, RepairReport), MeshError> {
+pub fn build_mesh(positions: Vec<[f64; 3]>, faces: Vec<[u64; 3]>, options: BuildOptions) -> Result<(Mesh, RepairReport), MeshError> {
     let mut report = RepairReport::default();
     if positions.len() >= NONE as usize {
         return Err(MeshError::TooLarge(positions.len()));
@@ -212,10 +208,7 @@ pub fn build_mesh(
         !d
     });
     if kept.is_empty() {
-        return Err(MeshError::NoFaces(format!(
-            "{} degenerate and {} duplicate faces dropped of {}",
-            report.degenerate_faces, report.duplicate_faces, n_input_faces
-        )));
+        return Err(MeshError::NoFaces(format!("{} degenerate and {} duplicate faces dropped of {}", report.degenerate_faces, report.duplicate_faces, n_input_faces)));
     }
     let mut faces = kept;
 

@@ -29,12 +29,20 @@ pub struct Mesh {
 
 #[inline]
 pub fn next(c: u32) -> u32 {
-    if c % 3 == 2 { c - 2 } else { c + 1 }
+    if c % 3 == 2 {
+        c - 2
+    } else {
+        c + 1
+    }
 }
 
 #[inline]
 pub fn prev(c: u32) -> u32 {
-    if c % 3 == 0 { c + 2 } else { c - 1 }
+    if c % 3 == 0 {
+        c + 2
+    } else {
+        c - 1
+    }
 }
 
 impl Mesh {
@@ -134,10 +142,14 @@ impl Mesh {
         use crate::geom::vec3::{cross, dot, scale, sub};
         let n = self.positions.len().max(1) as f64;
         let c = scale(self.positions.iter().fold([0.0; 3], |a, p| [a[0] + p[0], a[1] + p[1], a[2] + p[2]]), 1.0 / n);
-        self.faces.iter().map(|f| {
-            let [a, b, d] = f.map(|v| sub(self.positions[v as usize], c));
-            dot(a, cross(b, d))
-        }).sum::<f64>() / 6.0
+        self.faces
+            .iter()
+            .map(|f| {
+                let [a, b, d] = f.map(|v| sub(self.positions[v as usize], c));
+                dot(a, cross(b, d))
+            })
+            .sum::<f64>()
+            / 6.0
     }
 
     /// Axis-aligned bounding box diagonal length.

@@ -29,8 +29,8 @@
 //! 4.5.4).
 
 use super::rigid::{fit_rigid_quaternion, Rigid};
-use crate::geom::kdtree::KdTree;
 use super::Prepared;
+use crate::geom::kdtree::KdTree;
 use rayon::prelude::*;
 
 use crate::geom::vec3::*;
@@ -322,7 +322,16 @@ impl Matcher<'_> {
             let (src, dst): (Vec<V3>, Vec<V3>) = pairs.iter().map(|x| (x.0, x.1)).unzip();
             let step_t = fit_rigid_quaternion(&src, &dst)?;
             s.transform = step_t.after(&s.transform);
-            s.rmse = (src.iter().zip(&dst).map(|(a, b)| { let r = sub(step_t.apply(*a), *b); dot(r, r) }).sum::<f64>() / src.len() as f64).sqrt();
+            s.rmse = (src
+                .iter()
+                .zip(&dst)
+                .map(|(a, b)| {
+                    let r = sub(step_t.apply(*a), *b);
+                    dot(r, r)
+                })
+                .sum::<f64>()
+                / src.len() as f64)
+                .sqrt();
             s.converged = step_t.angle_deg() < 1e-3 && norm(step_t.t) < 1e-3 * model.spacing;
         }
         Some(s)
@@ -404,7 +413,12 @@ mod tests {
             let ok = |g: &(u8, f32)| g.0 == f.0 && (f.0 == 5 || ((f.1 - g.1).abs() as f64) <= th * f.1.max(g.1) as f64);
             (0..model.points.len())
                 .filter(|&j| ok(&feats[j]))
-                .map(|j| (j as u32, { let d = sub(*q, model.points[j]); dot(d, d) }))
+                .map(|j| {
+                    (j as u32, {
+                        let d = sub(*q, model.points[j]);
+                        dot(d, d)
+                    })
+                })
                 .filter(|&(_, d2)| d2 <= r2)
                 .min_by(|a, b| a.1.total_cmp(&b.1))
         };
@@ -424,7 +438,11 @@ mod tests {
             let bound = r2.is_finite().then_some(r2);
             let got = feature_match_by_class(&q, f, &index, th, bound, &mut buf);
             assert_eq!(got.map(|g| g.0), brute(&q, f, r2).map(|b| b.0), "query near point {j}, features {f:?}");
-            if f.0 == 5 { plane += 1 } else { curved += 1 }
+            if f.0 == 5 {
+                plane += 1
+            } else {
+                curved += 1
+            }
         }
         assert!(plane > 50 && curved > 50, "both classes asked: {plane} plane, {curved} curved");
         // A failed local fit (class u8::MAX) matches nothing.

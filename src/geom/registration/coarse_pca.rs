@@ -89,10 +89,7 @@ const ROUND: usize = 10;
 /// see `IcpParams::start_rmse`).
 fn refine_in_rounds(starts: &[(Rigid, f64)], pts: &[V3], facing: Option<&[V3]>, model: &Prepared, p: &IcpParams, ratio: f64, floor: f64) -> Vec<(Rigid, f64)> {
     let round = IcpParams { max_iterations: ROUND.min(p.max_iterations), ..*p };
-    let first: Vec<Option<super::icp::Outcome>> = starts
-        .par_iter()
-        .map(|&(t, start_rmse)| icp_unmeasured(pts, None, facing, model, t, Fine::PointToPlane, &IcpParams { start_rmse, ..round }).ok())
-        .collect();
+    let first: Vec<Option<super::icp::Outcome>> = starts.par_iter().map(|&(t, start_rmse)| icp_unmeasured(pts, None, facing, model, t, Fine::PointToPlane, &IcpParams { start_rmse, ..round }).ok()).collect();
     let best = first.iter().flatten().map(|o| o.rmse).fold(f64::INFINITY, f64::min);
     let rest = p.max_iterations.saturating_sub(ROUND);
     first
@@ -147,13 +144,7 @@ fn overlap_in_rounds(starts: &[Rigid], m: &Matcher, iterations: usize, floor: f6
     let round = OVERLAP_ROUND.min(iterations);
     let first: Vec<Option<OverlapState>> = starts.par_iter().map(|t| m.passes(&OverlapState::at(*t), round)).collect();
     let best = first.iter().flatten().map(|s| s.rmse).fold(f64::INFINITY, f64::min);
-    first
-        .into_par_iter()
-        .flatten()
-        .filter(|s| s.rmse <= 10.0 * best || s.rmse <= floor)
-        .filter_map(|s| m.passes(&s, iterations - round))
-        .map(|s| (s.transform, s.rmse))
-        .collect()
+    first.into_par_iter().flatten().filter(|s| s.rmse <= 10.0 * best || s.rmse <= floor).filter_map(|s| m.passes(&s, iterations - round)).map(|s| (s.transform, s.rmse)).collect()
 }
 
 /// (RMS of r, share of `sample`) over the moved sample points whose nearest
@@ -221,10 +212,7 @@ pub(super) fn curved_points(scene: &Prepared, step: usize) -> Option<(f64, Vec<(
 /// Share of the scene's `curved` points ([`curved_points`]) whose nearest
 /// model point after `t` lies within `reach` and has κ_max within 30 %.
 fn curvature_agreement(curved: &[(usize, f64)], scene: &Prepared, model: &Prepared, t: &Rigid, reach: f64) -> f64 {
-    let agree = curved
-        .par_iter()
-        .filter(|&&(i, k)| model.tree.nearest_within(&t.apply(scene.points[i]), reach * reach).is_some_and(|(j, _)| (model.shape_at(j as usize).kappa_max - k).abs() <= 0.3 * k))
-        .count();
+    let agree = curved.par_iter().filter(|&&(i, k)| model.tree.nearest_within(&t.apply(scene.points[i]), reach * reach).is_some_and(|(j, _)| (model.shape_at(j as usize).kappa_max - k).abs() <= 0.3 * k)).count();
     agree as f64 / curved.len().max(1) as f64
 }
 
@@ -276,9 +264,7 @@ fn partial_candidates(scene: &Prepared, model: &Prepared, small: &[V3], facing: 
     let full = scored.iter().map(|c| c.share).fold(0.0, f64::max);
     let inside = |c: &Candidate| c.share >= full - 0.02;
     scored.sort_by(|a, b| inside(b).cmp(&inside(a)).then(a.score.total_cmp(&b.score)));
-    let distinct = |a: &Candidate, b: &Candidate| {
-        a.transform.after(&b.transform.inverse()).angle_deg() > 2.0 || norm(sub(a.transform.apply(scene.centroid), b.transform.apply(scene.centroid))) > 0.02 * model.size
-    };
+    let distinct = |a: &Candidate, b: &Candidate| a.transform.after(&b.transform.inverse()).angle_deg() > 2.0 || norm(sub(a.transform.apply(scene.centroid), b.transform.apply(scene.centroid))) > 0.02 * model.size;
     let mut out: Vec<Candidate> = Vec::new();
     for c in scored {
         if picked.iter().chain(&out).all(|p| distinct(&c, p)) {
@@ -495,102 +481,100 @@ pub(crate) fn coarse_pca_sharing(scene: &Prepared, model: &Prepared, search: boo
     let mut picked: Vec<Candidate> = match remembered {
         Some(picked) => picked,
         None => {
-    let clock = std::time::Instant::now();
-    let run = || -> Vec<Candidate> {
-        let refined: Vec<(Rigid, f64)> = match overlap {
-            Some((fs, fm, op)) => {
-                // (Built here: a run that takes shared starts needs none.)
-                let index = ClassIndex::new(model, fm);
-                super::phase("coarse: starts' class index", clock);
-                let m = Matcher { scene, fs, model, fm, index: Some(&index), step: small_step, p: op };
-                overlap_in_rounds(&starts, &m, op.iterations.max(1), 10.0 * model.spacing)
+            let clock = std::time::Instant::now();
+            let run = || -> Vec<Candidate> {
+                let refined: Vec<(Rigid, f64)> = match overlap {
+                    Some((fs, fm, op)) => {
+                        // (Built here: a run that takes shared starts needs none.)
+                        let index = ClassIndex::new(model, fm);
+                        super::phase("coarse: starts' class index", clock);
+                        let m = Matcher { scene, fs, model, fm, index: Some(&index), step: small_step, p: op };
+                        overlap_in_rounds(&starts, &m, op.iterations.max(1), 10.0 * model.spacing)
+                    }
+                    None => starts.par_iter().filter_map(|t| icp_unmeasured(&small, None, small_facing.as_deref(), model, *t, first_fine, &short).ok()).map(|o| (o.transform, o.rmse)).collect(),
+                };
+                // Each refined start scored for the ranking below: coverage picks
+                // poses that put the scene on the model at all; curvature agreement
+                // separates a near-symmetric twin from the truth.
+                let curved = if sparse { Vec::new() } else { curved_points(scene, small_step).map(|(_, c)| c).unwrap_or_default() };
+                refined
+                    .into_par_iter()
+                    .map(|(transform, rmse)| {
+                        // (Not for a sparse scene: the k-NN curvature of probe points
+                        // spread over the part is meaningless, and ranking its starts
+                        // by it lost the true pose of a 20-point subset of the pump
+                        // cover's probe, which then went 179.9° off; by coverage alone
+                        // it lands.)
+                        let agree = if sparse { 1.0 } else { curvature_agreement(&curved, scene, model, &transform, reach) };
+                        let cover = common_share(&small, model, &transform, reach);
+                        Candidate { transform, rmse, common: agree * cover.sqrt(), score: 0.0, share: 0.0 }
+                    })
+                    .collect()
+            };
+            let mut cands: Vec<Candidate> = match shared {
+                Some(cache) => cache.get_or_init(run).clone(),
+                None => run(),
+            };
+            super::phase(&format!("coarse: {} starts", starts.len()), clock);
+            if super::timing_level() >= 2 {
+                eprintln!("[shape] after the starts: model {} of {} points", model.shapes_computed(), model.points.len());
             }
-            None => starts.par_iter().filter_map(|t| icp_unmeasured(&small, None, small_facing.as_deref(), model, *t, first_fine, &short).ok()).map(|o| (o.transform, o.rmse)).collect(),
-        };
-        // Each refined start scored for the ranking below: coverage picks
-        // poses that put the scene on the model at all; curvature agreement
-        // separates a near-symmetric twin from the truth.
-        let curved = if sparse { Vec::new() } else { curved_points(scene, small_step).map(|(_, c)| c).unwrap_or_default() };
-        refined
-            .into_par_iter()
-            .map(|(transform, rmse)| {
-                // (Not for a sparse scene: the k-NN curvature of probe points
-                // spread over the part is meaningless, and ranking its starts
-                // by it lost the true pose of a 20-point subset of the pump
-                // cover's probe, which then went 179.9° off; by coverage alone
-                // it lands.)
-                let agree = if sparse { 1.0 } else { curvature_agreement(&curved, scene, model, &transform, reach) };
-                let cover = common_share(&small, model, &transform, reach);
-                Candidate { transform, rmse, common: agree * cover.sqrt(), score: 0.0, share: 0.0 }
-            })
-            .collect()
-    };
-    let mut cands: Vec<Candidate> = match shared {
-        Some(cache) => cache.get_or_init(run).clone(),
-        None => run(),
-    };
-    super::phase(&format!("coarse: {} starts", starts.len()), clock);
-    if super::timing_level() >= 2 {
-        eprintln!("[shape] after the starts: model {} of {} points", model.shapes_computed(), model.points.len());
-    }
-    if cands.is_empty() {
-        return Err(RegistrationError::NoOverlap);
-    }
-    let by_common = |a: &Candidate, b: &Candidate| b.common.total_cmp(&a.common).then(a.rmse.total_cmp(&b.rmse));
-    cands.sort_by(by_common);
-    // Distinct finalists (first-stage rank: coverage × curvature agreement of
-    // the curved points), refined point-to-plane on a larger sample.
-    let mut picked: Vec<Candidate> = Vec::new();
-    for c in &cands {
-        if picked.iter().all(|p| c.transform.after(&p.transform.inverse()).angle_deg() > 5.0) {
-            picked.push(*c);
-            if picked.len() == FINALISTS {
-                break;
+            if cands.is_empty() {
+                return Err(RegistrationError::NoOverlap);
             }
-        }
-    }
-    // Near-symmetric parts: the twin of a pose is a half turn about one of
-    // the model's principal axes (for a plate, the normal — the pump cover's
-    // bore axis). Its basin is as large as the truth's, but the rotation grid
-    // fell into the twin's every time; so each leading pose's three half-turn
-    // twins are tried too, translation re-aligned on the centroids (from the
-    // true rotation so aligned, ICP reaches the true pose: measured 0.04°).
-    let clock = std::time::Instant::now();
-    let leaders: Vec<Candidate> = picked.iter().take(2).copied().collect();
-    // In parallel, in a fixed order (each refinement is deterministic).
-    let turns: Vec<(Rigid, V3)> = leaders.iter().flat_map(|c| axes.map(|axis| (c.transform, axis))).collect();
-    // In rounds: a twin still far off after the first 10 iterations (10 ×
-    // the best twin's rmse and 10 model spacings, the first tier's own cut)
-    // stops there. On the 100,000-point pair of `registration_scale` the 4
-    // that stop were at 14–25 mm after 10 and 13–32 mm after 30, the 4 that
-    // converge at 0.33–0.69 after 10 (0.20–0.21 after 30).
-    // A twin whose rotation a candidate already holds (within `HELD`) is
-    // not refined: that candidate stands for it in the first tier, which
-    // refines it from its own, already refined, pose. On the
-    // 100,000-point pair of `registration_scale` all 8 twins were within
-    // 0.4–1.7° of a candidate, and their refinements ended where those
-    // candidates' did (the first tier's rmse 0.1856, 0.1916 twice each).
-    let held = |t: &Rigid| picked.iter().any(|c| t.after(&c.transform.inverse()).angle_deg() <= HELD);
-    let turned_starts: Vec<(Rigid, f64)> = turns.iter().map(|(pose, axis)| (turned(pose, *axis, model, false), 0.0)).filter(|(t, _)| !held(t)).collect();
-    let twins: Vec<Candidate> = refine_in_rounds(&turned_starts, &small, small_facing.as_deref(), model, &twin, 10.0, 10.0 * model.spacing)
-        .into_iter()
-        .map(|(transform, rmse)| Candidate { transform, rmse, common: 0.0, score: 0.0, share: 0.0 })
-        .collect();
-    // Twins that stayed far off after their 30 iterations go now, by the
-    // same cut: the first tier would spend its first round on them and
-    // then drop them.
-    let best_twin = twins.iter().map(|c| c.rmse).fold(f64::INFINITY, f64::min);
-    for c in twins.into_iter().filter(|c| c.rmse <= 10.0 * best_twin || c.rmse <= 10.0 * model.spacing) {
-        push_new_pose(&mut picked, c, scene.centroid, model.size);
-    }
-    super::phase("coarse: twins", clock);
-    if super::timing_level() >= 2 {
-        eprintln!("[shape] after the twins: model {} of {} points", model.shapes_computed(), model.points.len());
-    }
-    if let Some(m) = memo {
-        m.remember(key, &picked);
-    }
-    picked
+            let by_common = |a: &Candidate, b: &Candidate| b.common.total_cmp(&a.common).then(a.rmse.total_cmp(&b.rmse));
+            cands.sort_by(by_common);
+            // Distinct finalists (first-stage rank: coverage × curvature agreement of
+            // the curved points), refined point-to-plane on a larger sample.
+            let mut picked: Vec<Candidate> = Vec::new();
+            for c in &cands {
+                if picked.iter().all(|p| c.transform.after(&p.transform.inverse()).angle_deg() > 5.0) {
+                    picked.push(*c);
+                    if picked.len() == FINALISTS {
+                        break;
+                    }
+                }
+            }
+            // Near-symmetric parts: the twin of a pose is a half turn about one of
+            // the model's principal axes (for a plate, the normal — the pump cover's
+            // bore axis). Its basin is as large as the truth's, but the rotation grid
+            // fell into the twin's every time; so each leading pose's three half-turn
+            // twins are tried too, translation re-aligned on the centroids (from the
+            // true rotation so aligned, ICP reaches the true pose: measured 0.04°).
+            let clock = std::time::Instant::now();
+            let leaders: Vec<Candidate> = picked.iter().take(2).copied().collect();
+            // In parallel, in a fixed order (each refinement is deterministic).
+            let turns: Vec<(Rigid, V3)> = leaders.iter().flat_map(|c| axes.map(|axis| (c.transform, axis))).collect();
+            // In rounds: a twin still far off after the first 10 iterations (10 ×
+            // the best twin's rmse and 10 model spacings, the first tier's own cut)
+            // stops there. On the 100,000-point pair of `registration_scale` the 4
+            // that stop were at 14–25 mm after 10 and 13–32 mm after 30, the 4 that
+            // converge at 0.33–0.69 after 10 (0.20–0.21 after 30).
+            // A twin whose rotation a candidate already holds (within `HELD`) is
+            // not refined: that candidate stands for it in the first tier, which
+            // refines it from its own, already refined, pose. On the
+            // 100,000-point pair of `registration_scale` all 8 twins were within
+            // 0.4–1.7° of a candidate, and their refinements ended where those
+            // candidates' did (the first tier's rmse 0.1856, 0.1916 twice each).
+            let held = |t: &Rigid| picked.iter().any(|c| t.after(&c.transform.inverse()).angle_deg() <= HELD);
+            let turned_starts: Vec<(Rigid, f64)> = turns.iter().map(|(pose, axis)| (turned(pose, *axis, model, false), 0.0)).filter(|(t, _)| !held(t)).collect();
+            let twins: Vec<Candidate> =
+                refine_in_rounds(&turned_starts, &small, small_facing.as_deref(), model, &twin, 10.0, 10.0 * model.spacing).into_iter().map(|(transform, rmse)| Candidate { transform, rmse, common: 0.0, score: 0.0, share: 0.0 }).collect();
+            // Twins that stayed far off after their 30 iterations go now, by the
+            // same cut: the first tier would spend its first round on them and
+            // then drop them.
+            let best_twin = twins.iter().map(|c| c.rmse).fold(f64::INFINITY, f64::min);
+            for c in twins.into_iter().filter(|c| c.rmse <= 10.0 * best_twin || c.rmse <= 10.0 * model.spacing) {
+                push_new_pose(&mut picked, c, scene.centroid, model.size);
+            }
+            super::phase("coarse: twins", clock);
+            if super::timing_level() >= 2 {
+                eprintln!("[shape] after the twins: model {} of {} points", model.shapes_computed(), model.points.len());
+            }
+            if let Some(m) = memo {
+                m.remember(key, &picked);
+            }
+            picked
         }
     };
     if partial && !sparse {

@@ -49,7 +49,9 @@ use crate::geom::vec3::*;
 pub enum Fine {
     PointToPoint,
     PointToPlane,
-    Cfr { lambda: f64 },
+    Cfr {
+        lambda: f64,
+    },
     /// Point-to-plane onto the implicit moving-least-squares surface of the
     /// model (Kolluri's IMLS) instead of the nearest point's tangent plane:
     /// the offset is the Gaussian-weighted mean of the offsets from the
@@ -57,7 +59,9 @@ pub enum Fine {
     /// exp(−d² / h²), h = `width` × the model's point spacing. A smooth
     /// function of the scene point's position, so it does not jump when the
     /// nearest model point changes.
-    Imls { width: f64 },
+    Imls {
+        width: f64,
+    },
 }
 
 /// Model points in an IMLS offset (weights beyond the 8th were measured
@@ -322,7 +326,11 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
                         sw += w;
                         swr += w * dot(sub(q, model.points[k as usize]), nk);
                     }
-                    if sw > 0.0 { swr / sw } else { dot(sub(q, model.points[j as usize]), n0) }
+                    if sw > 0.0 {
+                        swr / sw
+                    } else {
+                        dot(sub(q, model.points[j as usize]), n0)
+                    }
                 }
                 _ => f64::NAN,
             };
@@ -360,10 +368,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         }
         before_jump = None;
         if p.residual_cut && fine == Fine::PointToPlane {
-            let res: Vec<f64> = pairs
-                .iter()
-                .map(|&(i, j, _, _)| dot(sub(t.apply(scene[i as usize]), model.points[j as usize]), model.shape_at(j as usize).normal).abs())
-                .collect();
+            let res: Vec<f64> = pairs.iter().map(|&(i, j, _, _)| dot(sub(t.apply(scene[i as usize]), model.points[j as usize]), model.shape_at(j as usize).normal).abs()).collect();
             let mut sorted = res.clone();
             let mid = sorted.len() / 2;
             let cut = 3.0 * 1.4826 * *sorted.select_nth_unstable_by(mid, f64::total_cmp).1;
@@ -401,10 +406,15 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         };
         t = step.after(&t);
         // e_al after the update (eq. 4-30), over the kept pairs.
-        let e = src.iter().zip(&dst).map(|(s, d)| {
-            let r = sub(step.apply(*s), *d);
-            dot(r, r)
-        }).sum::<f64>() / src.len() as f64;
+        let e = src
+            .iter()
+            .zip(&dst)
+            .map(|(s, d)| {
+                let r = sub(step.apply(*s), *d);
+                dot(r, r)
+            })
+            .sum::<f64>()
+            / src.len() as f64;
         rmse = e.sqrt();
         kept_n = src.len();
         // (IMLS: against the feet on the surface, so the final residuals

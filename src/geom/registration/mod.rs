@@ -658,7 +658,20 @@ fn sparse_valley(s: &Prepared, m: &Prepared, out: &icp::Outcome, o: &Options) ->
             let (_, gap) = sparse_margins(s.points.len(), again.pairs as f64 / s.points.len() as f64, out.pairs as f64 / s.points.len() as f64);
             let kept = again.pairs as f64 >= out.pairs as f64 - gap * s.points.len() as f64;
             if timing_level() >= 2 {
-                eprintln!("[valley] nudged {nudge:.4} ({sign:+}) along [{:.3}, {:.3}, {:.3} | {:.3}, {:.3}, {:.3}]: {:.1} % of it kept, rmse {:.4} against {:.4}, pairs {} against {}", v[0], v[1], v[2], v[3], v[4], v[5], 100.0 * stayed, again.rmse, out.rmse, again.pairs, out.pairs);
+                eprintln!(
+                    "[valley] nudged {nudge:.4} ({sign:+}) along [{:.3}, {:.3}, {:.3} | {:.3}, {:.3}, {:.3}]: {:.1} % of it kept, rmse {:.4} against {:.4}, pairs {} against {}",
+                    v[0],
+                    v[1],
+                    v[2],
+                    v[3],
+                    v[4],
+                    v[5],
+                    100.0 * stayed,
+                    again.rmse,
+                    out.rmse,
+                    again.pairs,
+                    out.pairs
+                );
             }
             if stayed > VALLEY_STAYED && again.rmse <= ratio * out.rmse && kept {
                 // The motion the run kept, as the free direction: the fine
@@ -972,13 +985,7 @@ fn planar_scene_note(p: &PlanarScene, length: f64) -> Option<String> {
         let offsets: Vec<String> = p.others.iter().map(|&(d, _)| undetermined_motions::fixed(sign * d, digits)).collect();
         let shares: Vec<String> = p.others.iter().map(|&(_, sh)| format!("{:.0} %", 100.0 * sh)).collect();
         let planes = if p.others.len() == 1 { "another plane" } else { "other planes" };
-        what += &format!(
-            "; it fits as well on {planes} of the model parallel to it, {} along {}: {} of it within reach there, {:.0} % here",
-            offsets.join(" and "),
-            undetermined_motions::direction_text(n),
-            shares.join(" and "),
-            100.0 * p.share
-        );
+        what += &format!("; it fits as well on {planes} of the model parallel to it, {} along {}: {} of it within reach there, {:.0} % here", offsets.join(" and "), undetermined_motions::direction_text(n), shares.join(" and "), 100.0 * p.share);
     }
     Some(what)
 }
@@ -1205,12 +1212,18 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
             let best = best.filter(|_| o.fine == icp::Fine::PointToPlane);
             let stayed: Vec<String> = free.iter().map(|f| format!("{:.0} %", 100.0 * f.1)).collect();
             let what = if free.len() == 1 { "the motion named next" } else { "each of the motions named next" };
-            add_note(&mut ambiguity, format!(
-                "nudged {} along {what}, the fine step did not bring the pose back: it kept {} of the nudge{}",
-                fixed(VALLEY_NUDGE * m.spacing_floored(), digits),
-                stayed.join(", "),
-                match &best { Some(b) => format!(", and found a better fit there (rmse {:.4} against {:.4}), which is kept", b.rmse, out.rmse), None => String::new() }
-            ));
+            add_note(
+                &mut ambiguity,
+                format!(
+                    "nudged {} along {what}, the fine step did not bring the pose back: it kept {} of the nudge{}",
+                    fixed(VALLEY_NUDGE * m.spacing_floored(), digits),
+                    stayed.join(", "),
+                    match &best {
+                        Some(b) => format!(", and found a better fit there (rmse {:.4} against {:.4}), which is kept", b.rmse, out.rmse),
+                        None => String::new(),
+                    }
+                ),
+            );
             // The free motions: the normal matrix's flat ones and the nudged
             // ones, named together (at the first pose's linearisation).
             let centre = out.centre;
@@ -1240,7 +1253,10 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
     // points onto scan view 1, which sees only the side face, went 180° off
     // on 19 of them with no note).
     if s.points.len() < SPARSE_SCENE && out.overlap < SPARSE_OVERLAP {
-        add_note(&mut ambiguity, format!("only {:.0} % of the scene's {} points lie within reach of the model (3 × rmse): the pose rests on them, and the rest may lie where the model has no data or the pose is wrong", 100.0 * out.overlap, s.points.len()));
+        add_note(
+            &mut ambiguity,
+            format!("only {:.0} % of the scene's {} points lie within reach of the model (3 × rmse): the pose rests on them, and the rest may lie where the model has no data or the pose is wrong", 100.0 * out.overlap, s.points.len()),
+        );
     }
     // Fewer residual degrees of freedom than the pose has: the search can
     // end on a wrong pose that fits as well with no rival left to compare
@@ -1259,7 +1275,20 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
         let what = format!("poor fit: rmse {:.4} is {:.1} × the model's point spacing; the alignment is unreliable", out.rmse, out.rmse / m.spacing.max(1e-300));
         add_note(&mut ambiguity, what);
     }
-    Ok(Registration { transform: out.transform, iterations, rmse: out.rmse, pairs: out.pairs, overlap: out.overlap, ambiguity, coarse_candidates: n_cands, coarse_overlap: xi, conditioning: out.directions.first().map_or(0.0, |f| f.1), undetermined: out.undetermined, uncertainty: out.covariance, role_swap })
+    Ok(Registration {
+        transform: out.transform,
+        iterations,
+        rmse: out.rmse,
+        pairs: out.pairs,
+        overlap: out.overlap,
+        ambiguity,
+        coarse_candidates: n_cands,
+        coarse_overlap: xi,
+        conditioning: out.directions.first().map_or(0.0, |f| f.1),
+        undetermined: out.undetermined,
+        uncertainty: out.covariance,
+        role_swap,
+    })
 }
 
 #[cfg(test)]
@@ -1322,7 +1351,20 @@ mod tests {
     /// then rmse.
     #[test]
     fn better_registration_puts_a_poor_fit_last() {
-        let r = |overlap: f64, rmse: f64| Registration { transform: rigid::Rigid::IDENTITY, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, undetermined: Vec::new(), uncertainty: None, role_swap: None };
+        let r = |overlap: f64, rmse: f64| Registration {
+            transform: rigid::Rigid::IDENTITY,
+            iterations: 1,
+            rmse,
+            pairs: 10,
+            overlap,
+            ambiguity: None,
+            coarse_candidates: 1,
+            coarse_overlap: None,
+            conditioning: 1.0,
+            undetermined: Vec::new(),
+            uncertainty: None,
+            role_swap: None,
+        };
         let spacing = 0.187;
         let check = |a: Registration, b: Registration, expected: bool| assert_eq!(better_registration(&a, &b, spacing), expected, "{a:?} against {b:?}");
         check(r(0.948, 0.2311), r(1.000, 2.1100), true);
@@ -1353,7 +1395,20 @@ mod tests {
     /// pose is not determined.
     #[test]
     fn rival_pose_needs_two_distinct_equal_fits() {
-        let r = |transform: Rigid, overlap: f64, rmse: f64| Registration { transform, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, undetermined: Vec::new(), uncertainty: None, role_swap: None };
+        let r = |transform: Rigid, overlap: f64, rmse: f64| Registration {
+            transform,
+            iterations: 1,
+            rmse,
+            pairs: 10,
+            overlap,
+            ambiguity: None,
+            coarse_candidates: 1,
+            coarse_overlap: None,
+            conditioning: 1.0,
+            undetermined: Vec::new(),
+            uncertainty: None,
+            role_swap: None,
+        };
         let half_turn = Rigid::rotation([0.0, 0.0, 1.0], std::f64::consts::PI);
         let (spacing, size, centroid) = (0.3, 120.0, [30.0, 0.0, 0.0]);
         let check = |a: Registration, b: Registration, expected: Option<&str>| assert_eq!(rival_pose(&a, &b, centroid, size, spacing).as_deref(), expected);

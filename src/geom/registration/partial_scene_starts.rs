@@ -163,10 +163,7 @@ pub fn partial_scene_starts(scene: &Prepared, model: &Prepared) -> Vec<Rigid> {
                     e.1 = add(e.1, t);
                 }
             }
-            peaks(&cells)
-                .into_iter()
-                .map(|(n, t)| (n, ri, t))
-                .collect::<Vec<_>>()
+            peaks(&cells).into_iter().map(|(n, t)| (n, ri, t)).collect::<Vec<_>>()
         })
         .collect();
     best.sort_by(|a, b| b.0.cmp(&a.0).then(a.1.cmp(&b.1)));
@@ -386,11 +383,7 @@ mod tests {
         let starts = partial_scene_starts(&scene, &model);
         assert!(!starts.is_empty() && starts.len() <= KEPT);
         let c = scene.centroid;
-        let best = starts
-            .iter()
-            .map(|t| (t.after(&truth.inverse()).angle_deg(), norm(sub(t.apply(c), truth.apply(c)))))
-            .min_by(|a, b| (a.0 + a.1).total_cmp(&(b.0 + b.1)))
-            .unwrap();
+        let best = starts.iter().map(|t| (t.after(&truth.inverse()).angle_deg(), norm(sub(t.apply(c), truth.apply(c))))).min_by(|a, b| (a.0 + a.1).total_cmp(&(b.0 + b.1))).unwrap();
         eprintln!("nearest start {:.3}° / {:.3}, of {}", best.0, best.1, starts.len());
         assert!(best.0 < 5.0 && best.1 < 3.0, "nearest start {:.2}° / {:.2} off", best.0, best.1);
     }

@@ -144,7 +144,13 @@ mod tests {
         let (var_w, var_t) = (sigma2 / (4.0 * (n / 6) as f64 * ev2), sigma2 / (n / 3) as f64);
         for i in 0..6 {
             for j in 0..6 {
-                let expected = if i != j { 0.0 } else if i < 3 { var_w } else { var_t };
+                let expected = if i != j {
+                    0.0
+                } else if i < 3 {
+                    var_w
+                } else {
+                    var_t
+                };
                 assert!((c.covariance[i][j] - expected).abs() < 1e-9 * var_t, "({i}, {j}): {} against {expected}", c.covariance[i][j]);
             }
         }

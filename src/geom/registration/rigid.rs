@@ -118,14 +118,7 @@ impl Rigid {
         let [x, y, z] = normalize(axis);
         let (c, s) = (angle.cos(), angle.sin());
         let v = 1.0 - c;
-        Rigid {
-            r: [
-                [c + x * x * v, x * y * v - z * s, x * z * v + y * s],
-                [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
-                [z * x * v - y * s, z * y * v + x * s, c + z * z * v],
-            ],
-            t: [0.0; 3],
-        }
+        Rigid { r: [[c + x * x * v, x * y * v - z * s, x * z * v + y * s], [y * x * v + z * s, c + y * y * v, y * z * v - x * s], [z * x * v - y * s, z * y * v + x * s, c + z * z * v]], t: [0.0; 3] }
     }
 }
 
@@ -224,11 +217,7 @@ pub fn fit_rigid_quaternion(src: &[V3], dst: &[V3]) -> Option<Rigid> {
 
 /// The rotation matrix (row-major) of the unit quaternion (w, x, y, z).
 pub fn rotation_from_quaternion([w, x, y, z]: [f64; 4]) -> [[f64; 3]; 3] {
-    [
-        [w * w + x * x - y * y - z * z, 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
-        [2.0 * (x * y + w * z), w * w - x * x + y * y - z * z, 2.0 * (y * z - w * x)],
-        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), w * w - x * x - y * y + z * z],
-    ]
+    [[w * w + x * x - y * y - z * z, 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)], [2.0 * (x * y + w * z), w * w - x * x + y * y - z * z, 2.0 * (y * z - w * x)], [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), w * w - x * x - y * y + z * z]]
 }
 
 /// One linearised point-to-plane step: the small motion (ω, t) minimising

@@ -33,11 +33,7 @@ const SAMPLE: usize = 2000;
 /// normals all round, or a merged cloud) or there are no usable normals.
 pub fn scan_view_axis(scene: &Prepared) -> Option<(V3, f64)> {
     let step = (scene.points.len() / SAMPLE).max(1);
-    let normals: Vec<V3> = scene
-        .input_strided(step)
-        .map(|i| scene.shape_at(i).normal)
-        .filter(|n| n.iter().all(|c| c.is_finite()) && norm(*n) > 0.5)
-        .collect();
+    let normals: Vec<V3> = scene.input_strided(step).map(|i| scene.shape_at(i).normal).filter(|n| n.iter().all(|c| c.is_finite()) && norm(*n) > 0.5).collect();
     if normals.is_empty() {
         return None;
     }

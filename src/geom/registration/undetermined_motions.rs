@@ -198,11 +198,7 @@ pub fn undetermined_motions(flat: &[[f64; 6]], centre: V3, length: f64) -> Vec<U
 /// `normal` through `through`, and the slides along the unit in-plane
 /// directions `in1`, `in2` (model frame), signed as everywhere here.
 pub fn in_plane_motions(normal: V3, in1: V3, in2: V3, through: V3) -> Vec<Undetermined> {
-    vec![
-        Undetermined::Rotation { axis: signed(normalize(normal)), through, pitch: 0.0 },
-        Undetermined::Translation { direction: signed(normalize(in1)) },
-        Undetermined::Translation { direction: signed(normalize(in2)) },
-    ]
+    vec![Undetermined::Rotation { axis: signed(normalize(normal)), through, pitch: 0.0 }, Undetermined::Translation { direction: signed(normalize(in1)) }, Undetermined::Translation { direction: signed(normalize(in2)) }]
 }
 
 /// `v` or `−v`, whichever has its largest component positive: one sign
@@ -277,14 +273,20 @@ pub fn undetermined_note(motions: &[Undetermined], length: f64) -> Option<String
     let digits = digits_for(length);
     let p = |a: V3| format!("({}, {}, {})", fixed(a[0], digits), fixed(a[1], digits), fixed(a[2], digits));
     let mut parts: Vec<String> = Vec::new();
-    let rotations: Vec<(V3, V3, f64)> = motions.iter().filter_map(|m| match *m {
-        Undetermined::Rotation { axis, through, pitch } => Some((through, axis, pitch)),
-        _ => None,
-    }).collect();
-    let directions: Vec<V3> = motions.iter().filter_map(|m| match *m {
-        Undetermined::Translation { direction } => Some(direction),
-        _ => None,
-    }).collect();
+    let rotations: Vec<(V3, V3, f64)> = motions
+        .iter()
+        .filter_map(|m| match *m {
+            Undetermined::Rotation { axis, through, pitch } => Some((through, axis, pitch)),
+            _ => None,
+        })
+        .collect();
+    let directions: Vec<V3> = motions
+        .iter()
+        .filter_map(|m| match *m {
+            Undetermined::Translation { direction } => Some(direction),
+            _ => None,
+        })
+        .collect();
     let pure = rotations.iter().all(|r| r.2.abs() * std::f64::consts::TAU <= tol);
     let lines: Vec<(V3, V3)> = rotations.iter().map(|r| (r.0, r.1)).collect();
     match (rotations.len(), pure.then(|| common_point(&lines, 1e-2 * length)).flatten()) {
@@ -439,7 +441,13 @@ mod tests {
             let noise = noise_level_directions(&directions, &pts, &normals, c, length, spacing, crate::geom::registration::icp::FLAT_SHARE);
             let all: Vec<[f64; 6]> = flat.iter().copied().chain(noise.iter().map(|d| d.0)).collect();
             let u = undetermined_motions(&all, c, length);
-            let slides: Vec<V3> = u.iter().filter_map(|m| match m { Undetermined::Translation { direction } => Some(*direction), _ => None }).collect();
+            let slides: Vec<V3> = u
+                .iter()
+                .filter_map(|m| match m {
+                    Undetermined::Translation { direction } => Some(*direction),
+                    _ => None,
+                })
+                .collect();
             assert_eq!(slides.len(), expect.len(), "{u:?}, noise {noise:?}");
             for d in expect {
                 // Each expected slide lies in the found slides' span.
@@ -462,7 +470,11 @@ mod tests {
         let corner: Vec<V3> = (0..21_000)
             .map(|i| {
                 let (a, b) = (10.0 * (rng.symmetric() + 1.0), 10.0 * (rng.symmetric() + 1.0));
-                match i % 3 { 0 => [a, b, 0.0], 1 => [a, 0.0, b], _ => [0.0, a, b] }
+                match i % 3 {
+                    0 => [a, b, 0.0],
+                    1 => [a, 0.0, b],
+                    _ => [0.0, a, b],
+                }
             })
             .collect();
         check(corner, &[]);

@@ -17,7 +17,11 @@ pub const PLANE: i32 = 5;
 /// of type `tj` (eq. 5-7, 5-8 for a non-planar vertex; 5-11 for a planar one).
 pub fn cluster_distance(ti: i32, tj: i32) -> f64 {
     if ti == PLANE {
-        if tj == PLANE { 0.0 } else { 1.0 / 9.0 }
+        if tj == PLANE {
+            0.0
+        } else {
+            1.0 / 9.0
+        }
     } else {
         (tj - ti).abs() as f64 / 8.0
     }
@@ -55,7 +59,13 @@ fn refine_one(ti: i32, neighbours: impl Iterator<Item = i32>) -> Option<i32> {
         }
         let (a, b) = (ranked[0].1, ranked[1].1);
         let (da, db) = (cluster_distance(ti, a), cluster_distance(ti, b));
-        return if da < db { Some(a) } else if db < da { Some(b) } else { None };
+        return if da < db {
+            Some(a)
+        } else if db < da {
+            Some(b)
+        } else {
+            None
+        };
     }
     Some(ranked[0].1)
 }

@@ -218,11 +218,7 @@ pub fn segment_with(mesh: &Mesh, curv: &Curvatures, params: &Params, accept: Opt
     let normals = face_normals(mesh);
     let region_is_edge: Vec<bool> = region_type.iter().map(Option::is_none).collect();
     let dihedral_fixes = face_labels::face_labels_dihedral_fix(mesh, &normals, &is_edge, &region_is_edge, &mut face_region, params.dihedral_threshold);
-    let (flooded, crease_patches) = if params.flood_edges {
-        face_labels::face_labels_flood(mesh, &region_is_edge, &crease, &mut face_region, n_connected as u32)
-    } else {
-        (0, 0)
-    };
+    let (flooded, crease_patches) = if params.flood_edges { face_labels::face_labels_flood(mesh, &region_is_edge, &crease, &mut face_region, n_connected as u32) } else { (0, 0) };
     region_type.extend(std::iter::repeat_n(None, crease_patches as usize));
     let mut used = vec![u32::MAX; region_type.len()];
 
@@ -245,16 +241,6 @@ pub fn segment_with(mesh: &Mesh, curv: &Curvatures, params: &Params, accept: Opt
         regions[l as usize].area += face_area[f];
         regions[l as usize].faces += 1;
     }
-    let report = Report {
-        plane_curvedness: plane,
-        non_finite_curvatures: non_finite,
-        edge_vertices: is_edge.iter().filter(|&&e| e).count(),
-        refine_iterations,
-        connected_regions: n_connected,
-        dihedral_fixes,
-        flooded,
-        crease_patches,
-        merge,
-    };
+    let report = Report { plane_curvedness: plane, non_finite_curvatures: non_finite, edge_vertices: is_edge.iter().filter(|&&e| e).count(), refine_iterations, connected_regions: n_connected, dihedral_fixes, flooded, crease_patches, merge };
     Ok(Segmentation { vertex_type_initial: initial, vertex_type: types, vertex_region, face_region, regions, report })
 }
