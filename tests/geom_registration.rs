@@ -1241,7 +1241,7 @@ fn issue_4_a_scene_in_other_units_than_its_model_is_told_so() {
 /// `--symmetric`: the model registered onto the scene too, the two
 /// averaged. On views 1 → 2 this meets the metrology goal (measured 0.0055°
 /// / 0.0038 mm, against 0.0048° / 0.0112 mm one way); on 2 → 3 and 3 → 1 it
-/// does not (0.0187 and 0.0188 mm), which is why it is not the default.
+/// does not (0.0188 and 0.0186 mm), which is why it is not the default.
 /// Both runs are in the output (`role_swap`), with half their difference:
 /// the pose is their mean, and here its error lies within that half
 /// (measured 0.0079 mm; the forward run alone 0.0112 mm off, the reverse
