@@ -314,7 +314,8 @@ pub struct RegisterMethod {
     #[arg(long, default_value_t = 0.3, value_name = "TH")]
     pub feature_threshold: f64,
     /// Point-to-plane: also register the model onto the scene and average the two
-    /// (cancels part of the fine step's bias on partial views; see docs/registration.md).
+    /// (cancels part of the fine step's bias on partial views; both runs and half
+    /// their difference are in --json's role_swap; see docs/registration.md).
     #[arg(long)]
     pub symmetric: bool,
     /// With `--coarse none` (data already roughly aligned): the first fine
