@@ -1471,6 +1471,16 @@ fn issue_4_scans_and_probe_fitted_onto_the_nominal_surfaces_meet_the_goal() {
     let most = (0..16).map(|k| (a[k / 4][k % 4] - b[k / 4][k % 4]).abs()).fold(0.0, f64::max);
     assert!(most < 1e-12, "the matrices differ by {most}");
     assert_eq!(one["run"]["inputs"].as_array().unwrap().len(), 3);
+    assert!(one["role_swap"].is_null() && one["nominal"]["before"]["role_swap"].is_null());
+    // With --symmetric the two runs describe the registration the fit
+    // started from, so they sit under `nominal.before`, not beside the
+    // fit's pose; the fit still meets the goal.
+    let sym = run(&["--json", "geom", "register", "--symmetric", "--scene"].map(std::ffi::OsStr::new).into_iter().chain([paths[0].as_os_str(), "--model".as_ref(), cad.as_os_str(), "--nominal".as_ref(), faces.as_os_str()]).collect::<Vec<_>>());
+    let (de, mm) = errors(&json_matrix(&sym["matrix"]), &to_part(files[0]), &cloud(files[0]));
+    assert!(de <= 0.01 && mm <= 0.005, "--symmetric --nominal: {de}° {mm} mm");
+    assert!(sym["role_swap"].is_null(), "{}", sym["role_swap"]);
+    let before = &sym["nominal"]["before"]["role_swap"];
+    assert!(before["translation"].as_f64().is_some_and(|t| t > 0.0) && before["forward_matrix"].is_array(), "{before}");
 }
 
 /// Half of a scan view (the points with x > 0 in the part frame, chosen
