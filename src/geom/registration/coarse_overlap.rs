@@ -322,16 +322,7 @@ impl Matcher<'_> {
             let (src, dst): (Vec<V3>, Vec<V3>) = pairs.iter().map(|x| (x.0, x.1)).unzip();
             let step_t = fit_rigid_quaternion(&src, &dst)?;
             s.transform = step_t.after(&s.transform);
-            s.rmse = (src
-                .iter()
-                .zip(&dst)
-                .map(|(a, b)| {
-                    let r = sub(step_t.apply(*a), *b);
-                    dot(r, r)
-                })
-                .sum::<f64>()
-                / src.len() as f64)
-                .sqrt();
+            s.rmse = step_t.mean_squared_distance(&src, &dst).sqrt();
             s.converged = step_t.angle_deg() < 1e-3 && norm(step_t.t) < 1e-3 * model.spacing;
         }
         Some(s)

@@ -406,15 +406,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         };
         t = step.after(&t);
         // e_al after the update (eq. 4-30), over the kept pairs.
-        let e = src
-            .iter()
-            .zip(&dst)
-            .map(|(s, d)| {
-                let r = sub(step.apply(*s), *d);
-                dot(r, r)
-            })
-            .sum::<f64>()
-            / src.len() as f64;
+        let e = step.mean_squared_distance(&src, &dst);
         rmse = e.sqrt();
         kept_n = src.len();
         // (IMLS: against the feet on the surface, so the final residuals

@@ -1307,6 +1307,11 @@ mod tests {
         Candidate { transform, rmse, common: 0.0, score: 0.0, share: 0.0 }
     }
 
+    /// A determined registration with these figures (10 pairs, no notes).
+    fn registration(transform: Rigid, overlap: f64, rmse: f64) -> Registration {
+        Registration { transform, iterations: 1, rmse, pairs: 10, overlap, ambiguity: None, coarse_candidates: 1, coarse_overlap: None, conditioning: 1.0, undetermined: Vec::new(), uncertainty: None, role_swap: None }
+    }
+
     /// Half the difference of two poses: half their relative angle, half
     /// the gap between where they put the centroid, and its midpoint.
     #[test]
@@ -1327,9 +1332,10 @@ mod tests {
         // it moves 10 · 0.02 · π/180 along y (to first order).
         let turn = Rigid::rotation([0.0, 0.0, 1.0], 0.02f64.to_radians());
         let arc = 10.0 * 0.02f64.to_radians();
-        let moved = turn.apply([10.0, 0.0, 0.0]);
-        check(turn, Rigid::IDENTITY, [10.0, 0.0, 0.0], 0.01, 0.5 * norm(sub(moved, [10.0, 0.0, 0.0])), normalize(sub(moved, [10.0, 0.0, 0.0])), scale(add(moved, [10.0, 0.0, 0.0]), 0.5));
-        assert!((0.5 * norm(sub(moved, [10.0, 0.0, 0.0])) - 0.5 * arc).abs() < 1e-9);
+        let (c, moved) = ([10.0, 0.0, 0.0], turn.apply([10.0, 0.0, 0.0]));
+        let gap = sub(moved, c);
+        check(turn, Rigid::IDENTITY, c, 0.01, 0.5 * norm(gap), normalize(gap), scale(add(moved, c), 0.5));
+        assert!((0.5 * norm(gap) - 0.5 * arc).abs() < 1e-9);
         // Opposite turns: each is the difference's half.
         check(Rigid::rotation([1.0, 0.0, 0.0], 0.3), Rigid::rotation([1.0, 0.0, 0.0], -0.3), [0.0; 3], 0.3f64.to_degrees(), 0.0, [0.0; 3], [0.0; 3]);
     }
@@ -1357,20 +1363,7 @@ mod tests {
     /// then rmse.
     #[test]
     fn better_registration_puts_a_poor_fit_last() {
-        let r = |overlap: f64, rmse: f64| Registration {
-            transform: rigid::Rigid::IDENTITY,
-            iterations: 1,
-            rmse,
-            pairs: 10,
-            overlap,
-            ambiguity: None,
-            coarse_candidates: 1,
-            coarse_overlap: None,
-            conditioning: 1.0,
-            undetermined: Vec::new(),
-            uncertainty: None,
-            role_swap: None,
-        };
+        let r = |overlap: f64, rmse: f64| registration(Rigid::IDENTITY, overlap, rmse);
         let spacing = 0.187;
         let check = |a: Registration, b: Registration, expected: bool| assert_eq!(better_registration(&a, &b, spacing), expected, "{a:?} against {b:?}");
         check(r(0.948, 0.2311), r(1.000, 2.1100), true);
@@ -1401,20 +1394,7 @@ mod tests {
     /// pose is not determined.
     #[test]
     fn rival_pose_needs_two_distinct_equal_fits() {
-        let r = |transform: Rigid, overlap: f64, rmse: f64| Registration {
-            transform,
-            iterations: 1,
-            rmse,
-            pairs: 10,
-            overlap,
-            ambiguity: None,
-            coarse_candidates: 1,
-            coarse_overlap: None,
-            conditioning: 1.0,
-            undetermined: Vec::new(),
-            uncertainty: None,
-            role_swap: None,
-        };
+        let r = registration;
         let half_turn = Rigid::rotation([0.0, 0.0, 1.0], std::f64::consts::PI);
         let (spacing, size, centroid) = (0.3, 120.0, [30.0, 0.0, 0.0]);
         let check = |a: Registration, b: Registration, expected: Option<&str>| assert_eq!(rival_pose(&a, &b, centroid, size, spacing).as_deref(), expected);

@@ -99,6 +99,20 @@ impl Rigid {
         }
     }
 
+    /// Mean squared distance from each `src[i]` moved by this motion to
+    /// `dst[i]` (`#pairs` each; NaN when empty): e_al of eq. 4-30 after a
+    /// step.
+    pub fn mean_squared_distance(&self, src: &[V3], dst: &[V3]) -> f64 {
+        src.iter()
+            .zip(dst)
+            .map(|(a, b)| {
+                let r = sub(self.apply(*a), *b);
+                dot(r, r)
+            })
+            .sum::<f64>()
+            / src.len() as f64
+    }
+
     /// The mean of two nearby motions: the rotation nearest (Frobenius) to
     /// the mean of the matrices, projected back by SVD, and the mean
     /// translation. Exact to second order in their difference.
