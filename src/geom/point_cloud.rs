@@ -263,6 +263,10 @@ fn tangent_direction(x: f64, y: f64) -> (f64, f64, f64) {
     }
 }
 
+/// tan 11.25°, tan 22.5°, tan 33.75°: the bounds of the sectors within an
+/// eighth of the plane, for [`widest_gap_surely_under_limit`].
+const SECTOR_TAN: [f64; 3] = [0.198_912_367_379_658, 0.414_213_562_373_095, 0.668_178_637_919_299];
+
 /// Whether the widest angular gap between the finite directions `dirs`
 /// (as (x, y), any length; (0, 0) counts as 0°, as in
 /// [`tangent_direction`]) is surely under `BORDER_GAP`, so that
@@ -276,7 +280,6 @@ fn tangent_direction(x: f64, y: f64) -> (f64, f64, f64) {
 /// comes near that). False does not mean a border: the full test decides.
 /// A non-finite direction answers false.
 fn widest_gap_surely_under_limit(dirs: impl Iterator<Item = (f64, f64)>) -> bool {
-    const TAN: [f64; 3] = [0.198_912_367_379_658, 0.414_213_562_373_095, 0.668_178_637_919_299];
     let mut seen = 0u32;
     for (x, y) in dirs {
         if !(x.is_finite() && y.is_finite()) {
@@ -285,7 +288,7 @@ fn widest_gap_surely_under_limit(dirs: impl Iterator<Item = (f64, f64)>) -> bool
         let (ax, ay) = (x.abs(), y.abs());
         let steep = ay > ax;
         let (lo, hi) = if steep { (ax, ay) } else { (ay, ax) };
-        let sub = (lo > TAN[0] * hi) as u32 + (lo > TAN[1] * hi) as u32 + (lo > TAN[2] * hi) as u32;
+        let sub = (lo > SECTOR_TAN[0] * hi) as u32 + (lo > SECTOR_TAN[1] * hi) as u32 + (lo > SECTOR_TAN[2] * hi) as u32;
         // The sector in counter-clockwise order from +x: each quadrant's
         // eight, its flat half (|y| ≤ |x|) nearest the x axis.
         let sector = match (x < 0.0, y < 0.0, steep) {
@@ -409,7 +412,7 @@ mod tests {
         let at = |deg: f64| (deg.to_radians().cos(), deg.to_radians().sin());
         // The constants are the tangents they name.
         for (i, t) in [11.25f64, 22.5, 33.75].iter().enumerate() {
-            assert!((t.to_radians().tan() - [0.198_912_367_379_658, 0.414_213_562_373_095, 0.668_178_637_919_299][i]).abs() < 1e-14);
+            assert!((t.to_radians().tan() - SECTOR_TAN[i]).abs() < 1e-14);
         }
         // Every sector's middle: each in its own sector, so a gap of one
         // sector left empty is fine and ten in a row are not.
