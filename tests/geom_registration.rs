@@ -1273,6 +1273,26 @@ fn issue_4_symmetric_fine_step_meets_the_goal_on_views_1_2() {
     assert!(register_json(&data(s), &data(m), &[])["role_swap"].is_null());
 }
 
+/// Regression (issue 4, session 33): the reverse run of `--symmetric` is one
+/// pass over every point from the forward pose. It was a sampled pass and
+/// then a full pass capped at 10 iterations, like the forward run's: on
+/// views 3 -> 1 the sample led 0.156 mm away along the plate's weakly held
+/// direction and the capped full pass stopped at 0.086 mm, still creeping
+/// back (the mean pose 0.0060° / 0.0186 mm off). The full pass alone ends
+/// at its own fixed point (0.078 mm): the mean is 0.0058° / 0.0148 mm off.
+#[test]
+fn issue_4_symmetric_reverse_run_pairs_every_point_from_the_forward_pose() {
+    let (s, m) = ("scan_view3.ply", "scan_view1.ply");
+    let truth = to_part(m).inverse().after(&to_part(s));
+    let v = register_json(&data(s), &data(m), &["--symmetric"]);
+    let scene = cloud(s);
+    let (de, mm) = errors(&json_matrix(&v["matrix"]), &truth, &scene);
+    let (_, reverse_mm) = errors(&json_matrix(&v["role_swap"]["reverse_matrix"]), &truth, &scene);
+    eprintln!("symmetric 3 -> 1: {de:.4}° {mm:.4} mm, the reverse run alone {reverse_mm:.4} mm");
+    assert!(de <= 0.01, "{de}°");
+    assert!(mm < 0.0165 && reverse_mm < 0.082, "mean {mm} mm, reverse {reverse_mm} mm");
+}
+
 /// Regression (issue 4): two 50,000-point views of the pump cover's CAD
 /// mesh sampled without occlusion (`sample_visible_points`: their
 /// non-overlap lies far from the other view, unlike the shadowed simulated

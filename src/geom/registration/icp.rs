@@ -437,7 +437,11 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         let negligible = (angle < 1e-4 && moved < still) || ahead.is_some_and(|k| k * angle < 1e-4 && k * moved < still);
         prev_step = Some((angle, moved));
         if trace {
-            eprintln!("[icp-it] {it} e {e:.6e} pairs {} step {angle:.5}° moved {moved:.5}", src.len());
+            // Where the pose puts the scene's centroid: a slide along a
+            // weakly held direction moves it one way, jitter back and forth.
+            let c = scale(scene.iter().fold([0.0; 3], |a, q| add(a, *q)), 1.0 / scene.len() as f64);
+            let at = t.apply(c);
+            eprintln!("[icp-it] {it} e {e:.6e} pairs {} step {angle:.5}° moved {moved:.5} at [{:.5}, {:.5}, {:.5}]", src.len(), at[0], at[1], at[2]);
         }
         // A jump moves the pose past what this iteration's pairs measured:
         // the next iteration pairs again from there before any stop (so

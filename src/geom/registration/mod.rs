@@ -1184,18 +1184,25 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
         // 0.0112 mm forward, 0.0093 mm for the inverse of 2 → 1, 0.0010 mm
         // for their mean). So the model is also registered onto the scene,
         // from the inverse of the forward result, and the two are averaged.
-        // Off by default: it measures 0.0038 / 0.0188 / 0.0186 mm on the
+        // Off by default: it measures 0.0038 / 0.0188 / 0.0148 mm on the
         // three pairs against 0.0112 / 0.0700 / 0.0486 mm without it
-        // (session 32; in the mean over re-noised trials 0.017 / 0.023 /
-        // 0.042 against 0.020 / 0.076 / 0.042 mm), but its reverse run
-        // costs the scene's local shape and a second last pass (1.38 × the
-        // instructions of a run without it at 50,000 points a side).
-        // (Never for sparse scenes: probe points carry no surface.)
+        // (session 33; in the mean over 40 re-noised trials 0.015 / 0.023 /
+        // 0.032 against 0.020 / 0.076 / 0.042 mm), but its reverse run
+        // costs the scene's local shape and a pass over every model point
+        // (1.20 × the instructions of a run without it at 50,000 points a
+        // side). (Never for sparse scenes: probe points carry no surface.)
         // Its first pairing is bounded by the forward run's rmse, as the
         // forward run's is by the coarse pose's (`IcpParams::start_rmse`):
         // unbounded, the model's points off the scene pulled the good start
         // away and the run spent its iterations coming back.
-        let o_back = Options { icp: icp::IcpParams { start_rmse: out.rmse, ..o.icp }, ..*o };
+        // It is one pass over every point, without the forward run's
+        // sampled pass first: from a fine pose, a sample only leads to its
+        // own fixed point, which the full pass must then creep back from
+        // along the weakly held direction (pump cover 3 → 1: the sample's
+        // at 0.156 mm, the full pass's at 0.081 mm, reached after 14
+        // iterations from the start; the sampled pass then a full pass
+        // capped at 10 stopped at 0.086 mm, still moving).
+        let o_back = Options { icp: icp::IcpParams { start_rmse: out.rmse, ..o.icp }, sample: usize::MAX, ..*o };
         if let Ok((back, it)) = fine(m, s, out.transform.inverse(), &o_back) {
             let (forward, reverse) = (out.transform, back.transform.inverse());
             out.transform = rigid::Rigid::mean(&forward, &reverse);
