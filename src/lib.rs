@@ -10,6 +10,13 @@
 //! - [`planning`]: measurement-strategy planning (A2): selection, plans, validation, DMIS.
 //! - [`cli`]: commands; `main.rs` only calls [`cli::main`].
 
+// Two of clippy's style lints are off on purpose. `!(x > 0.0)` is how
+// the input checks refuse a NaN along with the out-of-range values
+// (`x <= 0.0` would let it through); and the geometry indexes several
+// arrays of one length (points, normals, labels) in one loop, which reads
+// plainer with the index than with zipped iterators.
+#![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
+
 pub mod cli;
 pub mod crosscheck_sophia;
 pub mod error;

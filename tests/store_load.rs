@@ -106,7 +106,7 @@ fn reserved_graphs_cannot_be_loaded_into() {
 fn an_existing_product_graph_is_replaced_only_on_request() {
     let store = common::example_store();
     let doc = parse_file(&common::repo().join("examples/pump-cover/product.ttl")).unwrap();
-    let err = store.load(&[doc.clone()], &LoadOptions::default()).unwrap_err();
+    let err = store.load(std::slice::from_ref(&doc), &LoadOptions::default()).unwrap_err();
     assert!(matches!(err, StoreError::GraphExists { .. }), "{err}");
     assert!(err.to_string().contains("--replace"), "{err}");
     let report = store.load(&[doc], &LoadOptions { replace: true, ..Default::default() }).unwrap();

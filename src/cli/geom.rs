@@ -747,7 +747,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                     overlap: v.overlap,
                     ambiguity: v.ambiguity.clone(),
                     undetermined: v.undetermined.clone(),
-                    uncertainty: v.uncertainty.clone(),
+                    uncertainty: v.uncertainty,
                     role_swap: v.role_swap,
                     extra: serde_json::json!({}),
                 })

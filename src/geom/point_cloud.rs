@@ -357,7 +357,7 @@ mod tests {
         let points = sphere_points();
         let n = points.len();
         let mut copied: Vec<V3> = points.iter().chain(&points).chain(&points).copied().collect();
-        copied.extend(std::iter::repeat(points[5]).take(10));
+        copied.extend(std::iter::repeat_n(points[5], 10));
         let (tree, copied_tree) = (KdTree::build(&points), KdTree::build(&copied));
         let mut scratch = ShapeScratch::default();
         for i in (0..n).step_by(7).chain([5]) {

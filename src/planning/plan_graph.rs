@@ -195,7 +195,7 @@ pub fn plan_document(p: &Plan) -> RdfDocument {
             let b = e.bnode();
             e.t(id.clone(), mg("hasCheck"), b.clone());
             e.a(b.clone(), mg("ConstraintCheck"));
-            e.t(b.clone(), mg("checkKind"), string(&c.kind));
+            e.t(b.clone(), mg("checkKind"), string(c.kind));
             e.t(b.clone(), mg("passes"), boolean(c.passes));
             e.t(b, mg("reason"), string(&c.reason));
         }

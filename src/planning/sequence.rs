@@ -187,7 +187,7 @@ fn anchor(s: &Step) -> V3 {
 }
 
 /// Laser → probe → confocal; setup 1 before 2; nearest neighbour within.
-fn order(steps: &mut Vec<Step>) {
+fn order(steps: &mut [Step]) {
     steps.sort_by(|a, b| (a.kind.sequence_rank(), a.setup, a.sensor.as_str(), a.feature.as_str()).cmp(&(b.kind.sequence_rank(), b.setup, b.sensor.as_str(), b.feature.as_str())));
     let mut i = 0;
     while i < steps.len() {

@@ -257,7 +257,7 @@ pub fn product_model_turtle(features: &FeatureList, faces: &FaceList, overlay: &
         }
     }
     if !datum_of.is_empty() {
-        let mut s = format!("{wp}");
+        let mut s = wp.clone();
         for (i, d) in datum_of.values().enumerate() {
             let _ = write!(s, "{} mg:hasDatum {d}", if i == 0 { "" } else { " ;\n   " });
         }

@@ -758,7 +758,7 @@ pub(crate) fn validate(view: &dyn View, focus: Option<&std::collections::HashSet
             // Results are sorted at the end; the visiting order does not matter.
             for node in focus.iter() {
                 let mut types = view.objects(node, &rdf_type)?;
-                types.sort_by(|a, b| a.to_string().cmp(&b.to_string()));
+                types.sort_by_key(|a| a.to_string());
                 let applicable = match for_types.get(&types) {
                     Some(a) => Rc::clone(a),
                     None => {

@@ -157,14 +157,7 @@ impl<'a> IndexedView<'a> {
             return Ok(b);
         }
         let mut found = false;
-        let iter = if as_subject {
-            match subject_ref(t) {
-                Some(s) => Some(base.store.quads_for_pattern(Some(s), None, None, None)),
-                None => None,
-            }
-        } else {
-            Some(base.store.quads_for_pattern(None, None, Some(t.as_ref()), None))
-        };
+        let iter = if as_subject { subject_ref(t).map(|s| base.store.quads_for_pattern(Some(s), None, None, None)) } else { Some(base.store.quads_for_pattern(None, None, Some(t.as_ref()), None)) };
         if let Some(iter) = iter {
             for q in iter {
                 if base.visible(&q.map_err(storage)?) {

@@ -10,7 +10,7 @@ fn err<T>(m: impl Into<String>) -> Result<T, IoError> {
 
 /// Parses STL bytes (ASCII when they start with `solid` and parse as such).
 pub fn read_stl(bytes: &[u8]) -> Result<PlyMesh, IoError> {
-    let looks_ascii = bytes.starts_with(b"solid") && std::str::from_utf8(&bytes[..bytes.len().min(1024)]).map_or(false, |s| s.contains("facet") || bytes.len() < 84);
+    let looks_ascii = bytes.starts_with(b"solid") && std::str::from_utf8(&bytes[..bytes.len().min(1024)]).is_ok_and(|s| s.contains("facet") || bytes.len() < 84);
     if looks_ascii {
         if let Ok(text) = std::str::from_utf8(bytes) {
             return read_ascii(text);

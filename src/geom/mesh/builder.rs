@@ -43,17 +43,11 @@ pub enum MeshError {
 }
 
 /// Builder options.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, Default)]
 pub struct BuildOptions {
     /// Merge vertices closer than this fraction of the bounding-box diagonal
     /// (STL is a bucket of facets); `None` keeps vertices as given.
     pub weld_relative: Option<f64>,
-}
-
-impl Default for BuildOptions {
-    fn default() -> Self {
-        BuildOptions { weld_relative: None }
-    }
 }
 
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {

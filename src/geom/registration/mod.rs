@@ -682,7 +682,7 @@ fn sparse_valley(s: &Prepared, m: &Prepared, out: &icp::Outcome, o: &Options) ->
                 let u = [omega_d[0], omega_d[1], omega_d[2], t_d[0], t_d[1], t_d[2]];
                 let n = u.iter().map(|x| x * x).sum::<f64>().sqrt();
                 free.push((if n > 0.0 { u.map(|x| x / n) } else { v }, stayed));
-                if again.rmse * ratio < out.rmse && best.as_ref().map_or(true, |b| again.rmse < b.rmse) {
+                if again.rmse * ratio < out.rmse && best.as_ref().is_none_or(|b| again.rmse < b.rmse) {
                     best = Some(again);
                 }
                 break;

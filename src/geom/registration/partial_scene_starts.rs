@@ -38,7 +38,7 @@ pub(super) fn dominant_normals(set: &Prepared, k: usize) -> Vec<(V3, usize)> {
     let cos30 = 30f64.to_radians().cos();
     let mut counted: Vec<(V3, usize)> = ns.iter().map(|a| (*a, ns.iter().filter(|b| dot(*a, **b).abs() >= cos5).count())).collect();
     // Most first; ties by sample order, so the choice is deterministic.
-    counted.sort_by(|a, b| b.1.cmp(&a.1));
+    counted.sort_by_key(|a| std::cmp::Reverse(a.1));
     let mut out: Vec<(V3, usize)> = Vec::new();
     for (n, c) in counted {
         if out.len() == k {
