@@ -217,3 +217,138 @@ fn signed_volume_of_a_sphere_mesh() {
     let (plane, _) = metrograph::geom::mesh::generate::plane(1.0, 8, 0.0, 1);
     assert!(!plane.is_closed());
 }
+
+/// Every reader and the mesh builder, on thousands of seeded mutations of
+/// small valid files of each format (bytes flipped, dropped, duplicated,
+/// truncated, and numbers swapped for hostile ones: huge counts, negative
+/// and out-of-range indices, NaN, overflow): each reader, the mesh builder
+/// and the point cloud `geom register` makes of the vertices answer Ok or
+/// Err and never panic or abort on an allocation a header sized. A cheap,
+/// always-run cousin of the cargo-fuzz targets in `fuzz/`, which CI does
+/// not build.
+#[test]
+fn mutated_files_never_panic_a_reader() {
+    use metrograph::geom::io::{off_obj, stl, xyz};
+    use metrograph::geom::mesh::generate::SplitMix;
+    let v = [[0f32, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+    let f = [[0usize, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+    let tris: Vec<[[f32; 3]; 3]> = f.iter().map(|t| [v[t[0]], v[t[1]], v[t[2]]]).collect();
+    let mut binary_ply = Vec::new();
+    let pos: Vec<[f64; 3]> = v.iter().map(|p| p.map(f64::from)).collect();
+    let faces: Vec<[u32; 3]> = f.iter().map(|t| t.map(|i| i as u32)).collect();
+    let (quality, ids) = ([1.0, 2.0, 3.0, 4.0], [5, 6, 7, 8]);
+    let props = [VertexProperty::Float("quality", &quality), VertexProperty::Int("label", &ids)];
+    metrograph::geom::io::ply::write_ply_with_faces(&mut binary_ply, &pos, &faces, &props, &[("face_id", &[0, 1, 2, 3])]).unwrap();
+    let ascii_stl =
+        "solid t\n".to_owned() + &tris.iter().map(|t| format!("facet normal 0 0 0\nouter loop\n{}endloop\nendfacet\n", t.iter().map(|p| format!("vertex {} {} {}\n", p[0], p[1], p[2])).collect::<String>())).collect::<String>() + "endsolid t\n";
+    let seeds: [(&str, Vec<u8>); 7] = [
+        ("ascii ply", format!("{HEAD}0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n").into_bytes()),
+        ("binary ply", binary_ply),
+        ("binary stl", write_binary_stl(&tris)),
+        ("ascii stl", ascii_stl.into_bytes()),
+        ("off", b"OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3 0 1 3\n3 0 3 2\n3 1 2 3\n".to_vec()),
+        ("obj", b"# tet\nv 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1/1 2/2 4/4\nf -4 -1 -2\nf 2 3 4\n".to_vec()),
+        ("xyz", b"# scan\n1 2 3\n4,5,6 0 0 1\n\n7 8 9 # last\n".to_vec()),
+    ];
+    const MUTANTS: usize = 20_000;
+    const HOSTILE: [&str; 12] = ["4294967295", "99999999999999999999", "-1", "-2147483648", "0", "nan", "inf", "1e400", "-0", "255", "65536", "3.5"];
+    // The point clouds made of what was read, for the registration below.
+    let clouds = std::cell::RefCell::new(Vec::new());
+    // Whether the reader accepted the bytes (the builder may still refuse).
+    let read = |name: &str, bytes: &[u8]| -> bool {
+        let mut points_only = false;
+        let mesh = match name {
+            "ascii ply" | "binary ply" => {
+                let _ = metrograph::geom::io::ply::read_ply_with_face_label(bytes, Some("face_id"));
+                read_ply(bytes).ok()
+            }
+            "binary stl" | "ascii stl" => stl::read_stl(bytes).ok(),
+            "off" => std::str::from_utf8(bytes).ok().and_then(|t| off_obj::read_off(t).ok()),
+            "obj" => std::str::from_utf8(bytes).ok().and_then(|t| off_obj::read_obj(t).ok()),
+            _ => {
+                if let Some(Ok(p)) = std::str::from_utf8(bytes).ok().map(xyz::read_xyz) {
+                    if let Ok(c) = metrograph::geom::point_cloud::PointCloud::new(p) {
+                        clouds.borrow_mut().push(c);
+                    }
+                    points_only = true;
+                }
+                None
+            }
+        };
+        let accepted = mesh.is_some() || points_only;
+        if let Some((p, f)) = mesh {
+            // As `geom register` takes a file: its vertices as a point cloud.
+            if let Ok(c) = metrograph::geom::point_cloud::PointCloud::new(p.clone()) {
+                clouds.borrow_mut().push(c);
+            }
+            let _ = build_mesh(p, f, BuildOptions { weld_relative: Some(1e-7) });
+        }
+        accepted
+    };
+    let mut rng = SplitMix(4);
+    let mut below = |n: usize| (rng.next_u64() % n.max(1) as u64) as usize;
+    for (name, seed) in &seeds {
+        assert!(read(name, seed), "{name}: the unmutated seed is refused");
+        let mut accepted = 0;
+        for _ in 0..MUTANTS {
+            let mut b = seed.clone();
+            for _ in 0..1 + below(4) {
+                let at = below(b.len());
+                match below(6) {
+                    0 => b[at] ^= 1 << below(8),
+                    1 => drop(b.remove(at.min(b.len() - 1))),
+                    2 => {
+                        let end = (at + 1 + below(16)).min(b.len());
+                        let chunk = b[at..end].to_vec();
+                        b.splice(at..at, chunk);
+                    }
+                    3 => b.truncate(at),
+                    // A number (a run of digits, sign and point) swapped for a hostile one.
+                    _ => {
+                        let is_num = |c: u8| c.is_ascii_digit() || c == b'-' || c == b'.';
+                        let (mut s, mut e) = (at, at);
+                        while s > 0 && is_num(b[s - 1]) {
+                            s -= 1;
+                        }
+                        while e < b.len() && is_num(b[e]) {
+                            e += 1;
+                        }
+                        b.splice(s..e, HOSTILE[below(HOSTILE.len())].bytes());
+                    }
+                }
+                if b.is_empty() {
+                    break;
+                }
+            }
+            accepted += read(name, &b) as usize;
+        }
+        // Both answers were reached: the mutants get past the header, and
+        // the refusals are not all of them.
+        eprintln!("{name}: {accepted} of {MUTANTS} mutants read");
+        assert!(accepted > 0 && accepted < MUTANTS, "{name}: {accepted} of {MUTANTS} read");
+    }
+    // What was read, registered onto a 300-point sphere cap (coarse + fine,
+    // the defaults): a pose or a refusal (too few points, collinear,
+    // coplanar, no overlap), never a panic. Distinct clouds only.
+    use metrograph::geom::registration::{register, Options};
+    let cap: Vec<[f64; 3]> = (0..300)
+        .map(|k| {
+            let (a, z) = (k as f64 * 2.399_963, 1.0 - k as f64 / 600.0);
+            let r = (1.0 - z * z).sqrt();
+            [r * a.cos(), r * a.sin(), z]
+        })
+        .collect();
+    let model = metrograph::geom::point_cloud::PointCloud::new(cap).unwrap();
+    let mut clouds = clouds.into_inner();
+    clouds.sort_by(|a, b| a.positions().partial_cmp(b.positions()).unwrap_or(std::cmp::Ordering::Equal));
+    clouds.dedup_by(|a, b| a.positions() == b.positions());
+    let (mut posed, mut refused) = (0, 0);
+    for c in clouds.iter().take(1500) {
+        match register(c, &model, &Options::default()) {
+            Ok(_) => posed += 1,
+            Err(_) => refused += 1,
+        }
+    }
+    eprintln!("registered onto the cap: {posed} posed, {refused} refused");
+    assert!(posed + refused > 100, "{posed} + {refused}");
+}
