@@ -1177,6 +1177,12 @@ fn geom_register_views_command_prints_one_pose_per_view() {
     let rot = views[1]["uncertainty"]["rotation_std_deg"].as_f64().unwrap_or(f64::NAN);
     let tr = views[1]["uncertainty"]["translation_std"].as_f64().unwrap_or(f64::NAN);
     assert!((1e-4..0.01).contains(&rot) && (1e-4..0.01).contains(&tr), "{rot}° {tr}");
+    // One round ran; `settled` says whether it stopped because no view
+    // moved, which a move of 1e-4° or more rules out.
+    assert_eq!(v["rounds"], 1);
+    let settled = v["settled"].as_bool().unwrap_or_else(|| panic!("settled: {}", v["settled"]));
+    let moved_deg = v["last_change_deg"].as_f64().unwrap();
+    assert!(!settled || moved_deg < 1e-4, "settled with a last move of {moved_deg}°");
     let header = std::fs::read(&out).unwrap();
     assert!(String::from_utf8_lossy(&header[..400.min(header.len())]).contains("property int view"));
     let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["geom", "register-views", "--lambda", "1.5"]).arg(data("scan_view1.ply")).arg(data("scan_view2.ply")).output().unwrap();

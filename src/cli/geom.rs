@@ -727,7 +727,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
         role_swap: Option<crate::geom::registration::RoleSwap>,
         extra: serde_json::Value,
     }
-    let (poses, rounds_run, last_change, model_record) = match &read {
+    let (poses, rounds_run, last_change, settled, model_record) = match &read {
         None => {
             let n = views.len();
             progress.phase(format!("registering {n} views: {} pairs, then the placement and up to {rounds} refinement rounds", n * (n - 1) / 2));
@@ -752,7 +752,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                     extra: serde_json::json!({}),
                 })
                 .collect();
-            (poses, r.rounds, Some(r.last_change), serde_json::Value::Null)
+            (poses, r.rounds, Some(r.last_change), r.settled, serde_json::Value::Null)
         }
         Some(m) => {
             let model = m.path;
@@ -766,7 +766,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                 poses.push(ViewPose { transform: r.transform, sequential: None, rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: r.ambiguity, undetermined: r.undetermined, uncertainty: r.uncertainty, role_swap: r.role_swap, extra });
             }
             let record = serde_json::json!({ "file": model.display().to_string(), "points": m.points });
-            (poses, 0, None, record)
+            (poses, 0, None, None, record)
         }
     };
     let seconds = t0.elapsed().as_secs_f64();
@@ -806,7 +806,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
     let summary = serde_json::json!({
         "run": run_record("geom register-views", &inputs, &outputs),
         "frame": frame, "model": model_record,
-        "views": per, "rounds": rounds_run, "last_change_deg": last_change.map(|c| c.0), "last_change_length": last_change.map(|c| c.1),
+        "views": per, "rounds": rounds_run, "last_change_deg": last_change.map(|c| c.0), "last_change_length": last_change.map(|c| c.1), "settled": settled,
         "seconds": seconds, "options": options,
     });
     if json {
@@ -823,7 +823,15 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
             }
         }
         match last_change {
-            Some(c) => println!("{rounds_run} refinement rounds, last change {:.2e}° / {:.2e}, {seconds:.3} s", c.0, c.1),
+            Some(c) => {
+                // Said when the rounds ran out while a view still moved: the
+                // refinement had not reached its fixed point.
+                let unsettled = match settled {
+                    Some(false) => format!(" (not settled: a view still moved {:.0e}° or {:.0e} spacings or more)", crate::geom::registration::multi_view::SETTLED_DEG, crate::geom::registration::multi_view::SETTLED_SPACINGS),
+                    _ => String::new(),
+                };
+                println!("{rounds_run} refinement rounds, last change {:.2e}° / {:.2e}{unsettled}, {seconds:.3} s", c.0, c.1)
+            }
             None => println!("each view registered onto the model, {seconds:.3} s"),
         }
     }

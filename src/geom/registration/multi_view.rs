@@ -61,7 +61,19 @@ pub struct MultiView {
     pub rounds: usize,
     /// Largest pose change in the last round: (degrees, length units at the view's centroid).
     pub last_change: (f64, f64),
+    /// Whether the rounds stopped because no view moved (under `SETTLED_DEG`
+    /// and `SETTLED_SPACINGS` of the finest view spacing) rather than at the
+    /// round limit; None when no round ran. Not settled is common: on the
+    /// pump cover's three views the rounds move views 2 and 3 together by
+    /// about 0.001 mm a round along a weakly held direction, 0.025 mm in 16
+    /// rounds (docs/registration-log.md, session 33).
+    pub settled: Option<bool>,
 }
+
+/// The rounds stop once no view moved by more than this (degrees) ...
+pub const SETTLED_DEG: f64 = 1e-4;
+/// ... and this many of the finest view spacing (at the view's centroid).
+pub const SETTLED_SPACINGS: f64 = 1e-3;
 
 /// A view that could not be registered.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -248,6 +260,7 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
     let sequential = poses.clone();
     let mut done = 0;
     let mut last_change = (0.0, 0.0);
+    let mut settled = None;
     for _ in 0..rounds {
         done += 1;
         last_change = (0.0f64, 0.0f64);
@@ -265,11 +278,13 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
         }
         // No view moved by more than a thousandth of the sampling: converged.
         let spacing = parts.iter().map(|p| p.spacing).fold(f64::INFINITY, f64::min);
-        if last_change.0 < 1e-4 && last_change.1 < 1e-3 * spacing {
+        let still = last_change.0 < SETTLED_DEG && last_change.1 < SETTLED_SPACINGS * spacing;
+        settled = Some(still);
+        if still {
             break;
         }
     }
-    Ok(MultiView { views: out, sequential, rounds: done, last_change })
+    Ok(MultiView { views: out, sequential, rounds: done, last_change, settled })
 }
 
 #[cfg(test)]
