@@ -1197,8 +1197,9 @@ fn geom_register_views_command_prints_one_pose_per_view() {
 }
 
 /// `--max-distance` is a positive length and only follows `--coarse none`
-/// (a coarse step bounds the first pairing itself), and `--model-samples`
-/// is bounded (the samples are allocated up front): usage errors, exit 2.
+/// (a coarse step bounds the first pairing itself), `--model-samples`
+/// is bounded (the samples are allocated up front), and `--symmetric`
+/// needs the point-to-plane fine step: usage errors, exit 2.
 #[test]
 fn geom_register_refuses_a_bad_max_distance_or_model_samples() {
     for (args, says) in [
@@ -1206,6 +1207,9 @@ fn geom_register_refuses_a_bad_max_distance_or_model_samples() {
         (vec!["--coarse", "none", "--max-distance=-1"], "positive length"),
         (vec!["--coarse", "none", "--max-distance", "NaN"], "positive length"),
         (vec!["--model-samples", "1000000000000"], "at most"),
+        // It was ignored with another fine step, the run saying nothing.
+        (vec!["--symmetric", "--fine", "icp"], "needs `--fine point-to-plane`"),
+        (vec!["--symmetric", "--fine", "imls"], "needs `--fine point-to-plane`"),
     ] {
         let run = std::process::Command::new(env!("CARGO_BIN_EXE_metrograph")).args(["geom", "register", "--scene"]).arg(data("scan_view1.ply")).arg("--model").arg(data("scan_view2.ply")).args(&args).output().unwrap();
         let err = String::from_utf8_lossy(&run.stderr);

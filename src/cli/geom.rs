@@ -291,6 +291,12 @@ fn register_options(m: &RegisterMethod) -> Result<crate::geom::registration::Opt
     if !(m.feature_threshold > 0.0 && m.feature_threshold.is_finite()) {
         return Err(Error::Usage(format!("--feature-threshold must be a positive number, not {}", m.feature_threshold)));
     }
+    // (The reverse run averages two point-to-plane fixed points; with IMLS
+    // it measured no better, session 21, and the other fine steps were
+    // never measured with it. It used to be ignored there, silently.)
+    if m.symmetric && !matches!(m.fine, FineMethod::PointToPlane) {
+        return Err(Error::Usage("--symmetric averages two point-to-plane runs: it needs `--fine point-to-plane` (the default)".into()));
+    }
     let start_rmse = match m.max_distance {
         None => 0.0,
         Some(d) if !(d > 0.0 && d.is_finite()) => return Err(Error::Usage(format!("--max-distance must be a positive length, not {d}"))),

@@ -1203,11 +1203,15 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
         // iterations from the start; the sampled pass then a full pass
         // capped at 10 stopped at 0.086 mm, still moving).
         let o_back = Options { icp: icp::IcpParams { start_rmse: out.rmse, ..o.icp }, sample: usize::MAX, ..*o };
-        if let Ok((back, it)) = fine(m, s, out.transform.inverse(), &o_back) {
-            let (forward, reverse) = (out.transform, back.transform.inverse());
-            out.transform = rigid::Rigid::mean(&forward, &reverse);
-            role_swap = Some(RoleSwap::between(forward, reverse, s.centroid));
-            iterations += it;
+        match fine(m, s, out.transform.inverse(), &o_back) {
+            Ok((back, it)) => {
+                let (forward, reverse) = (out.transform, back.transform.inverse());
+                out.transform = rigid::Rigid::mean(&forward, &reverse);
+                role_swap = Some(RoleSwap::between(forward, reverse, s.centroid));
+                iterations += it;
+            }
+            // Asked for and not done: said, not left to a null `role_swap`.
+            Err(e) => add_note(&mut ambiguity, format!("--symmetric: the reverse run (model onto scene) failed ({e}), so the pose is the forward run's alone")),
         }
     }
     phase("fine", t0);
