@@ -1283,6 +1283,18 @@ fn issue_4_symmetric_fine_step_meets_the_goal_on_views_1_2() {
     assert!(register_json(&data(s), &data(m), &[])["role_swap"].is_null());
 }
 
+/// `--symmetric` on probe points (208, a sparse scene) is not run: the
+/// model cannot be registered onto points that carry no surface. It used to
+/// be skipped without a word; the ambiguity now says so, and `role_swap`
+/// stays null.
+#[test]
+fn issue_4_symmetric_on_probe_points_says_it_was_not_run() {
+    let v = register_json(&data("probe.ply"), &data("scan_view1.ply"), &["--symmetric"]);
+    assert!(v["role_swap"].is_null(), "{}", v["role_swap"]);
+    let said = v["ambiguity"].as_str().unwrap_or_default();
+    assert!(said.contains("--symmetric: not run for a scene of 208 points"), "{said}");
+}
+
 /// Regression (issue 4, session 33): the reverse run of `--symmetric` is one
 /// pass over every point from the forward pose. It was a sampled pass and
 /// then a full pass capped at 10 iterations, like the forward run's: on

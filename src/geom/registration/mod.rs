@@ -1213,6 +1213,8 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
             // Asked for and not done: said, not left to a null `role_swap`.
             Err(e) => add_note(&mut ambiguity, format!("--symmetric: the reverse run (model onto scene) failed ({e}), so the pose is the forward run's alone")),
         }
+    } else if o.symmetric && o.fine == icp::Fine::PointToPlane {
+        add_note(&mut ambiguity, format!("--symmetric: not run for a scene of {} points (under {SPARSE_SCENE}: probe points carry no surface to register the model onto), so the pose is the forward run's alone", s.points.len()));
     }
     phase("fine", t0);
     if timing_level() >= 2 {
