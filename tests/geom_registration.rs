@@ -1248,10 +1248,17 @@ fn issue_4_a_scene_in_other_units_than_its_model_is_told_so() {
     assert!(!a.contains("units"), "{a}");
 }
 
+/// `geom register --symmetric --json` of one recorded view onto another:
+/// its JSON, the scene's cloud and the true scene → model motion.
+fn symmetric_json(scene: &str, model: &str) -> (serde_json::Value, PointCloud, Rigid) {
+    let v = register_json(&data(scene), &data(model), &["--symmetric"]);
+    (v, cloud(scene), to_part(model).inverse().after(&to_part(scene)))
+}
+
 /// `--symmetric`: the model registered onto the scene too, the two
 /// averaged. On views 1 → 2 this meets the metrology goal (measured 0.0055°
 /// / 0.0038 mm, against 0.0048° / 0.0112 mm one way); on 2 → 3 and 3 → 1 it
-/// does not (0.0188 and 0.0186 mm), which is why it is not the default.
+/// does not (0.0188 and 0.0148 mm, session 33), which is why it is not the default.
 /// Both runs are in the output (`role_swap`), with half their difference:
 /// the pose is their mean, and here its error lies within that half
 /// (measured 0.0079 mm; the forward run alone 0.0112 mm off, the reverse
@@ -1259,9 +1266,7 @@ fn issue_4_a_scene_in_other_units_than_its_model_is_told_so() {
 #[test]
 fn issue_4_symmetric_fine_step_meets_the_goal_on_views_1_2() {
     let (s, m) = ("scan_view1.ply", "scan_view2.ply");
-    let truth = to_part(m).inverse().after(&to_part(s));
-    let v = register_json(&data(s), &data(m), &["--symmetric"]);
-    let scene = cloud(s);
+    let (v, scene, truth) = symmetric_json(s, m);
     let (de, mm) = errors(&json_matrix(&v["matrix"]), &truth, &scene);
     eprintln!("symmetric 1 -> 2: {de:.4}° {mm:.4} mm");
     assert!(de <= 0.01 && mm <= 0.005, "{de}° {mm} mm");
@@ -1304,10 +1309,7 @@ fn issue_4_symmetric_on_probe_points_says_it_was_not_run() {
 /// at its own fixed point (0.078 mm): the mean is 0.0058° / 0.0148 mm off.
 #[test]
 fn issue_4_symmetric_reverse_run_pairs_every_point_from_the_forward_pose() {
-    let (s, m) = ("scan_view3.ply", "scan_view1.ply");
-    let truth = to_part(m).inverse().after(&to_part(s));
-    let v = register_json(&data(s), &data(m), &["--symmetric"]);
-    let scene = cloud(s);
+    let (v, scene, truth) = symmetric_json("scan_view3.ply", "scan_view1.ply");
     let (de, mm) = errors(&json_matrix(&v["matrix"]), &truth, &scene);
     let (_, reverse_mm) = errors(&json_matrix(&v["role_swap"]["reverse_matrix"]), &truth, &scene);
     eprintln!("symmetric 3 -> 1: {de:.4}° {mm:.4} mm, the reverse run alone {reverse_mm:.4} mm");

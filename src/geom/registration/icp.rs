@@ -207,15 +207,16 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
     // (scene index, model index (u32::MAX: refused), squared distance, IMLS
     // offset: NaN unless `Fine::Imls`).
     let mut pairs: Vec<(u32, u32, f64, f64)> = Vec::with_capacity(scene.len());
-    let mut accelerator = (p.accelerate && matches!(fine, Fine::PointToPoint | Fine::Cfr { .. })).then(|| {
-        let c = scale(scene.iter().fold([0.0; 3], |a, q| add(a, *q)), 1.0 / scene.len() as f64);
-        Accelerator::new(c, model.size)
-    });
+    let mut accelerator = (p.accelerate && matches!(fine, Fine::PointToPoint | Fine::Cfr { .. })).then(|| Accelerator::new(crate::geom::fit::centroid(scene), model.size));
     let mut jumps = 0;
     // The pose before the last jump: should the jump leave too few pairs,
     // the run goes back there and on without acceleration.
     let mut before_jump: Option<Rigid> = None;
     let trace = super::timing_level() >= 3;
+    // The scene's centroid, whose place under each iteration's pose the
+    // trace prints: a slide along a weakly held direction moves it one way,
+    // jitter back and forth.
+    let trace_centroid = trace.then(|| crate::geom::fit::centroid(scene));
     // The last `CYCLE` kept pair sets (`pair_set_hash`): see the stop below.
     let mut recent: Vec<u64> = Vec::with_capacity(CYCLE);
     let mut cycled = false;
@@ -436,10 +437,7 @@ fn run(scene: &[V3], scene_shape: Option<&LocalShape>, scene_facing: Option<&[V3
         });
         let negligible = (angle < 1e-4 && moved < still) || ahead.is_some_and(|k| k * angle < 1e-4 && k * moved < still);
         prev_step = Some((angle, moved));
-        if trace {
-            // Where the pose puts the scene's centroid: a slide along a
-            // weakly held direction moves it one way, jitter back and forth.
-            let c = scale(scene.iter().fold([0.0; 3], |a, q| add(a, *q)), 1.0 / scene.len() as f64);
+        if let Some(c) = trace_centroid {
             let at = t.apply(c);
             eprintln!("[icp-it] {it} e {e:.6e} pairs {} step {angle:.5}° moved {moved:.5} at [{:.5}, {:.5}, {:.5}]", src.len(), at[0], at[1], at[2]);
         }

@@ -1178,7 +1178,11 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
     let o_fine = Options { icp: icp::IcpParams { start_rmse: coarse_rmse, ..o.icp }, ..*o };
     let (mut out, mut iterations) = fine(s, m, init, &o_fine)?;
     let mut role_swap = None;
-    if o.symmetric && o.fine == icp::Fine::PointToPlane && s.points.len() >= SPARSE_SCENE {
+    // (Point-to-plane only: the CLI refuses the others; the library ignores them.)
+    let symmetric = o.symmetric && o.fine == icp::Fine::PointToPlane;
+    if symmetric && s.points.len() < SPARSE_SCENE {
+        add_note(&mut ambiguity, format!("--symmetric: not run for a scene of {} points (under {SPARSE_SCENE}: probe points carry no surface to register the model onto), so the pose is the forward run's alone", s.points.len()));
+    } else if symmetric {
         // The fine step's fixed point on partial views is biased, and the
         // bias changes when scene and model swap roles (pump cover 1 → 2:
         // 0.0112 mm forward, 0.0093 mm for the inverse of 2 → 1, 0.0010 mm
@@ -1213,8 +1217,6 @@ fn register_prepared_sharing(s: &Prepared, m: &Prepared, o: &Options, shared: Op
             // Asked for and not done: said, not left to a null `role_swap`.
             Err(e) => add_note(&mut ambiguity, format!("--symmetric: the reverse run (model onto scene) failed ({e}), so the pose is the forward run's alone")),
         }
-    } else if o.symmetric && o.fine == icp::Fine::PointToPlane {
-        add_note(&mut ambiguity, format!("--symmetric: not run for a scene of {} points (under {SPARSE_SCENE}: probe points carry no surface to register the model onto), so the pose is the forward run's alone", s.points.len()));
     }
     phase("fine", t0);
     if timing_level() >= 2 {
