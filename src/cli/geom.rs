@@ -690,7 +690,7 @@ fn role_swap_record(w: &crate::geom::registration::RoleSwap) -> serde_json::Valu
     })
 }
 
-const ROLE_SWAP_BASIS: &str = "half the difference between the forward run (scene onto model) and the inverse of the reverse run (model onto scene), whose mean is the pose; the fine step's bias on partial views changes when the roles swap, so this shows some of what the least-squares uncertainty excludes; a sign, not a bound: over 40 re-noised trials of the pump-cover view pairs it exceeded the pose's translation error in 40 of 40 on two pairs and in 7 of 40 on the third (docs/registration.md, The translation bias)";
+const ROLE_SWAP_BASIS: &str = "half the difference between the forward run (scene onto model) and the inverse of the reverse run (model onto scene), whose mean is the pose; the fine step's bias on partial views changes when the roles swap, so this shows some of what the least-squares uncertainty excludes; a sign, not a bound: over 40 re-noised trials of the pump-cover view pairs it exceeded the pose's translation error in 40 of 40 on two pairs and in 8 of 40 on the third (docs/registration.md, The translation bias)";
 
 /// `geom register-views`: all views into the first one's frame.
 pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: &ModelOptions, method: &RegisterMethod, rounds: usize, out: Option<&Path>, json: bool) -> Result<u8, Error> {
