@@ -253,9 +253,9 @@ fn mutated_files_never_panic_a_reader() {
     const MUTANTS: usize = 20_000;
     const HOSTILE: [&str; 12] = ["4294967295", "99999999999999999999", "-1", "-2147483648", "0", "nan", "inf", "1e400", "-0", "255", "65536", "3.5"];
     // The point clouds made of what was read, for the registration below.
-    let clouds = std::cell::RefCell::new(Vec::new());
+    let mut clouds = Vec::new();
     // Whether the reader accepted the bytes (the builder may still refuse).
-    let read = |name: &str, bytes: &[u8]| -> bool {
+    let mut read = |name: &str, bytes: &[u8]| -> bool {
         let mut points_only = false;
         let mesh = match name {
             "ascii ply" | "binary ply" => {
@@ -268,7 +268,7 @@ fn mutated_files_never_panic_a_reader() {
             _ => {
                 if let Some(Ok(p)) = std::str::from_utf8(bytes).ok().map(xyz::read_xyz) {
                     if let Ok(c) = metrograph::geom::point_cloud::PointCloud::new(p) {
-                        clouds.borrow_mut().push(c);
+                        clouds.push(c);
                     }
                     points_only = true;
                 }
@@ -279,7 +279,7 @@ fn mutated_files_never_panic_a_reader() {
         if let Some((p, f)) = mesh {
             // As `geom register` takes a file: its vertices as a point cloud.
             if let Ok(c) = metrograph::geom::point_cloud::PointCloud::new(p.clone()) {
-                clouds.borrow_mut().push(c);
+                clouds.push(c);
             }
             let _ = build_mesh(p, f, BuildOptions { weld_relative: Some(1e-7) });
         }
@@ -339,7 +339,6 @@ fn mutated_files_never_panic_a_reader() {
         })
         .collect();
     let model = metrograph::geom::point_cloud::PointCloud::new(cap).unwrap();
-    let mut clouds = clouds.into_inner();
     clouds.sort_by(|a, b| a.positions().partial_cmp(b.positions()).unwrap_or(std::cmp::Ordering::Equal));
     clouds.dedup_by(|a, b| a.positions() == b.positions());
     let (mut posed, mut refused) = (0, 0);
