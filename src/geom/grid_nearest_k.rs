@@ -86,6 +86,11 @@ const CAP_K_FLOOR: usize = 16;
 /// than the faces say, and this leaves a thousand times that.
 const MARGIN: f64 = 1e-6;
 
+/// How much of a cell a point may lie inside a neighbour cell's face and
+/// still be assigned to that cell: its rounding is below 1e-9 of a cell
+/// (see `MARGIN`), so this leaves a thousand times that.
+const FACE_SLACK: f64 = 1e-6;
+
 /// The 26 cells around a cell: the 6 that share a face, the 12 that share
 /// an edge, the 8 that share a corner.
 const NEIGHBOURS: [[i64; 3]; 26] = neighbours();
@@ -287,8 +292,18 @@ impl NearestKGrid {
         // The order of a scan changes the cost only: the answer is the k
         // least by a total order.
         let less = |a: &(u32, f64), b: &(u32, f64)| a.1 < b.1 || (a.1 == b.1 && a.0 < b.0);
+        // A neighbour cell none of whose points can enter is not read: all
+        // lie outside the ball, or farther than the k-th so far once there
+        // are k (strictly, so none ties it). On the local shape's queries
+        // this skips about half the corner and edge cells, the points the
+        // search loaded and then dropped (session 34).
+        let gaps = self.face_gaps(&f, &c);
         let mut scanned = 0;
         for d in std::iter::once(&[0i64; 3]).chain(NEIGHBOURS.iter()) {
+            let gap2 = gaps[0][(d[0] + 1) as usize] + gaps[1][(d[1] + 1) as usize] + gaps[2][(d[2] + 1) as usize];
+            if gap2 >= limit || (out.len() == k && gap2 > out[k - 1].1) {
+                continue;
+            }
             let Some((first, end)) = self.run(key([c[0] + d[0], c[1] + d[1], c[2] + d[2]])) else { continue };
             scanned += end - first;
             if scanned > cap {
@@ -371,11 +386,7 @@ impl NearestKGrid {
         // Faces, then edges, then corners, each only if its box is nearer
         // than the best so far (or than the ball): the near boxes first, so
         // that the best found there rules the far ones out.
-        // Per axis, the squared gap to the cell below, q's own, the one
-        // above (a table, not a match per neighbour and axis: that match was
-        // the most expensive line of the search; the sums are the same).
-        let sq = |a: usize| [low[a] * low[a], 0.0, high[a] * high[a]];
-        let gaps = [sq(0), sq(1), sq(2)];
+        let gaps = self.face_gaps(&f, &c);
         for d in &NEIGHBOURS {
             let gap2 = gaps[0][(d[0] + 1) as usize] + gaps[1][(d[1] + 1) as usize] + gaps[2][(d[2] + 1) as usize];
             if gap2 > best.1.min(r2) {
@@ -386,6 +397,28 @@ impl NearestKGrid {
             }
         }
         vouched(&best, inner + self.h).unwrap_or(Nearest::Unknown)
+    }
+
+    /// Per axis, a lower bound on the squared distance from q (`f` in cell
+    /// units, in cell `c`) to any point of the cell below, of q's own (0)
+    /// and of the one above: q's gap to that face, less `FACE_SLACK` of a
+    /// cell for the rounding of the points' cells, so that a cell whose
+    /// bound exceeds a distance surely holds no point nearer (a gap taken
+    /// as exact could skip a point nearer by a rounding, and an exact
+    /// search must not). Summed over a neighbour's three offsets, the
+    /// bound for that neighbour (a table, not a match per neighbour and
+    /// axis: that match was the most expensive line of the search).
+    #[inline]
+    fn face_gaps(&self, f: &V3, c: &[i64; 3]) -> [[f64; 3]; 3] {
+        let gap = |g: f64| {
+            let g = (g - FACE_SLACK).max(0.0) * self.h;
+            g * g
+        };
+        let axis = |a: usize| {
+            let low = f[a] - c[a] as f64;
+            [gap(low), 0.0, gap(1.0 - low)]
+        };
+        [axis(0), axis(1), axis(2)]
     }
 
     /// The cell edge, in input units.
@@ -492,7 +525,10 @@ mod tests {
 
     #[test]
     fn grid_nearest_within_is_the_brute_force_nearest_when_it_answers() {
-        for pts in [sheet(), (0..40).flat_map(|i| (0..40).map(move |j| [i as f64, j as f64, 0.0])).collect()] {
+        // The sheet, a lattice (ties at every distance), and the sheet in a
+        // frame far from the coordinates' zero (cells' faces rounded).
+        let far: Vec<V3> = sheet().iter().map(|p| [p[0] + 1e12, p[1] - 3e11, p[2] + 5e11]).collect();
+        for pts in [sheet(), (0..40).flat_map(|i| (0..40).map(move |j| [i as f64, j as f64, 0.0])).collect(), far] {
             let index: Vec<u32> = (0..pts.len() as u32).collect();
             let grid = NearestKGrid::build(&pts, &index, 2.0).unwrap();
             let qs = queries(&pts);
