@@ -42,9 +42,9 @@ pub mod undetermined_motions;
 use rayon::prelude::*;
 
 pub use coarse_pca::CoarseMemo;
+use planar_scene_on_a_plane::{planar_scene_note, planar_scene_on_a_plane};
 pub(crate) use prepared::median_spacing;
 pub use prepared::{Facing, Prepared, SHAPE_NEIGHBOURS};
-use planar_scene_on_a_plane::{planar_scene_note, planar_scene_on_a_plane};
 pub use undetermined_motions::{undetermined_note, Undetermined};
 
 use crate::geom::point_cloud::PointCloud;
@@ -466,7 +466,6 @@ fn poses_apart(best: &rigid::Rigid, other: &rigid::Rigid, centroid: V3, size: f6
         None
     }
 }
-
 
 /// Registers `scene` onto `model`.
 pub fn register(scene: &PointCloud, model: &PointCloud, o: &Options) -> Result<Registration, RegistrationError> {
