@@ -294,9 +294,10 @@ impl NearestKGrid {
         let less = |a: &(u32, f64), b: &(u32, f64)| a.1 < b.1 || (a.1 == b.1 && a.0 < b.0);
         // A neighbour cell none of whose points can enter is not read: all
         // lie outside the ball, or farther than the k-th so far once there
-        // are k (strictly, so none ties it). On the local shape's queries
-        // this skips about half the corner and edge cells, the points the
-        // search loaded and then dropped (session 34).
+        // are k (strictly, so none ties it). It saves little: 1.6 % of this
+        // search's instructions at 100,000 points (session 34), since a
+        // point's 17 nearest reach about 0.77 of a cell and few occupied
+        // cells lie beyond them.
         let gaps = self.face_gaps(&f, &c);
         let mut scanned = 0;
         for d in std::iter::once(&[0i64; 3]).chain(NEIGHBOURS.iter()) {
