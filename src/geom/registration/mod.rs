@@ -533,8 +533,6 @@ fn fine(s: &Prepared, m: &Prepared, init: rigid::Rigid, o: &Options) -> Result<(
     Ok((out, iterations))
 }
 
-pub(crate) use crate::geom::vec3::bounding_size;
-
 /// Appends `what` to an ambiguity report ("; "-separated).
 pub(crate) fn add_note(ambiguity: &mut Option<String>, what: String) {
     *ambiguity = Some(match ambiguity.take() {

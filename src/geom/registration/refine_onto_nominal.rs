@@ -21,7 +21,7 @@ use super::icp::{flat_directions, normal_matrix_directions};
 use super::pose_covariance::{pose_covariance, PoseCovariance};
 use super::rigid::{fit_point_to_plane, Rigid};
 use super::undetermined_motions::{undetermined_motions, Undetermined};
-use super::{bounding_size, median_spacing, RegistrationError};
+use super::{median_spacing, RegistrationError};
 use crate::geom::fit::Primitive;
 use crate::geom::kdtree::KdTree;
 use crate::geom::sample_surface_points::sample_surface_points_with_triangles;
