@@ -8,6 +8,8 @@
 //! - [`query`]: the SPARQL query library and parameter binding.
 //! - [`product`]: product models from CAD exports, synthetic models.
 //! - [`planning`]: measurement-strategy planning (A2): selection, plans, validation, DMIS.
+//! - [`analysis`]: geometry runs recorded as analysis graphs (result-analysis model).
+//! - [`graph_emitter`]: building a model graph's triples and content hash.
 //! - [`cli`]: commands; `main.rs` only calls [`cli::main`].
 
 // Two of clippy's style lints are off on purpose. `!(x > 0.0)` is how
@@ -17,10 +19,12 @@
 // plainer with the index than with zipped iterators.
 #![allow(clippy::neg_cmp_op_on_partial_ord, clippy::needless_range_loop)]
 
+pub mod analysis;
 pub mod cli;
 pub mod crosscheck_sophia;
 pub mod error;
 pub mod geom;
+pub mod graph_emitter;
 pub mod ontology_files;
 pub mod planning;
 pub mod product;

@@ -284,3 +284,123 @@ fn an_output_over_an_input_is_refused_and_the_input_kept() {
     }
     assert!(before == (std::fs::read(&scan).unwrap(), std::fs::read(&mesh).unwrap()), "an input changed");
 }
+
+const PC: &str = "https://w3id.org/metrograph/example/pump-cover/";
+const PROBE: &str = "tests/data/multisensor/pump_cover/probe.ply";
+const CAD_MESH: &str = "tests/data/cad/pump_cover_20k.ply";
+
+fn graph_count(store: &Path) -> usize {
+    let out = check(store, &["--json", "graphs"], 0, &[], &[]);
+    serde_json::from_str::<serde_json::Value>(&out).unwrap().as_array().unwrap().len()
+}
+
+/// The rows of a library query's SPARQL JSON results, each as variable → value.
+fn query_rows(store: &Path, name: &str, param: &str) -> Vec<std::collections::BTreeMap<String, String>> {
+    let out = check(store, &["query", name, "--param", param, "--format", "json"], 0, &[], &[]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    v["results"]["bindings"].as_array().unwrap().iter().map(|b| b.as_object().unwrap().iter().map(|(k, x)| (k.clone(), x["value"].as_str().unwrap().to_owned())).collect()).collect()
+}
+
+/// `geom register --record` writes the run into the store: the fixture's
+/// raw probe points are found by their hash, so the lineage query walks from
+/// the registered shape to the touch probe and its calibration; the
+/// recorded matrix is the printed one; and a second run on the moved file
+/// names the first run's shape as its input, so its lineage goes through
+/// both runs to the same acquisition.
+#[test]
+fn issue_4_a_recorded_registration_traces_back_to_its_acquisition() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("store");
+    check(&store, &["init"], 0, &[], &[]);
+    check(&store, &["load", "examples/pump-cover/product.ttl", "tests/data/kb/pump-cover-inspection.trig"], 0, &[], &[]);
+    let graphs = graph_count(&store);
+    let moved = dir.path().join("moved.ply");
+    let moved_s = moved.to_str().unwrap();
+    let out = check(&store, &["--json", "geom", "register", "--scene", PROBE, "--model", CAD_MESH, "--record", "--out", moved_s], 0, &[], &[]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rec = &v["recorded"];
+    assert_eq!(rec["inputs"][0]["entity"], format!("{PC}raw/probe"));
+    assert_eq!(rec["inputs"][0]["class"], "RawDataSet");
+    assert_eq!(rec["inputs"][0]["execution"], format!("{PC}execution/fixture-1"));
+    assert_eq!(rec["inputs"][0]["known"], true);
+    assert_eq!(rec["inputs"][1]["known"], false, "the CAD mesh is not in the fixture: {rec}");
+    assert!(rec["inputs"][1]["entity"].as_str().unwrap().starts_with("https://w3id.org/metrograph/file/sha256-"), "{rec}");
+    let registered = rec["registered"].as_str().unwrap().to_owned();
+    assert_eq!(graph_count(&store), graphs + 1);
+
+    let lineage = query_rows(&store, "select_lineage_of_result", &format!("result={registered}"));
+    let probe_row = lineage.iter().find(|r| r["input"] == format!("{PC}raw/probe")).unwrap_or_else(|| panic!("no raw probe in the lineage: {lineage:?}"));
+    assert_eq!(probe_row["sensorLabel"], "Renishaw TP2");
+    assert_eq!(probe_row["calibration"], format!("{PC}calibration/tp2-2026-12-01"));
+    assert_eq!(probe_row["algorithm"], "point-to-plane registration: a coarse step, then trimmed point-to-plane ICP");
+    assert!(probe_row["parameters"].contains("coarse=overlap"), "{probe_row:?}");
+
+    // The stored transform is the printed one, number for number.
+    let sparql = format!("PREFIX mg: <https://w3id.org/metrograph#> SELECT ?m ?pairs WHERE {{ <{registered}> mg:registrationTransform ?t . ?t mg:matrix4x4 ?m ; mg:pairCount ?pairs }}");
+    let out = check(&store, &["query", "--sparql", &sparql, "--format", "json"], 0, &[], &[]);
+    let q: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let stored: Vec<f64> = q["results"]["bindings"][0]["m"]["value"].as_str().unwrap().split(' ').map(|x| x.parse().unwrap()).collect();
+    let printed: Vec<f64> = v["matrix"].as_array().unwrap().iter().flat_map(|row| row.as_array().unwrap().iter().map(|x| x.as_f64().unwrap())).collect();
+    assert_eq!(stored, printed);
+    assert_eq!(q["results"]["bindings"][0]["pairs"]["value"], v["pairs"].to_string());
+
+    // The moved file is the registered shape, by its hash.
+    let sha = metrograph::store::sha256_hex(&std::fs::read(&moved).unwrap());
+    let found = query_rows(&store, "select_entities_with_sha256", &format!("sha256={sha}"));
+    assert_eq!(found.len(), 1, "{found:?}");
+    assert_eq!(found[0]["entity"], registered);
+    assert_eq!(found[0]["class"], "https://w3id.org/metrograph#RegisteredShape");
+    assert_eq!(found[0]["execution"], format!("{PC}execution/fixture-1"));
+
+    let out = check(&store, &["--json", "geom", "register", "--scene", moved_s, "--model", CAD_MESH, "--coarse", "none", "--record"], 0, &[], &[]);
+    let v2: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(v2["recorded"]["inputs"][0]["entity"], registered);
+    let second = v2["recorded"]["registered"].as_str().unwrap();
+    let lineage = query_rows(&store, "select_lineage_of_result", &format!("result={second}"));
+    let runs: std::collections::BTreeSet<&str> = lineage.iter().map(|r| r["run"].as_str()).collect();
+    assert_eq!(runs.len(), 2, "{lineage:?}");
+    assert!(lineage.iter().any(|r| r["input"] == format!("{PC}raw/probe") && r["sensorLabel"] == "Renishaw TP2"), "{lineage:?}");
+    assert_eq!(graph_count(&store), graphs + 2);
+    // The inspection's algorithm summary counts the two new runs.
+    let algorithms = query_rows(&store, "select_algorithm_versions_of_inspection", &format!("execution={PC}execution/fixture-1"));
+    let ours = algorithms.iter().find(|r| r["algorithm"].starts_with("point-to-plane registration")).unwrap_or_else(|| panic!("{algorithms:?}"));
+    assert_eq!(ours["runs"], "2");
+
+    // Several views: one registered shape, one transform per view, each
+    // applied to its own input.
+    let out = check(&store, &["--json", "geom", "register-views", PROBE, moved_s, "--record"], 0, &[], &[]);
+    let v3: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let shape = v3["recorded"]["registered"].as_str().unwrap();
+    let sparql = format!("PREFIX mg: <https://w3id.org/metrograph#> SELECT ?t ?data ?source WHERE {{ <{shape}> mg:registrationTransform ?t . ?t mg:appliesTo ?data ; mg:sourceFrame ?source }} ORDER BY ?t");
+    let out = check(&store, &["query", "--sparql", &sparql, "--format", "json"], 0, &[], &[]);
+    let q: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rows = q["results"]["bindings"].as_array().unwrap();
+    assert_eq!(rows.len(), 2, "{q}");
+    assert_eq!(rows[0]["data"]["value"], format!("{PC}raw/probe"));
+    assert_eq!(rows[1]["data"]["value"], registered);
+    assert_eq!(rows[1]["source"]["value"], moved_s);
+    let lineage = query_rows(&store, "select_lineage_of_result", &format!("result={shape}"));
+    assert!(lineage.iter().any(|r| r["algorithm"].starts_with("several views into one frame")), "{lineage:?}");
+}
+
+/// `--record` opens the store before the run: without one nothing runs and
+/// nothing is written; `--unit` needs `--record`; a run that fails records
+/// nothing.
+#[test]
+fn issue_4_record_refuses_before_running_and_a_failed_run_leaves_the_store_as_it_was() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no-store");
+    let moved = dir.path().join("moved.ply");
+    let args = ["geom", "register", "--scene", PROBE, "--model", CAD_MESH, "--record", "--out", moved.to_str().unwrap()];
+    check(&missing, &args, 4, &[], &["no store at"]);
+    assert!(!moved.exists(), "the run went ahead without its store");
+    check(&missing, &["geom", "register", "--scene", PROBE, "--model", CAD_MESH, "--unit", "m"], 2, &[], &["--record"]);
+
+    let store = dir.path().join("store");
+    check(&store, &["init"], 0, &[], &[]);
+    let graphs = graph_count(&store);
+    let line = dir.path().join("line.xyz");
+    std::fs::write(&line, (0..20).map(|k| format!("{k} 0 0\n")).collect::<String>()).unwrap();
+    check(&store, &["geom", "register", "--scene", line.to_str().unwrap(), "--model", CAD_MESH, "--record"], 3, &[], &["collinear"]);
+    assert_eq!(graph_count(&store), graphs);
+}

@@ -190,3 +190,61 @@ fn the_embedded_store_persists_and_export_round_trips() {
         assert_eq!(back.quads.len(), n, "{format:?}");
     }
 }
+
+/// A geometry run recorded by `metrograph::analysis::record`, onto the
+/// fixture's raw probe points (resolved by their hash) and one file the
+/// store does not know.
+fn probe_run(store: &Store, algorithm: &'static str, overlap: f64) -> metrograph::analysis::GeometryRun {
+    use metrograph::analysis::{resolve_file, GeometryRun, ParamValue, RegisteredTransform};
+    let probe = resolve_file(store, "raw/probe.ply", "bdbeea2914c237535d37977ca112d5c543283e28f66f91f9d6486127d5a0b21b").unwrap();
+    let model = resolve_file(store, "model.ply", &"0".repeat(64)).unwrap();
+    let inputs = vec![probe, model];
+    let identity = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+    GeometryRun {
+        iri: GeometryRun::new_iri("test", "2026-12-25T01:00:00Z", &inputs),
+        label: "probe onto model".into(),
+        algorithm,
+        started: "2026-12-25T01:00:00Z".into(),
+        ended: "2026-12-25T01:00:01Z".into(),
+        parameters: vec![("coarse".into(), ParamValue::Text("overlap".into()))],
+        inputs,
+        unit: "MilliM",
+        transforms: vec![RegisteredTransform { input: 0, source_frame: "cmm".into(), target_frame: "part".into(), matrix: identity, rmse: 0.002, overlap, pairs: 208, ambiguity: None }],
+        output: None,
+        software_build: None,
+    }
+}
+
+#[test]
+fn issue_4_a_recorded_run_resolves_raw_data_by_hash_and_conforms() {
+    let store = common::example_store_with_fixture();
+    let run = probe_run(&store, "algorithm-point-to-plane-registration", 0.97);
+    assert_eq!(run.inputs[0].entity.as_deref(), Some("https://w3id.org/metrograph/example/pump-cover/raw/probe"));
+    assert_eq!(run.inputs[0].class.as_deref(), Some("RawDataSet"));
+    assert_eq!(run.inputs[0].execution.as_deref(), Some("https://w3id.org/metrograph/example/pump-cover/execution/fixture-1"));
+    assert_eq!(run.inputs[1].entity, None, "an all-zero hash names no file of the fixture");
+    let recorded = metrograph::analysis::record(&store, &run).unwrap();
+    assert_eq!(recorded.graph, format!("{}/graph", run.iri));
+    assert!(store.validate().unwrap().conforms());
+    // The same run again is refused: a run's graph is never replaced.
+    let before = common::dump(&store);
+    let err = metrograph::analysis::record(&store, &run).unwrap_err().to_string();
+    assert!(err.contains("already exists"), "{err}");
+    assert_eq!(before, common::dump(&store));
+}
+
+/// A run that names an algorithm the catalogue lacks, or whose matrix is
+/// not sixteen numbers (a NaN), violates the shapes: refused, and the store
+/// as it was.
+#[test]
+fn issue_4_a_run_that_violates_the_shapes_is_not_recorded() {
+    let store = common::example_store_with_fixture();
+    for (algorithm, entry, expected) in [("algorithm-nobody-wrote", 1.0, "mg:Algorithm"), ("algorithm-point-to-plane-registration", f64::NAN, "sixteen numbers")] {
+        let before = common::dump(&store);
+        let mut run = probe_run(&store, algorithm, 0.5);
+        run.transforms[0].matrix[0][0] = entry;
+        let err = metrograph::analysis::record(&store, &run).unwrap_err().to_string();
+        assert!(err.contains(expected), "{algorithm}, entry {entry}: {err}");
+        assert_eq!(before, common::dump(&store), "the store changed after a refused run");
+    }
+}

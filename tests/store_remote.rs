@@ -55,6 +55,35 @@ fn remote_store_loads_refuses_and_answers_like_the_embedded_one() {
     let err = store.update("THIS IS NOT SPARQL").unwrap_err();
     assert!(matches!(err, StoreError::Refused { status: 400, .. }), "{err}");
 
+    // A geometry run is recorded remotely as locally: its raw input found
+    // by hash, its graph written whole, and a run that violates the shapes
+    // refused with the store as it was.
+    let probe = metrograph::analysis::resolve_file(&store, "probe.ply", "bdbeea2914c237535d37977ca112d5c543283e28f66f91f9d6486127d5a0b21b").unwrap();
+    assert_eq!(probe.entity.as_deref(), Some("https://w3id.org/metrograph/example/pump-cover/raw/probe"));
+    let identity = [[1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0], [0.0, 0.0, 0.0, 1.0]];
+    let mut run = metrograph::analysis::GeometryRun {
+        iri: metrograph::analysis::GeometryRun::new_iri("test", "2026-12-25T01:00:00Z", std::slice::from_ref(&probe)),
+        label: "probe onto itself".into(),
+        algorithm: "algorithm-point-to-plane-registration",
+        started: "2026-12-25T01:00:00Z".into(),
+        ended: "2026-12-25T01:00:01Z".into(),
+        parameters: Vec::new(),
+        inputs: vec![probe],
+        unit: "MilliM",
+        transforms: vec![metrograph::analysis::RegisteredTransform { input: 0, source_frame: "cmm".into(), target_frame: "cmm".into(), matrix: identity, rmse: 0.0, overlap: 1.0, pairs: 208, ambiguity: None }],
+        output: None,
+        software_build: None,
+    };
+    let before = common::dump(&store);
+    run.algorithm = "algorithm-nobody-wrote";
+    let err = metrograph::analysis::record(&store, &run).unwrap_err();
+    assert!(matches!(err, StoreError::ShapesViolated(_)), "{err}");
+    assert_eq!(before, common::dump(&store));
+    run.algorithm = "algorithm-point-to-plane-registration";
+    let recorded = metrograph::analysis::record(&store, &run).unwrap();
+    let graph = oxigraph::model::NamedNode::new_unchecked(recorded.graph.as_str());
+    assert!(store.contains_graph(graph.as_ref()).unwrap());
+
     // Drop works remotely, and execution graphs stay protected.
     let plan = oxigraph::model::NamedNode::new_unchecked("https://w3id.org/metrograph/example/pump-cover/plan/fixture-1/graph");
     store.drop_graph(plan.as_ref()).unwrap();

@@ -176,6 +176,8 @@ pub enum GeomCommand {
         /// Write the scene moved into the model frame (PLY, points only).
         #[arg(long, value_name = "MOVED.ply")]
         out: Option<PathBuf>,
+        #[command(flatten)]
+        record: RecordArgs,
     },
     /// Several views into the frame of the first: every pair registered,
     /// the views placed through the pairs that fit, then a global
@@ -201,6 +203,8 @@ pub enum GeomCommand {
         /// Write all views, merged in the first view's frame (PLY with a per-point int `view`).
         #[arg(long, value_name = "MERGED.ply")]
         out: Option<PathBuf>,
+        #[command(flatten)]
+        record: RecordArgs,
     },
     /// Shape-index segmentation (thesis ch. 5), primitive fitting and recognition,
     /// and matching to nominal features.
@@ -290,6 +294,46 @@ pub struct ModelOptions {
     /// each point's signed distance to the surface it lies on.
     #[arg(long, value_name = "FACES.json")]
     pub nominal: Option<PathBuf>,
+}
+
+/// Whether and how a geometry run goes into the store.
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct RecordArgs {
+    /// Record the run in the store (`--store` or `--endpoint`; it must hold
+    /// the ontology: `metrograph init`) as an analysis graph of its own: the
+    /// run with its algorithm, software build, parameters and inputs, and
+    /// the registered shape with each transform, residual, overlap and pair
+    /// count. An input the store knows by its SHA-256 (a raw data set of an
+    /// execution, an earlier run's output) is named as that entity, so the
+    /// result's lineage reaches its sensor and calibration. One load: all
+    /// or nothing.
+    #[arg(long)]
+    pub record: bool,
+    /// The coordinates' length unit, for the recorded transforms and residuals.
+    #[arg(long, value_enum, default_value_t = LengthUnit::Mm, requires = "record")]
+    pub unit: LengthUnit,
+}
+
+/// A length unit of the input coordinates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LengthUnit {
+    /// Millimetre.
+    Mm,
+    /// Micrometre.
+    Um,
+    /// Metre.
+    M,
+}
+
+impl LengthUnit {
+    /// The QUDT unit's local name.
+    pub fn qudt(self) -> &'static str {
+        match self {
+            LengthUnit::Mm => "MilliM",
+            LengthUnit::Um => "MicroM",
+            LengthUnit::M => "M",
+        }
+    }
 }
 
 /// How a registration runs (shared by `register` and `register-views`).

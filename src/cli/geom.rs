@@ -3,7 +3,9 @@
 use std::path::Path;
 use std::time::Instant;
 
-use super::args::{CoarseMethod, FineMethod, ModelOptions, RegisterMethod};
+use super::args::{CoarseMethod, FineMethod, LengthUnit, ModelOptions, RegisterMethod};
+use crate::analysis::run_graph::parameters_from_json;
+use crate::analysis::{GeometryRun, ParamValue, RegisteredTransform};
 use crate::error::{exit, Error};
 use crate::geom::curvature::{estimate_with, shape_index, Method, Params};
 use crate::geom::io::ply::{read_ply, write_ply, VertexProperty};
@@ -600,8 +602,9 @@ fn uncertainty_basis(nominal: bool) -> &'static str {
     }
 }
 
-pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &RegisterMethod, out: Option<&Path>, json: bool) -> Result<u8, Error> {
+pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &RegisterMethod, out: Option<&Path>, recording: Recording<'_>, json: bool) -> Result<u8, Error> {
     use crate::geom::registration::Prepared;
+    let started = crate::util::now_rfc3339();
     let options = register_options(method)?;
     check_model_options(model, onto)?;
     // The inputs, for the output check here and the run record at the end.
@@ -627,7 +630,7 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
     }
     progress.finish();
     let outputs: Vec<&Path> = out.into_iter().collect();
-    let summary = serde_json::json!({
+    let mut summary = serde_json::json!({
         "run": run_record("geom register", &inputs, &outputs),
         "scene": scene.display().to_string(), "model": model.display().to_string(), "model_points": m.points,
         "matrix": r.transform.matrix(), "iterations": r.iterations, "rmse": r.rmse, "overlap": r.overlap,
@@ -638,6 +641,14 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
         "nominal": nominal,
         "partial_scene": partial,
     });
+    if let Some(rec) = recording {
+        let transform =
+            RegisteredTransform { input: 0, source_frame: scene.display().to_string(), target_frame: model.display().to_string(), matrix: r.transform.matrix(), rmse: r.rmse, overlap: r.overlap, pairs: r.pairs, ambiguity: r.ambiguity.clone() };
+        let label = format!("geom register {} onto {}", scene.display(), model.display());
+        let algorithm = registration_algorithm(method.fine, onto.nominal.is_some());
+        let recorded = record_run(rec, "geom register", label, algorithm, started, &inputs, &outputs, &registration_parameters(&summary), vec![transform])?;
+        summary["recorded"] = serde_json::to_value(&recorded).unwrap_or_default();
+    }
     if json {
         super::print_json(&summary)?;
     } else {
@@ -661,8 +672,85 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
         if let Some(a) = &r.ambiguity {
             println!("ambiguity: {a}");
         }
+        print_recorded(&summary);
     }
     Ok(exit::OK)
+}
+
+/// The store a run is recorded in, and the coordinates' unit (`--record`).
+pub type Recording<'a> = Option<(&'a crate::store::Store, LengthUnit)>;
+
+/// The `mg:Algorithm` a registration followed: its fine step, or the fit
+/// onto the nominal surfaces that decided the pose.
+fn registration_algorithm(fine: FineMethod, nominal: bool) -> &'static str {
+    if nominal {
+        return "algorithm-nominal-surface-registration";
+    }
+    match fine {
+        FineMethod::PointToPlane => "algorithm-point-to-plane-registration",
+        FineMethod::Icp => "algorithm-besl-mckay-registration",
+        FineMethod::Cfr => "algorithm-cfr-registration",
+        FineMethod::Imls => "algorithm-imls-registration",
+    }
+}
+
+/// A registration's recorded parameters: its options as `--json` prints
+/// them, and how the scene met the model.
+fn registration_parameters(summary: &serde_json::Value) -> Vec<(String, ParamValue)> {
+    let mut out = Vec::new();
+    parameters_from_json("", &summary["options"], &mut out);
+    parameters_from_json("toward_sensor", &summary["toward_sensor"]["mode"], &mut out);
+    out
+}
+
+/// Records a finished run: its inputs and outputs hashed and resolved
+/// against the store, then its graph loaded (all or nothing).
+#[allow(clippy::too_many_arguments)]
+fn record_run(
+    rec: (&crate::store::Store, LengthUnit),
+    command: &str,
+    label: String,
+    algorithm: &'static str,
+    started: String,
+    inputs: &[&Path],
+    outputs: &[&Path],
+    parameters: &[(String, ParamValue)],
+    transforms: Vec<RegisteredTransform>,
+) -> Result<crate::analysis::Recorded, Error> {
+    let (store, unit) = rec;
+    let digest = |p: &Path| -> Result<String, Error> { Ok(crate::store::sha256_hex(&super::read_input(p)?)) };
+    let mut files = Vec::with_capacity(inputs.len());
+    for p in inputs {
+        files.push(crate::analysis::resolve_file(store, &p.display().to_string(), &digest(p)?)?);
+    }
+    let output = match outputs.first() {
+        Some(p) => Some((p.display().to_string(), crate::store::sha256_hex(&std::fs::read(p).map_err(|e| Error::Output(format!("{}: cannot read back: {e}", p.display())))?))),
+        None => None,
+    };
+    let run = GeometryRun {
+        iri: GeometryRun::new_iri(command, &started, &files),
+        label,
+        algorithm,
+        started,
+        ended: crate::util::now_rfc3339(),
+        parameters: parameters.to_vec(),
+        inputs: files,
+        unit: unit.qudt(),
+        transforms,
+        output,
+        software_build: crate::graph_emitter::software_build(),
+    };
+    Ok(crate::analysis::record(store, &run)?)
+}
+
+/// The text output's line for a recorded run.
+fn print_recorded(summary: &serde_json::Value) {
+    let r = &summary["recorded"];
+    if let (Some(run), Some(graph)) = (r["run"].as_str(), r["graph"].as_str()) {
+        let known = r["inputs"].as_array().map(|a| a.iter().filter(|f| f["known"] == true).count()).unwrap_or(0);
+        println!("recorded <{run}> in graph <{graph}>, {} triples; {known} input(s) known to the store", r["triples"]);
+        println!("registered shape <{}>", r["registered"].as_str().unwrap_or(""));
+    }
 }
 
 /// What a sample-based registration's uncertainty rests on.
@@ -693,8 +781,10 @@ fn role_swap_record(w: &crate::geom::registration::RoleSwap) -> serde_json::Valu
 const ROLE_SWAP_BASIS: &str = "half the difference between the forward run (scene onto model) and the inverse of the reverse run (model onto scene), whose mean is the pose; the fine step's bias on partial views changes when the roles swap, so this shows some of what the least-squares uncertainty excludes; a sign, not a bound: over 40 re-noised trials of the pump-cover view pairs it exceeded the pose's translation error in 40 of 40 on two pairs and in 8 of 40 on the third (docs/registration.md, The translation bias)";
 
 /// `geom register-views`: all views into the first one's frame.
-pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: &ModelOptions, method: &RegisterMethod, rounds: usize, out: Option<&Path>, json: bool) -> Result<u8, Error> {
+#[allow(clippy::too_many_arguments)]
+pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: &ModelOptions, method: &RegisterMethod, rounds: usize, out: Option<&Path>, recording: Recording<'_>, json: bool) -> Result<u8, Error> {
     use crate::geom::registration::multi_view::register_views as run;
+    let started = crate::util::now_rfc3339();
     let options = register_options(method)?;
     match model {
         Some(m) => check_model_options(m, onto)?,
@@ -809,12 +899,41 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
         .collect();
     let outputs: Vec<&Path> = out.into_iter().collect();
     let frame = if model.is_some() { "model" } else { "first view" };
-    let summary = serde_json::json!({
+    let mut summary = serde_json::json!({
         "run": run_record("geom register-views", &inputs, &outputs),
         "frame": frame, "model": model_record,
         "views": per, "rounds": rounds_run, "last_change_deg": last_change.map(|c| c.0), "last_change_length": last_change.map(|c| c.1), "settled": settled,
         "seconds": seconds, "options": options,
     });
+    if let Some(rec) = recording {
+        let target = model.unwrap_or(views[0].as_path()).display().to_string();
+        let transforms = views
+            .iter()
+            .zip(&poses)
+            .enumerate()
+            .map(|(k, (path, v))| RegisteredTransform {
+                input: k,
+                source_frame: path.display().to_string(),
+                target_frame: target.clone(),
+                matrix: v.transform.matrix(),
+                rmse: v.rmse,
+                overlap: v.overlap,
+                pairs: v.pairs,
+                ambiguity: v.ambiguity.clone(),
+            })
+            .collect();
+        let label = match model {
+            Some(m) => format!("geom register-views: {} views onto {}", views.len(), m.display()),
+            None => format!("geom register-views: {} views into the frame of {}", views.len(), views[0].display()),
+        };
+        let algorithm = if model.is_some() { registration_algorithm(method.fine, onto.nominal.is_some()) } else { "algorithm-multi-view-registration" };
+        let mut parameters = registration_parameters(&summary);
+        if model.is_none() {
+            parameters.push(("rounds".into(), ParamValue::Integer(rounds as i64)));
+        }
+        let recorded = record_run(rec, "geom register-views", label, algorithm, started, &inputs, &outputs, &parameters, transforms)?;
+        summary["recorded"] = serde_json::to_value(&recorded).unwrap_or_default();
+    }
     if json {
         super::print_json(&summary)?;
     } else {
@@ -840,6 +959,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
             }
             None => println!("each view registered onto the model, {seconds:.3} s"),
         }
+        print_recorded(&summary);
     }
     Ok(exit::OK)
 }

@@ -183,8 +183,14 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
             }
             Ok(exit::OK)
         }
-        Command::Geom(args::GeomCommand::Register { scene, model, onto, method, out }) => geom::register(&scene, &model, &onto, &method, out.as_deref(), json),
-        Command::Geom(args::GeomCommand::RegisterViews { views, model, onto, method, rounds, out }) => geom::register_views(&views, model.as_deref(), &onto, &method, rounds, out.as_deref(), json),
+        Command::Geom(args::GeomCommand::Register { scene, model, onto, method, out, record }) => {
+            let store = recording_store(&cli.store, record)?;
+            geom::register(&scene, &model, &onto, &method, out.as_deref(), store.as_ref().map(|s| (s, record.unit)), json)
+        }
+        Command::Geom(args::GeomCommand::RegisterViews { views, model, onto, method, rounds, out, record }) => {
+            let store = recording_store(&cli.store, record)?;
+            geom::register_views(&views, model.as_deref(), &onto, &method, rounds, out.as_deref(), store.as_ref().map(|s| (s, record.unit)), json)
+        }
         Command::Geom(args::GeomCommand::Segment { input, out, regions, threshold, nominal, fit_tolerance, no_fit_guard, no_refine, crease_angle, edge_delta }) => {
             let options = geom::SegmentOptions { regions, threshold, fit_tolerance, fit_guard: !no_fit_guard, refine: !no_refine, crease_angle, edge_delta };
             geom::segment(&input, out.as_deref(), nominal.as_deref(), &options, json)
@@ -214,6 +220,17 @@ fn open_store(args: &args::StoreArgs, create: bool) -> Result<Store, Error> {
     }
     let dir = args.store.clone().unwrap_or_else(Store::default_dir);
     Ok(Store::open(&dir, create)?)
+}
+
+/// The store a `geom … --record` run goes into, opened (and checked to
+/// hold the ontology) before the run, so a missing store fails at once.
+fn recording_store(args: &args::StoreArgs, record: args::RecordArgs) -> Result<Option<Store>, Error> {
+    if !record.record {
+        return Ok(None);
+    }
+    let store = open_store(args, false)?;
+    require_initialised(&store)?;
+    Ok(Some(store))
 }
 
 fn require_initialised(store: &Store) -> Result<(), Error> {

@@ -9,104 +9,20 @@
 //! with blank nodes labelled from the plan IRI and a counter, so the same
 //! plan gives the same hash and its blank nodes cannot meet another plan's.
 
-use oxigraph::model::{BlankNode, Literal, NamedNode, NamedOrBlankNode, Term, Triple};
-use std::io::Write;
-
-use sha2::{Digest, Sha256};
-
 use super::lifecycle::Plan;
 use super::selection::Verdict;
+use crate::graph_emitter::{boolean, decimal, double, integer, mg, nn, prov, string, typed, Emitter, XSD_DATETIME};
 use crate::store::RdfDocument;
 use crate::vocab;
 
-const XSD_DOUBLE: &str = "http://www.w3.org/2001/XMLSchema#double";
-const XSD_DECIMAL: &str = "http://www.w3.org/2001/XMLSchema#decimal";
-const XSD_INTEGER: &str = "http://www.w3.org/2001/XMLSchema#integer";
-const XSD_BOOLEAN: &str = "http://www.w3.org/2001/XMLSchema#boolean";
-const XSD_DATETIME: &str = "http://www.w3.org/2001/XMLSchema#dateTime";
 const DCTERMS_CREATED: &str = "http://purl.org/dc/terms/created";
-const QUDT: &str = "http://qudt.org/schema/qudt/";
-const UNIT: &str = "http://qudt.org/vocab/unit/";
-
-fn nn(iri: impl Into<String>) -> NamedNode {
-    NamedNode::new_unchecked(iri)
-}
-fn mg(local: &str) -> NamedNode {
-    nn(vocab::mg(local))
-}
-fn typed(lexical: impl Into<String>, datatype: &str) -> Term {
-    Literal::new_typed_literal(lexical, nn(datatype)).into()
-}
-fn double(v: f64) -> Term {
-    typed(crate::product::turtle::num(v), XSD_DOUBLE)
-}
-fn decimal(v: f64) -> Term {
-    let r = (v * 1e6).round() / 1e6;
-    let s = format!("{r}");
-    typed(if s.contains('.') { s } else { format!("{s}.0") }, XSD_DECIMAL)
-}
-fn integer(v: usize) -> Term {
-    typed(v.to_string(), XSD_INTEGER)
-}
-fn boolean(v: bool) -> Term {
-    typed(if v { "true" } else { "false" }, XSD_BOOLEAN)
-}
-fn string(v: &str) -> Term {
-    Literal::new_simple_literal(v).into()
-}
-
-/// Collects triples and the hash of their N-Triples lines.
-struct Emitter {
-    triples: Vec<Triple>,
-    hash: Sha256,
-    bnode_prefix: String,
-    bnodes: usize,
-    rdf_type: NamedNode,
-}
-
-impl Emitter {
-    fn t(&mut self, s: impl Into<NamedOrBlankNode>, p: NamedNode, o: impl Into<Term>) {
-        let t = Triple::new(s, p, o);
-        // Hashing writes straight into the digest (no line is allocated);
-        // a digest cannot fail to take bytes.
-        let _ = writeln!(self.hash, "{t} .");
-        self.triples.push(t);
-    }
-    fn a(&mut self, s: impl Into<NamedOrBlankNode>, class: NamedNode) {
-        let p = self.rdf_type.clone();
-        self.t(s, p, class);
-    }
-    fn bnode(&mut self) -> BlankNode {
-        self.bnodes += 1;
-        BlankNode::new_unchecked(format!("{}n{}", self.bnode_prefix, self.bnodes))
-    }
-    /// A typed x/y/z node (`mg:CartesianPoint`, `mg:Direction`).
-    fn xyz(&mut self, p: [f64; 3], class: &str) -> BlankNode {
-        let b = self.bnode();
-        self.a(b.clone(), mg(class));
-        for (k, v) in ["x", "y", "z"].iter().zip(p) {
-            self.t(b.clone(), mg(k), double(v));
-        }
-        b
-    }
-    /// A QUDT quantity value.
-    fn qv(&mut self, v: f64, unit: &str) -> BlankNode {
-        let b = self.bnode();
-        self.a(b.clone(), nn(format!("{QUDT}QuantityValue")));
-        self.t(b.clone(), nn(format!("{QUDT}numericValue")), double(v));
-        self.t(b.clone(), nn(format!("{QUDT}unit")), nn(format!("{UNIT}{unit}")));
-        b
-    }
-}
 
 /// The plan graph as a document ready for `Store::load` (its triples in the
 /// default graph; the load puts them in `<plan>/graph`).
 pub fn plan_document(p: &Plan) -> RdfDocument {
     let iri = p.iri.as_str();
-    let prefix: String = crate::store::sha256_hex(iri.as_bytes()).chars().take(16).collect();
-    let mut e = Emitter { triples: Vec::new(), hash: Sha256::new(), bnode_prefix: format!("plan{prefix}"), bnodes: 0, rdf_type: nn(vocab::RDF_TYPE) };
+    let mut e = Emitter::new("plan", iri);
     let label = nn(vocab::RDFS_LABEL);
-    let prov = |l: &str| nn(format!("{}{l}", vocab::PROV));
     let plan = nn(iri);
     let sub = |path: &str| nn(format!("{iri}/{path}"));
 
@@ -120,22 +36,7 @@ pub fn plan_document(p: &Plan) -> RdfDocument {
     e.t(plan.clone(), mg("estimatedDuration"), d);
     e.t(plan.clone(), prov("wasGeneratedBy"), sub("planning"));
 
-    let version = env!("CARGO_PKG_VERSION");
-    // The crate version alone stayed 0.1.0 while the algorithms changed, so
-    // the software node names the build too (`Plan::software_build`). One
-    // node per build: two builds' plans in one store never give one node two
-    // builds.
-    let build = p.software_build.as_deref();
-    let sw = match build {
-        Some(b) => nn(format!("https://w3id.org/metrograph/software/metrograph-{version}+{b}")),
-        None => nn(format!("https://w3id.org/metrograph/software/metrograph-{version}")),
-    };
-    e.a(sw.clone(), mg("Software"));
-    e.t(sw.clone(), label.clone(), string("metrograph"));
-    e.t(sw.clone(), mg("softwareVersion"), string(version));
-    if let Some(b) = build {
-        e.t(sw.clone(), mg("softwareBuild"), string(b));
-    }
+    let sw = e.software(p.software_build.as_deref());
     e.t(sw.clone(), mg("implements"), mg("algorithm-measurement-planning"));
 
     let activity = sub("planning");
@@ -285,7 +186,5 @@ pub fn plan_document(p: &Plan) -> RdfDocument {
             e.t(sub(&format!("step/{}", s.index)), mg("measuresCharacteristic"), nn(&a.characteristic));
         }
     }
-    let sha256 = e.hash.finalize().iter().map(|b| format!("{b:02x}")).collect();
-    let quads = e.triples.into_iter().map(|t| t.in_graph(oxigraph::model::GraphName::DefaultGraph)).collect();
-    RdfDocument { source: format!("plan {iri}"), format: oxigraph::io::RdfFormat::NTriples, quads, sha256 }
+    e.into_document(format!("plan {iri}"))
 }
