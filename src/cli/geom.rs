@@ -61,18 +61,13 @@ fn read_mesh_or_scan(path: &Path) -> Result<(Mesh, RepairReport, Option<serde_js
 /// did it (name, version, and `build`: the git commit it was built from, or
 /// "unknown"): the run's provenance record in its JSON output (`run`).
 fn run_record(command: &str, inputs: &[&Path], outputs: &[&Path]) -> serde_json::Value {
-    let files = |paths: &[&Path]| -> Vec<serde_json::Value> {
-        paths
-            .iter()
-            .map(|p| {
-                let sha = std::fs::read(p).ok().map(|b| crate::store::sha256_hex(&b));
-                serde_json::json!({ "file": p.display().to_string(), "sha256": sha })
-            })
-            .collect()
-    };
+    // Inputs by the bytes the run read; outputs as written.
+    let files = |paths: &[&Path], sha: &dyn Fn(&Path) -> Option<String>| -> Vec<serde_json::Value> { paths.iter().map(|p| serde_json::json!({ "file": p.display().to_string(), "sha256": sha(p) })).collect() };
+    let input_sha = |p: &Path| super::input_digest(p).ok();
+    let output_sha = |p: &Path| std::fs::read(p).ok().map(|b| crate::store::sha256_hex(&b));
     serde_json::json!({
         "software": "metrograph", "version": env!("CARGO_PKG_VERSION"), "build": env!("METROGRAPH_BUILD"), "command": command,
-        "inputs": files(inputs), "outputs": files(outputs),
+        "inputs": files(inputs, &input_sha), "outputs": files(outputs, &output_sha),
     })
 }
 
@@ -718,10 +713,9 @@ fn record_run(
     transforms: Vec<RegisteredTransform>,
 ) -> Result<crate::analysis::Recorded, Error> {
     let (store, unit) = rec;
-    let digest = |p: &Path| -> Result<String, Error> { Ok(crate::store::sha256_hex(&super::read_input(p)?)) };
     let mut files = Vec::with_capacity(inputs.len());
     for p in inputs {
-        files.push(crate::analysis::resolve_file(store, &p.display().to_string(), &digest(p)?)?);
+        files.push(crate::analysis::resolve_file(store, &p.display().to_string(), &super::input_digest(p)?)?);
     }
     let output = match outputs.first() {
         Some(p) => Some((p.display().to_string(), crate::store::sha256_hex(&std::fs::read(p).map_err(|e| Error::Output(format!("{}: cannot read back: {e}", p.display())))?))),

@@ -41,6 +41,7 @@ pub fn main() -> ExitCode {
 
 /// Runs one command; returns the exit code for a command that ran.
 pub fn run(cli: Cli) -> Result<u8, Error> {
+    forget_input_digests();
     let json = cli.json;
     match cli.command {
         Command::Init => {
@@ -283,9 +284,40 @@ fn same_file(_: &std::fs::Metadata, _: &std::fs::Metadata) -> bool {
     false
 }
 
-/// The bytes of an input file, or a bad-input error naming it.
+/// The SHA-256 of every input file this process has read, by the path it
+/// was given, so a run records the hash of the bytes it used rather than of
+/// the file as it is when the record is written.
+static INPUT_DIGESTS: std::sync::Mutex<std::collections::BTreeMap<PathBuf, String>> = std::sync::Mutex::new(std::collections::BTreeMap::new());
+
+/// The bytes of an input file, or a bad-input error naming it. A file
+/// read twice in one run must read the same both times.
 pub(super) fn read_input(path: &Path) -> Result<Vec<u8>, Error> {
-    std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))
+    let bytes = std::fs::read(path).map_err(|e| Error::Input(format!("{}: cannot read: {e}", path.display())))?;
+    let sha = store::sha256_hex(&bytes);
+    // A poisoned lock only means another thread panicked mid-insert; the map is still whole.
+    let mut seen = INPUT_DIGESTS.lock().unwrap_or_else(|p| p.into_inner());
+    match seen.get(path) {
+        Some(first) if *first != sha => return Err(Error::Input(format!("{}: changed while metrograph was reading it (SHA-256 {first} at the first read, {sha} now)", path.display()))),
+        Some(_) => {}
+        None => {
+            seen.insert(path.to_owned(), sha);
+        }
+    }
+    Ok(bytes)
+}
+
+/// Starts a command afresh: what an earlier command in this process read
+/// is not this one's input (the library can run several commands).
+fn forget_input_digests() {
+    INPUT_DIGESTS.lock().unwrap_or_else(|p| p.into_inner()).clear();
+}
+
+/// The SHA-256 of an input as this run read it (read now if it was not).
+pub(super) fn input_digest(path: &Path) -> Result<String, Error> {
+    if let Some(sha) = INPUT_DIGESTS.lock().unwrap_or_else(|p| p.into_inner()).get(path) {
+        return Ok(sha.clone());
+    }
+    read_input(path).map(|b| store::sha256_hex(&b))
 }
 
 fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Error> {
@@ -295,6 +327,7 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Error> {
 
 /// `metrograph product import`, as a function for tests.
 pub fn import_product(features: &Path, faces: &Path, overlay: &Path, cad: Option<&Path>) -> Result<String, Error> {
+    forget_input_digests();
     let feature_list: crate::product::FeatureList = read_json(features)?;
     let face_list: crate::product::FaceList = read_json(faces)?;
     let overlay_data: crate::product::Overlay = read_json(overlay)?;
@@ -344,4 +377,25 @@ pub fn model_files(dir: &Path) -> Result<Vec<PathBuf>, Error> {
         return Err(Error::Input(format!("{}: no .ttl or .trig model files", dir.display())));
     }
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run records the hash of the bytes it read: a file that changes
+    /// between two reads of one run is refused, and the digest stays the
+    /// first read's.
+    #[test]
+    fn an_input_that_changes_between_reads_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("scan.xyz");
+        std::fs::write(&path, "0 0 0\n").unwrap();
+        let first = store::sha256_hex(&read_input(&path).unwrap());
+        assert_eq!(input_digest(&path).unwrap(), first);
+        std::fs::write(&path, "1 0 0\n").unwrap();
+        let err = read_input(&path).unwrap_err().to_string();
+        assert!(err.contains("scan.xyz") && err.contains("changed while"), "{err}");
+        assert_eq!(input_digest(&path).unwrap(), first);
+    }
 }
