@@ -289,6 +289,13 @@ const PC: &str = "https://w3id.org/metrograph/example/pump-cover/";
 const PROBE: &str = "tests/data/multisensor/pump_cover/probe.ply";
 const CAD_MESH: &str = "tests/data/cad/pump_cover_20k.ply";
 
+/// Equal to within what serde_json's default float parser may miss by
+/// (it is not correctly rounded: one unit in the last place, measured); the
+/// store's literals are Rust's shortest round-trip form.
+fn same_double(a: f64, b: f64) -> bool {
+    a == b || (a - b).abs() <= 4.0 * f64::EPSILON * a.abs().max(b.abs())
+}
+
 fn graph_count(store: &Path) -> usize {
     let out = check(store, &["--json", "graphs"], 0, &[], &[]);
     serde_json::from_str::<serde_json::Value>(&out).unwrap().as_array().unwrap().len()
@@ -325,7 +332,7 @@ fn issue_4_a_recorded_registration_traces_back_to_its_acquisition() {
     assert_eq!(rec["inputs"][0]["known"], true);
     assert_eq!(rec["inputs"][1]["known"], false, "the CAD mesh is not in the fixture: {rec}");
     assert!(rec["inputs"][1]["entity"].as_str().unwrap().starts_with("https://w3id.org/metrograph/file/sha256-"), "{rec}");
-    let registered = rec["registered"].as_str().unwrap().to_owned();
+    let registered = rec["result"].as_str().unwrap().to_owned();
     assert_eq!(graph_count(&store), graphs + 1);
 
     let lineage = query_rows(&store, "select_lineage_of_result", &format!("result={registered}"));
@@ -341,7 +348,7 @@ fn issue_4_a_recorded_registration_traces_back_to_its_acquisition() {
     let q: serde_json::Value = serde_json::from_str(&out).unwrap();
     let stored: Vec<f64> = q["results"]["bindings"][0]["m"]["value"].as_str().unwrap().split(' ').map(|x| x.parse().unwrap()).collect();
     let printed: Vec<f64> = v["matrix"].as_array().unwrap().iter().flat_map(|row| row.as_array().unwrap().iter().map(|x| x.as_f64().unwrap())).collect();
-    assert_eq!(stored, printed);
+    assert!(stored.len() == 16 && stored.iter().zip(&printed).all(|(a, b)| same_double(*a, *b)), "{stored:?} against {printed:?}");
     assert_eq!(q["results"]["bindings"][0]["pairs"]["value"], v["pairs"].to_string());
 
     // The moved file is the registered shape, by its hash.
@@ -355,7 +362,7 @@ fn issue_4_a_recorded_registration_traces_back_to_its_acquisition() {
     let out = check(&store, &["--json", "geom", "register", "--scene", moved_s, "--model", CAD_MESH, "--coarse", "none", "--record"], 0, &[], &[]);
     let v2: serde_json::Value = serde_json::from_str(&out).unwrap();
     assert_eq!(v2["recorded"]["inputs"][0]["entity"], registered);
-    let second = v2["recorded"]["registered"].as_str().unwrap();
+    let second = v2["recorded"]["result"].as_str().unwrap();
     let lineage = query_rows(&store, "select_lineage_of_result", &format!("result={second}"));
     let runs: std::collections::BTreeSet<&str> = lineage.iter().map(|r| r["run"].as_str()).collect();
     assert_eq!(runs.len(), 2, "{lineage:?}");
@@ -370,7 +377,7 @@ fn issue_4_a_recorded_registration_traces_back_to_its_acquisition() {
     // applied to its own input.
     let out = check(&store, &["--json", "geom", "register-views", PROBE, moved_s, "--record"], 0, &[], &[]);
     let v3: serde_json::Value = serde_json::from_str(&out).unwrap();
-    let shape = v3["recorded"]["registered"].as_str().unwrap();
+    let shape = v3["recorded"]["result"].as_str().unwrap();
     let sparql = format!("PREFIX mg: <https://w3id.org/metrograph#> SELECT ?t ?data ?source WHERE {{ <{shape}> mg:registrationTransform ?t . ?t mg:appliesTo ?data ; mg:sourceFrame ?source }} ORDER BY ?t");
     let out = check(&store, &["query", "--sparql", &sparql, "--format", "json"], 0, &[], &[]);
     let q: serde_json::Value = serde_json::from_str(&out).unwrap();
@@ -403,4 +410,42 @@ fn issue_4_record_refuses_before_running_and_a_failed_run_leaves_the_store_as_it
     std::fs::write(&line, (0..20).map(|k| format!("{k} 0 0\n")).collect::<String>()).unwrap();
     check(&store, &["geom", "register", "--scene", line.to_str().unwrap(), "--model", CAD_MESH, "--record"], 3, &[], &["collinear"]);
     assert_eq!(graph_count(&store), graphs);
+}
+
+/// `geom segment --record` and `geom curvature --record`: the segmentation
+/// with one recognised region per region (primitive, surface type, fit,
+/// the nominal face it matched), and the differential properties, each
+/// pinned by the hash of the file written; a curvature run on the segmented
+/// mesh file names the segmentation as its input.
+#[test]
+fn geom_segment_and_curvature_record_their_results() {
+    let dir = tempfile::tempdir().unwrap();
+    let store = dir.path().join("store");
+    check(&store, &["init"], 0, &[], &[]);
+    let seg = dir.path().join("seg.ply");
+    let out = check(&store, &["--json", "geom", "segment", "tests/data/cad/block_20k.ply", "--nominal", "tests/data/cad/block.faces.json", "--out", seg.to_str().unwrap(), "--record"], 0, &[], &[]);
+    let v: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let result = v["recorded"]["result"].as_str().unwrap().to_owned();
+    assert!(result.ends_with("/segmentation"), "{result}");
+    let sparql = format!(
+        "PREFIX mg: <https://w3id.org/metrograph#> PREFIX qudt: <http://qudt.org/schema/qudt/> SELECT ?index ?kind ?nominal ?rms WHERE {{ <{result}> a mg:Segmentation ; mg:hasRegion ?r . ?r mg:regionIndex ?index ; mg:primitiveKind ?kind . OPTIONAL {{ ?r mg:matchesNominal ?nominal }} OPTIONAL {{ ?r mg:rmsResidual/qudt:numericValue ?rms }} }} ORDER BY ?index"
+    );
+    let out = check(&store, &["query", "--sparql", &sparql, "--format", "json"], 0, &[], &[]);
+    let q: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let rows = q["results"]["bindings"].as_array().unwrap();
+    let regions = v["regions"].as_array().unwrap();
+    assert_eq!(rows.len(), regions.len());
+    for (row, r) in rows.iter().zip(regions) {
+        assert_eq!(row["index"]["value"], r["id"].to_string());
+        assert_eq!(row["kind"]["value"], r["primitive"]);
+        assert_eq!(row["nominal"]["value"], r["matches"], "every region of the block matches a face");
+        assert!(same_double(row["rms"]["value"].as_str().unwrap().parse::<f64>().unwrap(), r["rms"].as_f64().unwrap()), "{row} against {r}");
+    }
+
+    let out = check(&store, &["--json", "geom", "curvature", seg.to_str().unwrap(), "--method", "zhao", "--record"], 0, &[], &[]);
+    let c: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(c["recorded"]["inputs"][0]["entity"], result.as_str(), "the curvature run reads the segmented mesh the first run wrote");
+    let lineage = query_rows(&store, "select_lineage_of_result", &format!("result={}", c["recorded"]["result"].as_str().unwrap()));
+    let algorithms: std::collections::BTreeSet<&str> = lineage.iter().map(|r| r["algorithm"].as_str()).collect();
+    assert_eq!(algorithms, ["curvature tensor over the Voronoi region (Zhao)", "shape-index segmentation"].into_iter().collect(), "{lineage:?}");
 }

@@ -195,7 +195,7 @@ fn the_embedded_store_persists_and_export_round_trips() {
 /// fixture's raw probe points (resolved by their hash) and one file the
 /// store does not know.
 fn probe_run(store: &Store, algorithm: &'static str, overlap: f64) -> metrograph::analysis::GeometryRun {
-    use metrograph::analysis::{resolve_file, GeometryRun, ParamValue, RegisteredTransform};
+    use metrograph::analysis::{resolve_file, GeometryRun, ParamValue, RegisteredTransform, RunResult};
     let probe = resolve_file(store, "raw/probe.ply", "bdbeea2914c237535d37977ca112d5c543283e28f66f91f9d6486127d5a0b21b").unwrap();
     let model = resolve_file(store, "model.ply", &"0".repeat(64)).unwrap();
     let inputs = vec![probe, model];
@@ -209,7 +209,7 @@ fn probe_run(store: &Store, algorithm: &'static str, overlap: f64) -> metrograph
         parameters: vec![("coarse".into(), ParamValue::Text("overlap".into()))],
         inputs,
         unit: "MilliM",
-        transforms: vec![RegisteredTransform { input: 0, source_frame: "cmm".into(), target_frame: "part".into(), matrix: identity, rmse: 0.002, overlap, pairs: 208, ambiguity: None }],
+        result: RunResult::Registered(vec![RegisteredTransform { input: 0, source_frame: "cmm".into(), target_frame: "part".into(), matrix: identity, rmse: 0.002, overlap, pairs: 208, ambiguity: None }]),
         output: None,
         software_build: None,
     }
@@ -242,7 +242,8 @@ fn issue_4_a_run_that_violates_the_shapes_is_not_recorded() {
     for (algorithm, entry, expected) in [("algorithm-nobody-wrote", 1.0, "mg:Algorithm"), ("algorithm-point-to-plane-registration", f64::NAN, "sixteen numbers")] {
         let before = common::dump(&store);
         let mut run = probe_run(&store, algorithm, 0.5);
-        run.transforms[0].matrix[0][0] = entry;
+        let metrograph::analysis::RunResult::Registered(t) = &mut run.result else { unreachable!() };
+        t[0].matrix[0][0] = entry;
         let err = metrograph::analysis::record(&store, &run).unwrap_err().to_string();
         assert!(err.contains(expected), "{algorithm}, entry {entry}: {err}");
         assert_eq!(before, common::dump(&store), "the store changed after a refused run");

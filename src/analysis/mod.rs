@@ -15,7 +15,7 @@
 
 pub mod run_graph;
 
-pub use run_graph::{run_document, GeometryRun, ParamValue, RegisteredTransform};
+pub use run_graph::{run_document, GeometryRun, ParamValue, RegisteredTransform, RunResult, SegmentedRegion};
 
 use oxigraph::model::Term;
 
@@ -75,8 +75,9 @@ pub struct Recorded {
     pub run: String,
     pub graph: String,
     pub triples: usize,
-    /// The registered shape (the run's output entity).
-    pub registered: String,
+    /// The entity the run generated (a registered shape, differential
+    /// properties, a segmentation).
+    pub result: String,
     pub inputs: Vec<RecordedInput>,
 }
 
@@ -105,5 +106,5 @@ pub fn record(store: &Store, run: &GeometryRun) -> Result<Recorded, StoreError> 
         .enumerate()
         .map(|(k, f)| RecordedInput { file: f.file.clone(), sha256: f.sha256.clone(), entity: run.input_node(k).as_str().to_owned(), known: f.entity.is_some(), class: f.class.clone(), execution: f.execution.clone() })
         .collect();
-    Ok(Recorded { run: run.iri.clone(), graph, triples: report.triples, registered: run.registered_iri(), inputs })
+    Ok(Recorded { run: run.iri.clone(), graph, triples: report.triples, result: run.result_iri(), inputs })
 }

@@ -5,11 +5,16 @@
 //!   and the executions its inputs come from (`mg:inspectionOf`);
 //! - each input the store did not know: a `prov:Entity` named by its hash,
 //!   with `mg:sha256` and `mg:filePath`;
-//! - what it generated: one `mg:RegisteredShape` (`<run>/registered`,
-//!   derived from the inputs, pinned by the hash of the file written, if
-//!   any), with one `mg:RigidTransform` per data set it moved
-//!   (`<run>/transform/K`): the matrix, the length unit, the RMS residual,
-//!   the overlap ξ0, the pair count and any ambiguity the run reported.
+//! - what it generated, derived from the inputs and pinned by the hash of
+//!   the file written, if any: an `mg:RegisteredShape` (`<run>/registered`)
+//!   with one `mg:RigidTransform` per data set it moved
+//!   (`<run>/transform/K`: the matrix, the length unit, the RMS residual,
+//!   the overlap ξ0, the pair count and any ambiguity the run reported);
+//!   `mg:DifferentialProperties` (`<run>/differential-properties`); or an
+//!   `mg:Segmentation` (`<run>/segmentation`) with one
+//!   `mg:RecognisedRegion` per region (`<run>/region/ID`: surface type,
+//!   primitive, faces, area, fit residual and form deviation, the nominal
+//!   feature it matched).
 
 use oxigraph::model::NamedNode;
 
@@ -48,6 +53,46 @@ pub struct RegisteredTransform {
     pub ambiguity: Option<String>,
 }
 
+/// One region of a segmentation, as its run reported it.
+#[derive(Debug, Clone)]
+pub struct SegmentedRegion {
+    pub id: usize,
+    /// Table 3-1's type label: −4 spherical cup … 4 spherical cap, 5 plane.
+    pub surface_type: Option<i32>,
+    /// plane, sphere, cylinder, cone, torus, or freeform.
+    pub primitive: String,
+    pub faces: usize,
+    /// In the run's length unit, squared.
+    pub area: f64,
+    /// The primitive fit's RMS residual and form deviation, in the length unit.
+    pub rms: Option<f64>,
+    pub form_deviation: Option<f64>,
+    /// The id of the nominal feature it was matched to, if any.
+    pub matches: Option<String>,
+}
+
+/// What a run generated.
+#[derive(Debug, Clone)]
+pub enum RunResult {
+    /// A registration (`<run>/registered`): one transform per data set moved.
+    Registered(Vec<RegisteredTransform>),
+    /// Per-vertex normals, principal curvatures, shape index and curvedness
+    /// (`<run>/differential-properties`), of a mesh of this many vertices.
+    DifferentialProperties { vertices: usize },
+    /// A segmentation (`<run>/segmentation`) and its regions.
+    Segmentation(Vec<SegmentedRegion>),
+}
+
+impl RunResult {
+    fn class_and_path(&self) -> (&'static str, &'static str) {
+        match self {
+            RunResult::Registered(_) => ("RegisteredShape", "registered"),
+            RunResult::DifferentialProperties { .. } => ("DifferentialProperties", "differential-properties"),
+            RunResult::Segmentation(_) => ("Segmentation", "segmentation"),
+        }
+    }
+}
+
 /// Everything the analysis graph says about one run.
 #[derive(Debug, Clone)]
 pub struct GeometryRun {
@@ -62,8 +107,8 @@ pub struct GeometryRun {
     pub inputs: Vec<RunFile>,
     /// QUDT local name of the coordinates' length unit (`MilliM`, …).
     pub unit: &'static str,
-    pub transforms: Vec<RegisteredTransform>,
-    /// The file the run wrote (path, SHA-256), which the registered shape is.
+    pub result: RunResult,
+    /// The file the run wrote (path, SHA-256), which the result entity is.
     pub output: Option<(String, String)>,
     pub software_build: Option<String>,
 }
@@ -84,8 +129,10 @@ impl GeometryRun {
         format!("{ANALYSIS_BASE}{stamp}-{}", &hash[..12])
     }
 
-    pub fn registered_iri(&self) -> String {
-        format!("{}/registered", self.iri)
+    /// The entity the run generated: `<run>/registered`, `…/differential-properties`
+    /// or `…/segmentation`.
+    pub fn result_iri(&self) -> String {
+        format!("{}/{}", self.iri, self.result.class_and_path().1)
     }
 
     /// The entity standing for input `k`: the store's, or one named by its hash.
@@ -117,6 +164,15 @@ pub fn parameters_from_json(prefix: &str, v: &serde_json::Value, out: &mut Vec<(
         },
         serde_json::Value::String(s) => out.push((prefix.to_owned(), ParamValue::Text(s.clone()))),
         serde_json::Value::Array(_) => out.push((prefix.to_owned(), ParamValue::Text(v.to_string()))),
+    }
+}
+
+/// The QUDT area unit of a length unit, where the ontology declares one.
+fn area_unit(length: &str) -> Option<&'static str> {
+    match length {
+        "MilliM" => Some("MilliM2"),
+        "M" => Some("M2"),
+        _ => None,
     }
 }
 
@@ -169,8 +225,8 @@ pub fn run_document(r: &GeometryRun) -> RdfDocument {
         e.t(p, mg("parameterValue"), v);
     }
 
-    let shape = nn(r.registered_iri());
-    e.a(shape.clone(), mg("RegisteredShape"));
+    let shape = nn(r.result_iri());
+    e.a(shape.clone(), mg(r.result.class_and_path().0));
     e.t(shape.clone(), label.clone(), string(&format!("{}: result", r.label)));
     e.t(shape.clone(), prov("wasGeneratedBy"), run);
     for k in 0..r.inputs.len() {
@@ -180,7 +236,44 @@ pub fn run_document(r: &GeometryRun) -> RdfDocument {
         e.t(shape.clone(), mg("sha256"), string(sha));
         e.t(shape.clone(), mg("filePath"), string(file));
     }
-    for (k, t) in r.transforms.iter().enumerate() {
+    let transforms: &[RegisteredTransform] = match &r.result {
+        RunResult::Registered(t) => t,
+        _ => &[],
+    };
+    if let RunResult::DifferentialProperties { vertices } = r.result {
+        e.t(shape.clone(), mg("pointCount"), integer(vertices));
+    }
+    if let RunResult::Segmentation(regions) = &r.result {
+        let area_unit = area_unit(r.unit);
+        for g in regions {
+            let node = nn(format!("{}/region/{}", r.iri, g.id));
+            e.t(shape.clone(), mg("hasRegion"), node.clone());
+            e.a(node.clone(), mg("RecognisedRegion"));
+            e.t(node.clone(), prov("wasGeneratedBy"), nn(&r.iri));
+            e.t(node.clone(), mg("regionIndex"), integer(g.id));
+            if let Some(t) = g.surface_type {
+                e.t(node.clone(), mg("surfaceTypeCode"), typed(t.to_string(), crate::graph_emitter::XSD_INTEGER));
+            }
+            e.t(node.clone(), mg("primitiveKind"), string(&g.primitive));
+            e.t(node.clone(), mg("faceCount"), integer(g.faces));
+            if let Some(u) = area_unit {
+                let q = e.qv(g.area, u);
+                e.t(node.clone(), mg("regionArea"), q);
+            }
+            if let Some(x) = g.rms {
+                let q = e.qv(x, r.unit);
+                e.t(node.clone(), mg("rmsResidual"), q);
+            }
+            if let Some(x) = g.form_deviation {
+                let q = e.qv(x, r.unit);
+                e.t(node.clone(), mg("formDeviation"), q);
+            }
+            if let Some(m) = &g.matches {
+                e.t(node, mg("matchesNominal"), string(m));
+            }
+        }
+    }
+    for (k, t) in transforms.iter().enumerate() {
         let node = nn(format!("{}/transform/{}", r.iri, k + 1));
         e.t(shape.clone(), mg("registrationTransform"), node.clone());
         e.a(node.clone(), mg("RigidTransform"));
@@ -226,7 +319,7 @@ mod tests {
             parameters: vec![("fine".into(), ParamValue::Text("point-to-plane".into())), ("lambda".into(), ParamValue::Number(0.8)), ("symmetric".into(), ParamValue::Bool(false))],
             inputs,
             unit: "MilliM",
-            transforms: vec![RegisteredTransform { input: 0, source_frame: "scene.ply".into(), target_frame: "model.ply".into(), matrix: m, rmse: 0.01, overlap: 0.93, pairs: 1000, ambiguity: None }],
+            result: RunResult::Registered(vec![RegisteredTransform { input: 0, source_frame: "scene.ply".into(), target_frame: "model.ply".into(), matrix: m, rmse: 0.01, overlap: 0.93, pairs: 1000, ambiguity: None }]),
             output: None,
             software_build: Some("abc1234".into()),
         }

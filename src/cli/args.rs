@@ -244,6 +244,8 @@ pub enum GeomCommand {
         /// normalised to [0, 1] (the thesis; off by default, see docs/segmentation.md).
         #[arg(long, value_name = "DELTA")]
         edge_delta: Option<f64>,
+        #[command(flatten)]
+        record: RecordArgs,
     },
     /// Principal curvatures, shape index, curvedness and surface type per vertex.
     Curvature {
@@ -262,6 +264,8 @@ pub enum GeomCommand {
         /// Curvedness below which a vertex is a plane (default: 1 / (10 × bounding-box diagonal)).
         #[arg(long, value_name = "C")]
         plane_curvedness: Option<f64>,
+        #[command(flatten)]
+        record: RecordArgs,
     },
 }
 
@@ -302,14 +306,15 @@ pub struct RecordArgs {
     /// Record the run in the store (`--store` or `--endpoint`; it must hold
     /// the ontology: `metrograph init`) as an analysis graph of its own: the
     /// run with its algorithm, software build, parameters and inputs, and
-    /// the registered shape with each transform, residual, overlap and pair
-    /// count. An input the store knows by its SHA-256 (a raw data set of an
-    /// execution, an earlier run's output) is named as that entity, so the
-    /// result's lineage reaches its sensor and calibration. One load: all
-    /// or nothing.
+    /// what it generated (a registered shape with each transform, residual,
+    /// overlap and pair count; differential properties; a segmentation with
+    /// its regions). An input the store knows by its SHA-256 (a raw data set
+    /// of an execution, an earlier run's output) is named as that entity, so
+    /// the result's lineage reaches its sensor and calibration. One load:
+    /// all or nothing.
     #[arg(long)]
     pub record: bool,
-    /// The coordinates' length unit, for the recorded transforms and residuals.
+    /// The coordinates' length unit, for the recorded transforms, residuals and areas.
     #[arg(long, value_enum, default_value_t = LengthUnit::Mm, requires = "record")]
     pub unit: LengthUnit,
 }

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use super::args::{CoarseMethod, FineMethod, LengthUnit, ModelOptions, RegisterMethod};
 use crate::analysis::run_graph::parameters_from_json;
-use crate::analysis::{GeometryRun, ParamValue, RegisteredTransform};
+use crate::analysis::{GeometryRun, ParamValue, RegisteredTransform, RunResult, SegmentedRegion};
 use crate::error::{exit, Error};
 use crate::geom::curvature::{estimate_with, shape_index, Method, Params};
 use crate::geom::io::ply::{read_ply, write_ply, VertexProperty};
@@ -83,7 +83,8 @@ fn stats(values: impl Iterator<Item = f64>) -> serde_json::Value {
     serde_json::json!({ "count": v.len(), "mean": mean, "std": sd, "min": v[0], "median": v[v.len() / 2], "max": v[v.len() - 1] })
 }
 
-pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, rings: Option<u32>, plane: Option<f64>, json: bool) -> Result<u8, Error> {
+pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, rings: Option<u32>, plane: Option<f64>, recording: Recording<'_>, json: bool) -> Result<u8, Error> {
+    let started = crate::util::now_rfc3339();
     super::refuse_output_over_input(out, &[input])?;
     let method = match method {
         CurvatureMethod::ImplicitQuadric => Method::ImplicitQuadric,
@@ -138,16 +139,31 @@ pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, ring
     let k1 = stats((0..n).filter(|&v| interior(v)).map(|v| c.k1[v]));
     let k2 = stats((0..n).filter(|&v| interior(v)).map(|v| c.k2[v]));
     let outputs: Vec<&Path> = out.into_iter().collect();
-    let summary = serde_json::json!({
+    let mut summary = serde_json::json!({
         "run": run_record("geom curvature", &[input], &outputs),
         "input": input.display().to_string(), "vertices": n, "faces": mesh.n_faces(), "method": method.name(),
         "params": if method.uses_rings() { serde_json::json!({ "rings": params.rings }) } else { serde_json::json!({}) }, "seconds": seconds, "plane_curvedness": plane, "repairs": repairs, "k1": k1, "k2": k2,
     });
+    if let Some(rec) = recording {
+        let mut parameters = vec![("method".to_owned(), ParamValue::Text(method.name().to_owned())), ("plane_curvedness".to_owned(), ParamValue::Number(plane))];
+        parameters_from_json("", &summary["params"], &mut parameters);
+        let algorithm = match method {
+            Method::ImplicitQuadric => "algorithm-curvature-implicit-quadric",
+            Method::Quadric => "algorithm-curvature-quadric",
+            Method::Zhao => "algorithm-curvature-zhao",
+            Method::Csm => "algorithm-curvature-csm",
+            Method::Meyer => "algorithm-curvature-meyer",
+        };
+        let label = format!("geom curvature {} ({})", input.display(), method.name());
+        let recorded = record_run(rec, "geom curvature", label, algorithm, started, &[input], &outputs, &parameters, RunResult::DifferentialProperties { vertices: n })?;
+        summary["recorded"] = serde_json::to_value(&recorded).unwrap_or_default();
+    }
     if json {
         super::print_json(&summary)?;
     } else {
         println!("{}: {} vertices, {} faces; {} in {:.3} s", input.display(), n, mesh.n_faces(), method.name(), seconds);
         println!("interior k1: {k1}\ninterior k2: {k2}");
+        print_recorded(&summary);
     }
     Ok(exit::OK)
 }
@@ -641,7 +657,7 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
             RegisteredTransform { input: 0, source_frame: scene.display().to_string(), target_frame: model.display().to_string(), matrix: r.transform.matrix(), rmse: r.rmse, overlap: r.overlap, pairs: r.pairs, ambiguity: r.ambiguity.clone() };
         let label = format!("geom register {} onto {}", scene.display(), model.display());
         let algorithm = registration_algorithm(method.fine, onto.nominal.is_some());
-        let recorded = record_run(rec, "geom register", label, algorithm, started, &inputs, &outputs, &registration_parameters(&summary), vec![transform])?;
+        let recorded = record_run(rec, "geom register", label, algorithm, started, &inputs, &outputs, &registration_parameters(&summary), RunResult::Registered(vec![transform]))?;
         summary["recorded"] = serde_json::to_value(&recorded).unwrap_or_default();
     }
     if json {
@@ -710,7 +726,7 @@ fn record_run(
     inputs: &[&Path],
     outputs: &[&Path],
     parameters: &[(String, ParamValue)],
-    transforms: Vec<RegisteredTransform>,
+    result: RunResult,
 ) -> Result<crate::analysis::Recorded, Error> {
     let (store, unit) = rec;
     let mut files = Vec::with_capacity(inputs.len());
@@ -730,7 +746,7 @@ fn record_run(
         parameters: parameters.to_vec(),
         inputs: files,
         unit: unit.qudt(),
-        transforms,
+        result,
         output,
         software_build: crate::graph_emitter::software_build(),
     };
@@ -743,7 +759,7 @@ fn print_recorded(summary: &serde_json::Value) {
     if let (Some(run), Some(graph)) = (r["run"].as_str(), r["graph"].as_str()) {
         let known = r["inputs"].as_array().map(|a| a.iter().filter(|f| f["known"] == true).count()).unwrap_or(0);
         println!("recorded <{run}> in graph <{graph}>, {} triples; {known} input(s) known to the store", r["triples"]);
-        println!("registered shape <{}>", r["registered"].as_str().unwrap_or(""));
+        println!("result <{}>", r["result"].as_str().unwrap_or(""));
     }
 }
 
@@ -925,7 +941,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
         if model.is_none() {
             parameters.push(("rounds".into(), ParamValue::Integer(rounds as i64)));
         }
-        let recorded = record_run(rec, "geom register-views", label, algorithm, started, &inputs, &outputs, &parameters, transforms)?;
+        let recorded = record_run(rec, "geom register-views", label, algorithm, started, &inputs, &outputs, &parameters, RunResult::Registered(transforms))?;
         summary["recorded"] = serde_json::to_value(&recorded).unwrap_or_default();
     }
     if json {
@@ -1033,7 +1049,8 @@ fn primitive_parameters(p: &crate::geom::fit::Primitive) -> serde_json::Value {
     v
 }
 
-pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &SegmentOptions, json: bool) -> Result<u8, Error> {
+pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &SegmentOptions, recording: Recording<'_>, json: bool) -> Result<u8, Error> {
+    let started = crate::util::now_rfc3339();
     use crate::geom::recognition::{default_tolerance, match_nominals, merge_test, recognise, refine_boundaries, MatchTolerance};
     const BOUNDARY_ROUNDS: usize = 5;
     use crate::geom::segmentation::{segment_with, Params as SegParams, Stop};
@@ -1110,14 +1127,42 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
         let hit: std::collections::BTreeSet<usize> = m.iter().flatten().copied().collect();
         nominals.as_ref().unwrap().iter().enumerate().filter(|(i, _)| !hit.contains(i)).map(|(_, n)| n.id.clone()).collect()
     });
+    let outputs: Vec<&Path> = out.into_iter().collect();
+    let algorithm_record = serde_json::json!({ "curvature": "implicit-quadric", "segmentation": params, "fit_tolerance": tolerance, "fit_guard": o.fit_guard, "boundary_refinement_rounds": if o.refine { BOUNDARY_ROUNDS } else { 0 }, "boundary_moves": boundary_moves, "match_tolerance": match_tol });
+    let recorded = match recording {
+        Some(rec) => {
+            let mut parameters = Vec::new();
+            parameters_from_json("", &algorithm_record, &mut parameters);
+            let found = regions
+                .iter()
+                .map(|r| SegmentedRegion {
+                    id: r["id"].as_u64().unwrap_or(0) as usize,
+                    surface_type: r["surface_type"].as_i64().map(|t| t as i32),
+                    primitive: r["primitive"].as_str().unwrap_or("freeform").to_owned(),
+                    faces: r["faces"].as_u64().unwrap_or(0) as usize,
+                    area: r["area"].as_f64().unwrap_or(0.0),
+                    rms: r["rms"].as_f64(),
+                    form_deviation: r["form_deviation"].as_f64(),
+                    matches: r["matches"].as_str().map(str::to_owned),
+                })
+                .collect();
+            let label = format!("geom segment {}", input.display());
+            let recorded = record_run(rec, "geom segment", label, "algorithm-shape-index-segmentation", started, &inputs, &outputs, &parameters, RunResult::Segmentation(found))?;
+            Some(serde_json::to_value(&recorded).unwrap_or_default())
+        }
+        None => None,
+    };
     if json {
-        let outputs: Vec<&Path> = out.into_iter().collect();
-        super::print_json(&serde_json::json!({
+        let mut summary = serde_json::json!({
             "run": run_record("geom segment", &inputs, &outputs),
             "input": input.display().to_string(), "vertices": mesh.n_vertices(), "faces": mesh.n_faces(), "seconds": seconds,
-            "algorithm": { "curvature": "implicit-quadric", "segmentation": params, "fit_tolerance": tolerance, "fit_guard": o.fit_guard, "boundary_refinement_rounds": if o.refine { BOUNDARY_ROUNDS } else { 0 }, "boundary_moves": boundary_moves, "match_tolerance": match_tol },
+            "algorithm": algorithm_record,
             "repairs": repairs, "scan": scan, "report": seg.report, "regions": regions, "unmatched_nominals": unmatched,
-        }))?;
+        });
+        if let Some(r) = recorded {
+            summary["recorded"] = r;
+        }
+        super::print_json(&summary)?;
     } else {
         println!("{}: {} vertices, {} faces; {} regions in {:.3} s", input.display(), mesh.n_vertices(), mesh.n_faces(), seg.regions.len(), seconds);
         println!("{:>4} {:>5} {:>10} {:>7} {:<9} {:>10} {:>10}  matches", "id", "type", "area", "faces", "primitive", "rms", "form");
@@ -1128,6 +1173,9 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
         }
         if let Some(u) = &unmatched {
             println!("unmatched nominal features: {}", if u.is_empty() { "none".to_string() } else { u.join(", ") });
+        }
+        if let Some(r) = recorded {
+            print_recorded(&serde_json::json!({ "recorded": r }));
         }
     }
     Ok(exit::OK)

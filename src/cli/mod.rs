@@ -192,11 +192,15 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
             let store = recording_store(&cli.store, record)?;
             geom::register_views(&views, model.as_deref(), &onto, &method, rounds, out.as_deref(), store.as_ref().map(|s| (s, record.unit)), json)
         }
-        Command::Geom(args::GeomCommand::Segment { input, out, regions, threshold, nominal, fit_tolerance, no_fit_guard, no_refine, crease_angle, edge_delta }) => {
+        Command::Geom(args::GeomCommand::Segment { input, out, regions, threshold, nominal, fit_tolerance, no_fit_guard, no_refine, crease_angle, edge_delta, record }) => {
             let options = geom::SegmentOptions { regions, threshold, fit_tolerance, fit_guard: !no_fit_guard, refine: !no_refine, crease_angle, edge_delta };
-            geom::segment(&input, out.as_deref(), nominal.as_deref(), &options, json)
+            let store = recording_store(&cli.store, record)?;
+            geom::segment(&input, out.as_deref(), nominal.as_deref(), &options, store.as_ref().map(|s| (s, record.unit)), json)
         }
-        Command::Geom(args::GeomCommand::Curvature { input, method, out, rings, plane_curvedness }) => geom::curvature(&input, method, out.as_deref(), rings, plane_curvedness, json),
+        Command::Geom(args::GeomCommand::Curvature { input, method, out, rings, plane_curvedness, record }) => {
+            let store = recording_store(&cli.store, record)?;
+            geom::curvature(&input, method, out.as_deref(), rings, plane_curvedness, store.as_ref().map(|s| (s, record.unit)), json)
+        }
         Command::Plan(pc) => {
             let store = open_store(&cli.store, false)?;
             match pc {
