@@ -172,6 +172,7 @@ fn area_unit(length: &str) -> Option<&'static str> {
     match length {
         "MilliM" => Some("MilliM2"),
         "M" => Some("M2"),
+        "MicroM" => Some("MicroM2"),
         _ => None,
     }
 }

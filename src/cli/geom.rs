@@ -715,9 +715,35 @@ fn registration_parameters(summary: &serde_json::Value) -> Vec<(String, ParamVal
 }
 
 /// Records a finished run: its inputs and outputs hashed and resolved
-/// against the store, then its graph loaded (all or nothing).
+/// against the store, then its graph loaded (all or nothing). A run asked
+/// to be recorded is one transaction with its output files: when the
+/// record fails, the files it wrote are removed again, so no result exists
+/// that the store cannot trace.
 #[allow(clippy::too_many_arguments)]
 fn record_run(
+    rec: (&crate::store::Store, LengthUnit),
+    command: &str,
+    label: String,
+    algorithm: &'static str,
+    started: String,
+    inputs: &[&Path],
+    outputs: &[&Path],
+    parameters: &[(String, ParamValue)],
+    result: RunResult,
+) -> Result<crate::analysis::Recorded, Error> {
+    let recorded = record_run_or_fail(rec, command, label, algorithm, started, inputs, outputs, parameters, result);
+    if recorded.is_err() {
+        for p in outputs {
+            if std::fs::remove_file(p).is_ok() {
+                eprintln!("metrograph: the run was not recorded, so its output {} was removed", p.display());
+            }
+        }
+    }
+    recorded
+}
+
+#[allow(clippy::too_many_arguments)]
+fn record_run_or_fail(
     rec: (&crate::store::Store, LengthUnit),
     command: &str,
     label: String,
@@ -1179,4 +1205,28 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
         }
     }
     Ok(exit::OK)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A run that cannot be recorded leaves no output behind: here the
+    /// store lacks the catalogue, so the run's algorithm is no
+    /// `mg:Algorithm` and the shapes refuse its graph.
+    #[test]
+    fn an_unrecorded_run_removes_its_output() {
+        let store = crate::store::Store::memory().unwrap();
+        store.init().unwrap();
+        store.update(&format!("DROP GRAPH <{}>", crate::vocab::GRAPH_CATALOGUE)).unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let (input, out) = (dir.path().join("in.xyz"), dir.path().join("out.ply"));
+        std::fs::write(&input, "0 0 0\n").unwrap();
+        std::fs::write(&out, "ply\n").unwrap();
+        let err =
+            record_run((&store, LengthUnit::Mm), "geom curvature", "test".into(), "algorithm-curvature-zhao", crate::util::now_rfc3339(), &[input.as_path()], &[out.as_path()], &[], RunResult::DifferentialProperties { vertices: 1 }).unwrap_err();
+        assert!(err.to_string().contains("mg:Algorithm"), "{err}");
+        assert!(!out.exists(), "the output of an unrecorded run is still there");
+        assert!(input.exists());
+    }
 }
