@@ -351,6 +351,14 @@ fn issue_4_a_recorded_registration_traces_back_to_its_acquisition() {
     assert!(stored.len() == 16 && stored.iter().zip(&printed).all(|(a, b)| same_double(*a, *b)), "{stored:?} against {printed:?}");
     assert_eq!(q["results"]["bindings"][0]["pairs"]["value"], v["pairs"].to_string());
 
+    // The execution's registrations list it beside the fixture's two.
+    let registrations = query_rows(&store, "select_registrations_of_execution", &format!("execution={PC}execution/fixture-1"));
+    assert_eq!(registrations.len(), 3, "{registrations:?}");
+    let ours = registrations.iter().find(|r| r["run"] == rec["run"].as_str().unwrap()).unwrap_or_else(|| panic!("{registrations:?}"));
+    assert_eq!(ours["data"], format!("{PC}raw/probe"));
+    assert_eq!(ours["pairs"], v["pairs"].to_string());
+    assert_eq!(ours["unit"], "http://qudt.org/vocab/unit/MilliM");
+
     // The moved file is the registered shape, by its hash.
     let sha = metrograph::store::sha256_hex(&std::fs::read(&moved).unwrap());
     let found = query_rows(&store, "select_entities_with_sha256", &format!("sha256={sha}"));

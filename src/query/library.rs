@@ -52,6 +52,7 @@ pub fn library() -> &'static [LibraryQuery] {
         "select_raw_data_of_execution",
         "select_lineage_of_result",
         "select_entities_with_sha256",
+        "select_registrations_of_execution",
         "select_characteristics_out_of_tolerance",
         "select_algorithm_versions_of_inspection",
         "select_model_graphs",
