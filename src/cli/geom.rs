@@ -1159,17 +1159,20 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
         Some(rec) => {
             let mut parameters = Vec::new();
             parameters_from_json("", &algorithm_record, &mut parameters);
-            let found = regions
+            let found = seg
+                .regions
                 .iter()
-                .map(|r| SegmentedRegion {
-                    id: r["id"].as_u64().unwrap_or(0) as usize,
-                    surface_type: r["surface_type"].as_i64().map(|t| t as i32),
-                    primitive: r["primitive"].as_str().unwrap_or("freeform").to_owned(),
-                    faces: r["faces"].as_u64().unwrap_or(0) as usize,
-                    area: r["area"].as_f64().unwrap_or(0.0),
-                    rms: r["rms"].as_f64(),
-                    form_deviation: r["form_deviation"].as_f64(),
-                    matches: r["matches"].as_str().map(str::to_owned),
+                .zip(&fits)
+                .enumerate()
+                .map(|(k, (r, f))| SegmentedRegion {
+                    id: r.id as usize,
+                    surface_type: r.surface_type,
+                    primitive: f.primitive_name().to_owned(),
+                    faces: r.faces,
+                    area: r.area,
+                    rms: f.fit.as_ref().map(|x| x.rms),
+                    form_deviation: f.fit.as_ref().map(|x| x.form_deviation),
+                    matches: matches.as_ref().and_then(|m| m[k]).and_then(|i| nominals.as_ref().map(|n| n[i].id.clone())),
                 })
                 .collect();
             let label = format!("geom segment {}", input.display());
