@@ -209,7 +209,7 @@ fn probe_run(store: &Store, algorithm: &'static str, overlap: f64) -> metrograph
         parameters: vec![("coarse".into(), ParamValue::Text("overlap".into()))],
         inputs,
         unit: "MilliM",
-        result: RunResult::Registered(vec![RegisteredTransform { input: 0, source_frame: "cmm".into(), target_frame: "part".into(), matrix: identity, rmse: 0.002, overlap, pairs: 208, ambiguity: None }]),
+        result: RunResult::Registered(vec![RegisteredTransform { input: 0, source_frame: "cmm".into(), target_frame: "part".into(), matrix: identity, rmse: 0.002, overlap, pairs: 208, ambiguity: None, uncertainty: None }]),
         output: None,
         software_build: None,
     }

@@ -70,7 +70,17 @@ fn remote_store_loads_refuses_and_answers_like_the_embedded_one() {
         parameters: Vec::new(),
         inputs: vec![probe],
         unit: "MilliM",
-        result: metrograph::analysis::RunResult::Registered(vec![metrograph::analysis::RegisteredTransform { input: 0, source_frame: "cmm".into(), target_frame: "cmm".into(), matrix: identity, rmse: 0.0, overlap: 1.0, pairs: 208, ambiguity: None }]),
+        result: metrograph::analysis::RunResult::Registered(vec![metrograph::analysis::RegisteredTransform {
+            input: 0,
+            source_frame: "cmm".into(),
+            target_frame: "cmm".into(),
+            matrix: identity,
+            rmse: 0.0,
+            overlap: 1.0,
+            pairs: 208,
+            ambiguity: None,
+            uncertainty: None,
+        }]),
         output: None,
         software_build: None,
     };

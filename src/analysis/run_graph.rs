@@ -51,6 +51,10 @@ pub struct RegisteredTransform {
     pub overlap: f64,
     pub pairs: usize,
     pub ambiguity: Option<String>,
+    /// The pose's least-squares standard uncertainty from the fit's
+    /// residuals, (rotation in degrees, translation in the length unit),
+    /// where the run estimated one.
+    pub uncertainty: Option<(f64, f64)>,
 }
 
 /// One region of a segmentation, as its run reported it.
@@ -289,6 +293,12 @@ pub fn run_document(r: &GeometryRun) -> RdfDocument {
         e.t(node.clone(), mg("rmsResidual"), q);
         e.t(node.clone(), mg("overlapProportion"), double(t.overlap.clamp(0.0, 1.0)));
         e.t(node.clone(), mg("pairCount"), integer(t.pairs));
+        if let Some((rotation, translation)) = t.uncertainty {
+            let q = e.qv(rotation, "DEG");
+            e.t(node.clone(), mg("rotationStandardUncertainty"), q);
+            let q = e.qv(translation, r.unit);
+            e.t(node.clone(), mg("translationStandardUncertainty"), q);
+        }
         if let Some(a) = &t.ambiguity {
             e.t(node, mg("ambiguity"), string(a));
         }
@@ -320,7 +330,17 @@ mod tests {
             parameters: vec![("fine".into(), ParamValue::Text("point-to-plane".into())), ("lambda".into(), ParamValue::Number(0.8)), ("symmetric".into(), ParamValue::Bool(false))],
             inputs,
             unit: "MilliM",
-            result: RunResult::Registered(vec![RegisteredTransform { input: 0, source_frame: "scene.ply".into(), target_frame: "model.ply".into(), matrix: m, rmse: 0.01, overlap: 0.93, pairs: 1000, ambiguity: None }]),
+            result: RunResult::Registered(vec![RegisteredTransform {
+                input: 0,
+                source_frame: "scene.ply".into(),
+                target_frame: "model.ply".into(),
+                matrix: m,
+                rmse: 0.01,
+                overlap: 0.93,
+                pairs: 1000,
+                ambiguity: None,
+                uncertainty: Some((0.001, 0.002)),
+            }]),
             output: None,
             software_build: Some("abc1234".into()),
         }
@@ -337,6 +357,7 @@ mod tests {
         assert!(!has("<https://example.org/raw/scene> <https://w3id.org/metrograph#sha256>"), "a known input is not restated");
         assert!(has("<https://w3id.org/metrograph#inspectionOf> <https://example.org/execution/1>"));
         assert!(has("\"1 0 0 -12.5 0 1 0 0 0 0 1 0 0 0 0 1\""));
+        assert!(has("<https://w3id.org/metrograph#rotationStandardUncertainty>"));
         // The same run gives the same document and hash.
         assert_eq!(run_document(&run()).sha256, doc.sha256);
     }

@@ -653,8 +653,17 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
         "partial_scene": partial,
     });
     if let Some(rec) = recording {
-        let transform =
-            RegisteredTransform { input: 0, source_frame: scene.display().to_string(), target_frame: model.display().to_string(), matrix: r.transform.matrix(), rmse: r.rmse, overlap: r.overlap, pairs: r.pairs, ambiguity: r.ambiguity.clone() };
+        let transform = RegisteredTransform {
+            input: 0,
+            source_frame: scene.display().to_string(),
+            target_frame: model.display().to_string(),
+            matrix: r.transform.matrix(),
+            rmse: r.rmse,
+            overlap: r.overlap,
+            pairs: r.pairs,
+            ambiguity: r.ambiguity.clone(),
+            uncertainty: r.uncertainty.as_ref().map(|u| (u.rotation_std_deg().0, u.translation_std().0)),
+        };
         let label = format!("geom register {} onto {}", scene.display(), model.display());
         let algorithm = registration_algorithm(method.fine, onto.nominal.is_some());
         let recorded = record_run(rec, "geom register", label, algorithm, started, &inputs, &outputs, &registration_parameters(&summary), RunResult::Registered(vec![transform]))?;
@@ -956,6 +965,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                 overlap: v.overlap,
                 pairs: v.pairs,
                 ambiguity: v.ambiguity.clone(),
+                uncertainty: v.uncertainty.as_ref().map(|u| (u.rotation_std_deg().0, u.translation_std().0)),
             })
             .collect();
         let label = match model {
