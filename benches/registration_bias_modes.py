@@ -12,8 +12,12 @@ A, B: view indices 0..2 (scene, model). MODE: plane (k-NN tangent plane, as
 built), cent (plane through the neighbourhood centroid), imls (implicit MLS
 over the KI nearest model points, Gaussian width H), compat (candidate among
 KC nearest with the most compatible normal), robust (normal of the most
-supported neighbourhood), two (both normals), sym (sum of normals).
-Environment: K (normal neighbours, 16), KC, RHO, H, KI, TAU.
+supported neighbourhood), two (both normals), sym (sum of normals); a mode
+with `dens` in its name (e.g. plane-dens) also weights each pair by the
+scene point's sampling area, the DP-th power of its distance to its 8th
+nearest scene point (`mdens`: the paired model point's), so the sum
+approximates a surface integral in which sparse grazing walls weigh more.
+Environment: K (normal neighbours, 16), KC, RHO, H, KI, TAU, DP (2).
 Prints the rotation (deg) and translation (mm, t0) of the fixed point.
 """
 import numpy as np, sys, os
@@ -45,6 +49,11 @@ def shape(Pts):
     C=nb.mean(1)
     return T,N,border,C
 T,N,border,CM=shape(M)
+DP=float(os.environ.get('DP','2'))
+def area_weights(Pts):
+    d8,_=cKDTree(Pts).query(Pts,9); w=d8[:,8]**DP; return w/w.mean()
+WS=area_weights(S) if 'dens' in mode and 'mdens' not in mode else np.ones(len(S))
+WM=area_weights(M) if 'mdens' in mode else np.ones(len(M))
 if 'compat' in mode or 'sym' in mode or 'two' in mode: _,Ns,_,_=shape(S)
 R=np.eye(3); t=np.zeros(3); cS=S.mean(0)
 for it in range(60):
@@ -70,6 +79,8 @@ for it in range(60):
     if 'two' in mode:
         n2=(Ns@R.T); r2=np.einsum('ni,ni->n',P-M[j],n2)
         J=np.vstack([J,np.hstack([np.cross(P-cS,n2),n2])[keep]]); rr=np.concatenate([rr,r2[keep]])
+    if 'two' not in mode:
+        sw=np.sqrt((WS*WM[j])[keep]); J=J*sw[:,None]; rr=rr*sw
     x6=np.linalg.solve(J.T@J,-J.T@rr)
     R,t=compose_small_motion(x6,cS,R,t)
     if np.linalg.norm(x6)<1e-10: break
