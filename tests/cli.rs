@@ -360,6 +360,7 @@ fn issue_4_a_recorded_registration_traces_back_to_its_acquisition() {
     assert_eq!(ours["unit"], "http://qudt.org/vocab/unit/MilliM");
     assert!(same_double(ours["translationStd"].parse().unwrap(), v["uncertainty"]["translation_std"].as_f64().unwrap()), "{ours:?}");
     assert!(same_double(ours["rotationStdDeg"].parse().unwrap(), v["uncertainty"]["rotation_std_deg"].as_f64().unwrap()), "{ours:?}");
+    assert!(same_double(ours["residualSigma"].parse().unwrap(), v["uncertainty"]["residual_sigma"].as_f64().unwrap()), "{ours:?}");
 
     // The moved file is the registered shape, by its hash.
     let sha = metrograph::store::sha256_hex(&std::fs::read(&moved).unwrap());

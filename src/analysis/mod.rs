@@ -15,7 +15,7 @@
 
 pub mod run_graph;
 
-pub use run_graph::{run_document, GeometryRun, ParamValue, RegisteredTransform, RunResult, SegmentedRegion};
+pub use run_graph::{run_document, GeometryRun, ParamValue, PoseUncertainty, RegisteredTransform, RunResult, SegmentedRegion};
 
 use oxigraph::model::Term;
 

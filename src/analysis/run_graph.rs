@@ -52,9 +52,20 @@ pub struct RegisteredTransform {
     pub pairs: usize,
     pub ambiguity: Option<String>,
     /// The pose's least-squares standard uncertainty from the fit's
-    /// residuals, (rotation in degrees, translation in the length unit),
-    /// where the run estimated one.
-    pub uncertainty: Option<(f64, f64)>,
+    /// residuals, where the run estimated one.
+    pub uncertainty: Option<PoseUncertainty>,
+}
+
+/// A registration's standard uncertainty, as the fit's residuals give it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PoseUncertainty {
+    /// About the least determined axis, in degrees.
+    pub rotation_deg: f64,
+    /// Along the least determined direction, in the length unit.
+    pub translation: f64,
+    /// The residuals' standard deviation (point to surface, over N − 6
+    /// degrees of freedom), in the length unit.
+    pub residual_sigma: f64,
 }
 
 /// One region of a segmentation, as its run reported it.
@@ -293,11 +304,13 @@ pub fn run_document(r: &GeometryRun) -> RdfDocument {
         e.t(node.clone(), mg("rmsResidual"), q);
         e.t(node.clone(), mg("overlapProportion"), double(t.overlap.clamp(0.0, 1.0)));
         e.t(node.clone(), mg("pairCount"), integer(t.pairs));
-        if let Some((rotation, translation)) = t.uncertainty {
-            let q = e.qv(rotation, "DEG");
+        if let Some(u) = t.uncertainty {
+            let q = e.qv(u.rotation_deg, "DEG");
             e.t(node.clone(), mg("rotationStandardUncertainty"), q);
-            let q = e.qv(translation, r.unit);
+            let q = e.qv(u.translation, r.unit);
             e.t(node.clone(), mg("translationStandardUncertainty"), q);
+            let q = e.qv(u.residual_sigma, r.unit);
+            e.t(node.clone(), mg("residualStandardDeviation"), q);
         }
         if let Some(a) = &t.ambiguity {
             e.t(node, mg("ambiguity"), string(a));
@@ -339,7 +352,7 @@ mod tests {
                 overlap: 0.93,
                 pairs: 1000,
                 ambiguity: None,
-                uncertainty: Some((0.001, 0.002)),
+                uncertainty: Some(PoseUncertainty { rotation_deg: 0.001, translation: 0.002, residual_sigma: 0.01 }),
             }]),
             output: None,
             software_build: Some("abc1234".into()),

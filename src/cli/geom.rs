@@ -662,7 +662,7 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
             overlap: r.overlap,
             pairs: r.pairs,
             ambiguity: r.ambiguity.clone(),
-            uncertainty: r.uncertainty.as_ref().map(|u| (u.rotation_std_deg().0, u.translation_std().0)),
+            uncertainty: r.uncertainty.as_ref().map(pose_uncertainty),
         };
         let label = format!("geom register {} onto {}", scene.display(), model.display());
         let algorithm = registration_algorithm(method.fine, onto.nominal.is_some());
@@ -786,6 +786,11 @@ fn record_run_or_fail(
         software_build: crate::graph_emitter::software_build(),
     };
     Ok(crate::analysis::record(store, &run)?)
+}
+
+/// A pose covariance as the run graph records it.
+fn pose_uncertainty(u: &crate::geom::registration::pose_covariance::PoseCovariance) -> crate::analysis::PoseUncertainty {
+    crate::analysis::PoseUncertainty { rotation_deg: u.rotation_std_deg().0, translation: u.translation_std().0, residual_sigma: u.sigma }
 }
 
 /// The text output's line for a recorded run.
@@ -965,7 +970,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                 overlap: v.overlap,
                 pairs: v.pairs,
                 ambiguity: v.ambiguity.clone(),
-                uncertainty: v.uncertainty.as_ref().map(|u| (u.rotation_std_deg().0, u.translation_std().0)),
+                uncertainty: v.uncertainty.as_ref().map(pose_uncertainty),
             })
             .collect();
         let label = match model {
