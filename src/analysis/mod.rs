@@ -17,10 +17,8 @@ pub mod run_graph;
 
 pub use run_graph::{run_document, GeometryRun, ParamValue, PoseUncertainty, RegisteredTransform, RunResult, SegmentedRegion};
 
-use oxigraph::model::Term;
-
-use crate::query;
-use crate::store::{LoadOptions, QueryOutcome, Store, StoreError};
+use crate::query::{self, rows::iri};
+use crate::store::{LoadOptions, Store, StoreError};
 
 /// Name of the library query that resolves a file by its hash.
 const BY_SHA256: &str = "select_entities_with_sha256";
@@ -43,28 +41,18 @@ pub struct RunFile {
 /// Looks a file up by its hash. Of several entities with the hash, a raw
 /// data set is taken before anything else, then the first by IRI.
 pub fn resolve_file(store: &Store, file: &str, sha256: &str) -> Result<RunFile, StoreError> {
-    let q = query::library().iter().find(|q| q.name == BY_SHA256).ok_or_else(|| StoreError::Sparql(format!("the library lacks {BY_SHA256}")))?;
-    let doc = q.doc().map_err(|e| StoreError::Sparql(e.to_string()))?;
-    let bound = query::bind(q.name, q.text, &doc, &[("sha256".to_owned(), sha256.to_owned())]).map_err(|e| StoreError::Sparql(e.to_string()))?;
+    let bound = query::bind_library(BY_SHA256, &[("sha256".to_owned(), sha256.to_owned())]).map_err(|e| StoreError::Sparql(e.to_string()))?;
     let mut found = RunFile { file: file.to_owned(), sha256: sha256.to_owned(), entity: None, class: None, execution: None };
-    let QueryOutcome::Solutions { variables, rows } = store.query_bound(bound)? else {
+    let Some(rows) = query::rows::solution_rows(store.query_bound(bound)?) else {
         return Ok(found);
-    };
-    let col = |name: &str| variables.iter().position(|v| v.as_str() == name);
-    let (Some(ce), Some(cc), Some(cx)) = (col("entity"), col("class"), col("execution")) else {
-        return Ok(found);
-    };
-    let iri = |row: &[Option<Term>], c: usize| match row.get(c) {
-        Some(Some(Term::NamedNode(n))) => Some(n.as_str().to_owned()),
-        _ => None,
     };
     let raw = crate::vocab::mg("RawDataSet");
-    let best = rows.iter().find(|r| iri(r, cc).as_deref() == Some(raw.as_str())).or_else(|| rows.iter().find(|r| iri(r, ce).is_some()));
+    let best = rows.iter().find(|r| iri(r, "class").as_deref() == Some(raw.as_str())).or_else(|| rows.iter().find(|r| iri(r, "entity").is_some()));
     if let Some(row) = best {
-        found.entity = iri(row, ce);
-        found.class = iri(row, cc).and_then(|c| c.strip_prefix(crate::vocab::MG).map(str::to_owned));
+        found.entity = iri(row, "entity");
+        found.class = iri(row, "class").and_then(|c| c.strip_prefix(crate::vocab::MG).map(str::to_owned));
         // The execution may sit on another row of the same entity (one row per class).
-        found.execution = rows.iter().filter(|r| iri(r, ce) == found.entity).find_map(|r| iri(r, cx));
+        found.execution = rows.iter().filter(|r| iri(r, "entity") == found.entity).find_map(|r| iri(r, "execution"));
     }
     Ok(found)
 }

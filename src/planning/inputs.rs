@@ -6,21 +6,15 @@
 
 use std::collections::{BTreeMap, HashMap, HashSet};
 
-use oxigraph::model::Term;
-
 use super::{PlanError, SensorKind};
 use crate::query;
 use crate::store::{QueryOutcome, Store};
 use crate::vocab;
 
-/// One solution: variable name → term (unbound variables absent).
-pub(super) type Row = HashMap<String, Term>;
+pub(super) use crate::query::rows::{boolean, iri, num, text, Row};
 
 fn to_rows(outcome: QueryOutcome, what: &str) -> Result<Vec<Row>, PlanError> {
-    let QueryOutcome::Solutions { variables, rows } = outcome else {
-        return Err(PlanError::Input(format!("{what} is not a SELECT query")));
-    };
-    Ok(rows.into_iter().map(|r| variables.iter().zip(r).filter_map(|(v, t)| t.map(|t| (v.as_str().to_owned(), t))).collect()).collect())
+    query::rows::solution_rows(outcome).ok_or_else(|| PlanError::Input(format!("{what} is not a SELECT query")))
 }
 
 /// Runs a SELECT text (planning's own reads of plan graphs and the catalogue).
@@ -29,43 +23,11 @@ pub(super) fn select(store: &Store, q: &str) -> Result<Vec<Row>, PlanError> {
 }
 
 fn run(store: &Store, name: &str, params: &[(String, String)]) -> Result<Vec<Row>, PlanError> {
-    let q = query::library().iter().find(|q| q.name == name).ok_or_else(|| PlanError::Input(format!("library query {name} missing")))?;
-    let doc = q.doc()?;
-    let bound = query::bind(&q.path(), q.text, &doc, params)?;
+    let bound = query::bind_library(name, params)?;
     let timing = crate::util::Timing::new("query");
     let rows = to_rows(store.query_bound(bound)?, name)?;
     timing.mark(&format!("{name}: {} rows", rows.len()));
     Ok(rows)
-}
-
-pub(super) fn iri(r: &Row, k: &str) -> Option<String> {
-    match r.get(k) {
-        Some(Term::NamedNode(n)) => Some(n.as_str().to_owned()),
-        _ => None,
-    }
-}
-pub(super) fn text(r: &Row, k: &str) -> Option<String> {
-    match r.get(k) {
-        Some(Term::Literal(l)) => Some(l.value().to_owned()),
-        Some(Term::NamedNode(n)) => Some(n.as_str().to_owned()),
-        _ => None,
-    }
-}
-pub(super) fn num(r: &Row, k: &str) -> Option<f64> {
-    match r.get(k) {
-        Some(Term::Literal(l)) => l.value().parse::<f64>().ok().filter(|x| x.is_finite()),
-        _ => None,
-    }
-}
-pub(super) fn boolean(r: &Row, k: &str) -> Option<bool> {
-    match r.get(k) {
-        Some(Term::Literal(l)) => match l.value() {
-            "true" | "1" => Some(true),
-            "false" | "0" => Some(false),
-            _ => None,
-        },
-        _ => None,
-    }
 }
 
 /// The query parameters for a workpiece and an optional rule set.

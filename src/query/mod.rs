@@ -20,6 +20,7 @@
 
 mod format;
 mod library;
+pub mod rows;
 mod substitute;
 
 pub use format::{format_outcome, OutputFormat};
@@ -77,6 +78,8 @@ pub enum QueryError {
     BadHeader { query: String, message: String },
     #[error("{query}: does not parse: {message}")]
     Syntax { query: String, message: String },
+    #[error("`{query}` is not a library query (see `metrograph queries`)")]
+    NotInLibrary { query: String },
 }
 
 /// Parses the header comment of a query text.
@@ -186,6 +189,13 @@ pub fn split_params(query: &str, args: &[String]) -> Result<Vec<(String, String)
 #[derive(Debug, Clone)]
 pub struct BoundQuery {
     pub algebra: spargebra::Query,
+}
+
+/// The library query `name` with `params` bound (messages name its file).
+pub fn bind_library(name: &str, params: &[(String, String)]) -> Result<BoundQuery, QueryError> {
+    let q = library().iter().find(|q| q.name == name).ok_or_else(|| QueryError::NotInLibrary { query: name.to_owned() })?;
+    let doc = q.doc()?;
+    bind(&q.path(), q.text, &doc, params)
 }
 
 /// Checks `params` against the query's declarations and binds them.
