@@ -155,7 +155,7 @@ pub fn curvature(input: &Path, method: CurvatureMethod, out: Option<&Path>, ring
             Method::Meyer => "algorithm-curvature-meyer",
         };
         let label = format!("geom curvature {} ({})", input.display(), method.name());
-        let recorded = record_run(rec, "geom curvature", label, algorithm, started, &[input], &outputs, &parameters, RunResult::DifferentialProperties { vertices: n })?;
+        let recorded = record_run(rec, "geom curvature", label, algorithm, started, &[input], &outputs, parameters, RunResult::DifferentialProperties { vertices: n })?;
         summary["recorded"] = serde_json::to_value(&recorded).unwrap_or_default();
     }
     if json {
@@ -666,7 +666,7 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
         };
         let label = format!("geom register {} onto {}", scene.display(), model.display());
         let algorithm = registration_algorithm(method.fine, onto.nominal.is_some());
-        let recorded = record_run(rec, "geom register", label, algorithm, started, &inputs, &outputs, &registration_parameters(&summary), RunResult::Registered(vec![transform]))?;
+        let recorded = record_run(rec, "geom register", label, algorithm, started, &inputs, &outputs, registration_parameters(&summary), RunResult::Registered(vec![transform]))?;
         summary["recorded"] = serde_json::to_value(&recorded).unwrap_or_default();
     }
     if json {
@@ -737,10 +737,34 @@ fn record_run(
     started: String,
     inputs: &[&Path],
     outputs: &[&Path],
-    parameters: &[(String, ParamValue)],
+    parameters: Vec<(String, ParamValue)>,
     result: RunResult,
 ) -> Result<crate::analysis::Recorded, Error> {
-    let recorded = record_run_or_fail(rec, command, label, algorithm, started, inputs, outputs, parameters, result);
+    let (store, unit) = rec;
+    let recorded = (|| -> Result<crate::analysis::Recorded, Error> {
+        let mut files = Vec::with_capacity(inputs.len());
+        for p in inputs {
+            files.push(crate::analysis::resolve_file(store, &p.display().to_string(), &super::input_digest(p)?)?);
+        }
+        let output = match outputs.first() {
+            Some(p) => Some((p.display().to_string(), crate::store::sha256_hex(&std::fs::read(p).map_err(|e| Error::Output(format!("{}: cannot read back: {e}", p.display())))?))),
+            None => None,
+        };
+        let run = GeometryRun {
+            iri: GeometryRun::new_iri(command, &started, &files),
+            label,
+            algorithm,
+            started,
+            ended: crate::util::now_rfc3339(),
+            parameters,
+            inputs: files,
+            unit: unit.qudt(),
+            result,
+            output,
+            software_build: crate::graph_emitter::software_build(),
+        };
+        Ok(crate::analysis::record(store, &run)?)
+    })();
     if recorded.is_err() {
         for p in outputs {
             if std::fs::remove_file(p).is_ok() {
@@ -749,43 +773,6 @@ fn record_run(
         }
     }
     recorded
-}
-
-#[allow(clippy::too_many_arguments)]
-fn record_run_or_fail(
-    rec: (&crate::store::Store, LengthUnit),
-    command: &str,
-    label: String,
-    algorithm: &'static str,
-    started: String,
-    inputs: &[&Path],
-    outputs: &[&Path],
-    parameters: &[(String, ParamValue)],
-    result: RunResult,
-) -> Result<crate::analysis::Recorded, Error> {
-    let (store, unit) = rec;
-    let mut files = Vec::with_capacity(inputs.len());
-    for p in inputs {
-        files.push(crate::analysis::resolve_file(store, &p.display().to_string(), &super::input_digest(p)?)?);
-    }
-    let output = match outputs.first() {
-        Some(p) => Some((p.display().to_string(), crate::store::sha256_hex(&std::fs::read(p).map_err(|e| Error::Output(format!("{}: cannot read back: {e}", p.display())))?))),
-        None => None,
-    };
-    let run = GeometryRun {
-        iri: GeometryRun::new_iri(command, &started, &files),
-        label,
-        algorithm,
-        started,
-        ended: crate::util::now_rfc3339(),
-        parameters: parameters.to_vec(),
-        inputs: files,
-        unit: unit.qudt(),
-        result,
-        output,
-        software_build: crate::graph_emitter::software_build(),
-    };
-    Ok(crate::analysis::record(store, &run)?)
 }
 
 /// A pose covariance as the run graph records it.
@@ -982,7 +969,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
         if model.is_none() {
             parameters.push(("rounds".into(), ParamValue::Integer(rounds as i64)));
         }
-        let recorded = record_run(rec, "geom register-views", label, algorithm, started, &inputs, &outputs, &parameters, RunResult::Registered(transforms))?;
+        let recorded = record_run(rec, "geom register-views", label, algorithm, started, &inputs, &outputs, parameters, RunResult::Registered(transforms))?;
         summary["recorded"] = serde_json::to_value(&recorded).unwrap_or_default();
     }
     if json {
@@ -1191,7 +1178,7 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
                 })
                 .collect();
             let label = format!("geom segment {}", input.display());
-            let recorded = record_run(rec, "geom segment", label, "algorithm-shape-index-segmentation", started, &inputs, &outputs, &parameters, RunResult::Segmentation(found))?;
+            let recorded = record_run(rec, "geom segment", label, "algorithm-shape-index-segmentation", started, &inputs, &outputs, parameters, RunResult::Segmentation(found))?;
             Some(serde_json::to_value(&recorded).unwrap_or_default())
         }
         None => None,
@@ -1241,8 +1228,8 @@ mod tests {
         let (input, out) = (dir.path().join("in.xyz"), dir.path().join("out.ply"));
         std::fs::write(&input, "0 0 0\n").unwrap();
         std::fs::write(&out, "ply\n").unwrap();
-        let err =
-            record_run((&store, LengthUnit::Mm), "geom curvature", "test".into(), "algorithm-curvature-zhao", crate::util::now_rfc3339(), &[input.as_path()], &[out.as_path()], &[], RunResult::DifferentialProperties { vertices: 1 }).unwrap_err();
+        let err = record_run((&store, LengthUnit::Mm), "geom curvature", "test".into(), "algorithm-curvature-zhao", crate::util::now_rfc3339(), &[input.as_path()], &[out.as_path()], Vec::new(), RunResult::DifferentialProperties { vertices: 1 })
+            .unwrap_err();
         assert!(err.to_string().contains("mg:Algorithm"), "{err}");
         assert!(!out.exists(), "the output of an unrecorded run is still there");
         assert!(input.exists());
