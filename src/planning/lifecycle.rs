@@ -212,7 +212,7 @@ pub fn create(store: &Store, workpiece: &str, ruleset: Option<&str>, mesh: Optio
         rule_set,
         status: Status::Draft,
         created,
-        software_build: Some(env!("METROGRAPH_BUILD").to_owned()).filter(|b| b != "unknown"),
+        software_build: crate::graph_emitter::software_build(),
         duration_s,
         sensor_changes,
         setup_changes,
