@@ -252,68 +252,66 @@ pub fn run_document(r: &GeometryRun) -> RdfDocument {
         e.t(shape.clone(), mg("sha256"), string(sha));
         e.t(shape.clone(), mg("filePath"), string(file));
     }
-    let transforms: &[RegisteredTransform] = match &r.result {
-        RunResult::Registered(t) => t,
-        _ => &[],
-    };
-    if let RunResult::DifferentialProperties { vertices } = r.result {
-        e.t(shape.clone(), mg("pointCount"), integer(vertices));
-    }
-    if let RunResult::Segmentation(regions) = &r.result {
-        let area_unit = area_unit(r.unit);
-        for g in regions {
-            let node = nn(format!("{}/region/{}", r.iri, g.id));
-            e.t(shape.clone(), mg("hasRegion"), node.clone());
-            e.a(node.clone(), mg("RecognisedRegion"));
-            e.t(node.clone(), prov("wasGeneratedBy"), nn(&r.iri));
-            e.t(node.clone(), mg("regionIndex"), integer(g.id));
-            if let Some(t) = g.surface_type {
-                e.t(node.clone(), mg("surfaceTypeCode"), typed(t.to_string(), crate::graph_emitter::XSD_INTEGER));
-            }
-            e.t(node.clone(), mg("primitiveKind"), string(&g.primitive));
-            e.t(node.clone(), mg("faceCount"), integer(g.faces));
-            if let Some(u) = area_unit {
-                let q = e.qv(g.area, u);
-                e.t(node.clone(), mg("regionArea"), q);
-            }
-            if let Some(x) = g.rms {
-                let q = e.qv(x, r.unit);
+    match &r.result {
+        RunResult::Registered(transforms) => {
+            for (k, t) in transforms.iter().enumerate() {
+                let node = nn(format!("{}/transform/{}", r.iri, k + 1));
+                e.t(shape.clone(), mg("registrationTransform"), node.clone());
+                e.a(node.clone(), mg("RigidTransform"));
+                if t.input < r.inputs.len() {
+                    e.t(node.clone(), mg("appliesTo"), r.input_node(t.input));
+                }
+                e.t(node.clone(), mg("sourceFrame"), string(&t.source_frame));
+                e.t(node.clone(), mg("targetFrame"), string(&t.target_frame));
+                e.t(node.clone(), mg("matrix4x4"), string(&matrix_text(&t.matrix)));
+                e.t(node.clone(), nn(format!("{}unit", vocab::QUDT)), nn(format!("{}{}", vocab::UNIT, r.unit)));
+                let q = e.qv(t.rmse, r.unit);
                 e.t(node.clone(), mg("rmsResidual"), q);
-            }
-            if let Some(x) = g.form_deviation {
-                let q = e.qv(x, r.unit);
-                e.t(node.clone(), mg("formDeviation"), q);
-            }
-            if let Some(m) = &g.matches {
-                e.t(node, mg("matchesNominal"), string(m));
+                e.t(node.clone(), mg("overlapProportion"), double(t.overlap.clamp(0.0, 1.0)));
+                e.t(node.clone(), mg("pairCount"), integer(t.pairs));
+                if let Some(u) = t.uncertainty {
+                    let q = e.qv(u.rotation_deg, "DEG");
+                    e.t(node.clone(), mg("rotationStandardUncertainty"), q);
+                    let q = e.qv(u.translation, r.unit);
+                    e.t(node.clone(), mg("translationStandardUncertainty"), q);
+                    let q = e.qv(u.residual_sigma, r.unit);
+                    e.t(node.clone(), mg("residualStandardDeviation"), q);
+                }
+                if let Some(a) = &t.ambiguity {
+                    e.t(node, mg("ambiguity"), string(a));
+                }
             }
         }
-    }
-    for (k, t) in transforms.iter().enumerate() {
-        let node = nn(format!("{}/transform/{}", r.iri, k + 1));
-        e.t(shape.clone(), mg("registrationTransform"), node.clone());
-        e.a(node.clone(), mg("RigidTransform"));
-        if t.input < r.inputs.len() {
-            e.t(node.clone(), mg("appliesTo"), r.input_node(t.input));
-        }
-        e.t(node.clone(), mg("sourceFrame"), string(&t.source_frame));
-        e.t(node.clone(), mg("targetFrame"), string(&t.target_frame));
-        e.t(node.clone(), mg("matrix4x4"), string(&matrix_text(&t.matrix)));
-        e.t(node.clone(), nn(format!("{}unit", vocab::QUDT)), nn(format!("{}{}", vocab::UNIT, r.unit)));
-        let q = e.qv(t.rmse, r.unit);
-        e.t(node.clone(), mg("rmsResidual"), q);
-        e.t(node.clone(), mg("overlapProportion"), double(t.overlap.clamp(0.0, 1.0)));
-        e.t(node.clone(), mg("pairCount"), integer(t.pairs));
-        if let Some(u) = t.uncertainty {
-            let q = e.qv(u.rotation_deg, "DEG");
-            e.t(node.clone(), mg("rotationStandardUncertainty"), q);
-            let q = e.qv(u.translation, r.unit);
-            e.t(node.clone(), mg("translationStandardUncertainty"), q);
-            let q = e.qv(u.residual_sigma, r.unit);
-            e.t(node.clone(), mg("residualStandardDeviation"), q);
-        }
-        if let Some(a) = &t.ambiguity {
-            e.t(node, mg("ambiguity"), string(a));
+        RunResult::DifferentialProperties { vertices } => e.t(shape.clone(), mg("pointCount"), integer(*vertices)),
+        RunResult::Segmentation(regions) => {
+            let area_unit = area_unit(r.unit);
+            for g in regions {
+                let node = nn(format!("{}/region/{}", r.iri, g.id));
+                e.t(shape.clone(), mg("hasRegion"), node.clone());
+                e.a(node.clone(), mg("RecognisedRegion"));
+                e.t(node.clone(), prov("wasGeneratedBy"), nn(&r.iri));
+                e.t(node.clone(), mg("regionIndex"), integer(g.id));
+                if let Some(t) = g.surface_type {
+                    e.t(node.clone(), mg("surfaceTypeCode"), typed(t.to_string(), crate::graph_emitter::XSD_INTEGER));
+                }
+                e.t(node.clone(), mg("primitiveKind"), string(&g.primitive));
+                e.t(node.clone(), mg("faceCount"), integer(g.faces));
+                if let Some(u) = area_unit {
+                    let q = e.qv(g.area, u);
+                    e.t(node.clone(), mg("regionArea"), q);
+                }
+                if let Some(x) = g.rms {
+                    let q = e.qv(x, r.unit);
+                    e.t(node.clone(), mg("rmsResidual"), q);
+                }
+                if let Some(x) = g.form_deviation {
+                    let q = e.qv(x, r.unit);
+                    e.t(node.clone(), mg("formDeviation"), q);
+                }
+                if let Some(m) = &g.matches {
+                    e.t(node, mg("matchesNominal"), string(m));
+                }
+            }
         }
     }
     e.into_document(format!("analysis run {}", r.iri))
