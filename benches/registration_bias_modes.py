@@ -16,9 +16,16 @@ supported neighbourhood), two (both normals), sym (sum of normals); a mode
 with `dens` in its name (e.g. plane-dens) also weights each pair by the
 scene point's sampling area, the DP-th power of its distance to its 8th
 nearest scene point (`mdens`: the paired model point's), so the sum
-approximates a surface integral in which sparse grazing walls weigh more.
-Environment: K (normal neighbours, 16), KC, RHO, H, KI, TAU, DP (2).
-Prints the rotation (deg) and translation (mm, t0) of the fixed point.
+approximates a surface integral in which sparse grazing walls weigh more;
+gicp is generalised ICP (Segal, Haehnel and Thrun 2009): each point a sample
+of its k-NN tangent plane, covariance I - (1 - EPS) n n^T, each pair's full
+offset weighed by the inverse of its two covariances' sum.
+Environment: K (normal neighbours, 16), KC, RHO, H, KI, TAU, DP (2), EPS
+(0.01), IT (iterations, 60), OFFSET (start offset from the true pose in the
+part frame, mm, e.g. OFFSET=0,0.05,0: a method whose fixed points are not
+unique shows it as a result that depends on where it starts).
+Prints the rotation (deg) and translation (mm, t0) of the fixed point, and
+the translation at the scene centroid (tc).
 """
 import numpy as np, sys, os
 from pump_cover_views import compose_small_motion, ground_truth, rotation_angle_deg, view_in_part_frame
@@ -54,9 +61,13 @@ def area_weights(Pts):
     d8,_=cKDTree(Pts).query(Pts,9); w=d8[:,8]**DP; return w/w.mean()
 WS=area_weights(S) if 'dens' in mode and 'mdens' not in mode else np.ones(len(S))
 WM=area_weights(M) if 'mdens' in mode else np.ones(len(M))
-if 'compat' in mode or 'sym' in mode or 'two' in mode: _,Ns,_,_=shape(S)
-R=np.eye(3); t=np.zeros(3); cS=S.mean(0)
-for it in range(60):
+if 'compat' in mode or 'sym' in mode or 'two' in mode or 'gicp' in mode: _,Ns,_,_=shape(S)
+EPS=float(os.environ.get('EPS','0.01'))
+def plane_covariances(normals):
+    return np.eye(3)[None]-(1-EPS)*np.einsum('ni,nj->nij',normals,normals)
+if 'gicp' in mode: CS,CMv=plane_covariances(Ns),plane_covariances(N)
+R=np.eye(3); t=np.array([float(x) for x in os.environ.get('OFFSET','0,0,0').split(',')]); cS=S.mean(0)
+for it in range(int(os.environ.get('IT','60'))):
     P=S@R.T+t
     if 'compat' in mode:
         dist,jj=T.query(P,KC); ns=Ns@R.T
@@ -81,9 +92,18 @@ for it in range(60):
         J=np.vstack([J,np.hstack([np.cross(P-cS,n2),n2])[keep]]); rr=np.concatenate([rr,r2[keep]])
     if 'two' not in mode:
         sw=np.sqrt((WS*WM[j])[keep]); J=J*sw[:,None]; rr=rr*sw
-    x6=np.linalg.solve(J.T@J,-J.T@rr)
+    if 'gicp' in mode:
+        # The pair's offset e and the motion's Jacobian Jp (3 x 6) at each
+        # moved scene point, weighed by W = (C_model + R C_scene R^T)^-1.
+        e=(P-M[j])[keep]; W=np.linalg.inv(CMv[j][keep]+np.einsum('ij,njk,lk->nil',R,CS[keep],R))
+        q=(P-cS)[keep]; Jp=np.zeros((len(q),3,6)); Jp[:,:,3:]=np.eye(3)
+        Jp[:,0,1]=q[:,2]; Jp[:,0,2]=-q[:,1]; Jp[:,1,0]=-q[:,2]; Jp[:,1,2]=q[:,0]; Jp[:,2,0]=q[:,1]; Jp[:,2,1]=-q[:,0]
+        A=np.einsum('nai,nab,nbj->ij',Jp,W,Jp); J=np.hstack([np.cross(P-cS,N[j]),N[j]])[keep]
+        x6=np.linalg.solve(A,-np.einsum('nai,nab,nb->i',Jp,W,e))
+    else:
+        x6=np.linalg.solve(J.T@J,-J.T@rr)
     R,t=compose_small_motion(x6,cS,R,t)
     if np.linalg.norm(x6)<1e-10: break
 ev=np.linalg.eigvalsh(J.T@J)
 ang_=rotation_angle_deg(R)
-print(f'{a}->{b} {mode} k={k} KC={KC} clean={clean} it={it} rot={ang_:.4f} t0={np.linalg.norm(t):.4f} pairs={keep.sum()}')
+print(f'{a}->{b} {mode} k={k} KC={KC} clean={clean} it={it} rot={ang_:.4f} t0={np.linalg.norm(t):.4f} tc={np.linalg.norm(R@cS+t-cS):.4f} pairs={keep.sum()}')
