@@ -38,7 +38,7 @@ pub fn typed(lexical: impl Into<String>, datatype: &str) -> Term {
     Literal::new_typed_literal(lexical, nn(datatype)).into()
 }
 pub fn double(v: f64) -> Term {
-    typed(crate::product::turtle::num(v), XSD_DOUBLE)
+    typed(crate::turtle_text::num(v), XSD_DOUBLE)
 }
 /// A decimal rounded to 1e-6, for values read by people (head angles).
 pub fn decimal(v: f64) -> Term {

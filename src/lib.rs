@@ -2,7 +2,8 @@
 //! coordinate measuring machine.
 //!
 //! Layers, bottom up (see `docs/architecture.md`):
-//! - [`vocab`], [`ontology_files`]: the ontology's IRIs and bundled Turtle.
+//! - [`vocab`], [`ontology_files`]: the ontology's IRIs and bundled Turtle;
+//!   [`turtle_text`]: Turtle's lexical forms (strings, doubles, slugs).
 //! - [`store`]: the only module that talks to Oxigraph or a SPARQL endpoint.
 //! - [`shacl`]: SHACL validation over the store.
 //! - [`query`]: the SPARQL query library and parameter binding.
@@ -31,6 +32,7 @@ pub mod product;
 pub mod query;
 pub mod shacl;
 pub mod store;
+pub mod turtle_text;
 pub mod util;
 pub mod vocab;
 

@@ -64,7 +64,7 @@ fn run_record(command: &str, inputs: &[&Path], outputs: &[&Path]) -> serde_json:
     // Inputs by the bytes the run read; outputs as written.
     let files = |paths: &[&Path], sha: &dyn Fn(&Path) -> Option<String>| -> Vec<serde_json::Value> { paths.iter().map(|p| serde_json::json!({ "file": p.display().to_string(), "sha256": sha(p) })).collect() };
     let input_sha = |p: &Path| super::input_digest(p).ok();
-    let output_sha = |p: &Path| std::fs::read(p).ok().map(|b| crate::store::sha256_hex(&b));
+    let output_sha = |p: &Path| super::output_digest(p).ok();
     serde_json::json!({
         "software": "metrograph", "version": env!("CARGO_PKG_VERSION"), "build": env!("METROGRAPH_BUILD"), "command": command,
         "inputs": files(inputs, &input_sha), "outputs": files(outputs, &output_sha),
@@ -747,7 +747,7 @@ fn record_run(
             files.push(crate::analysis::resolve_file(store, &p.display().to_string(), &super::input_digest(p)?)?);
         }
         let output = match outputs.first() {
-            Some(p) => Some((p.display().to_string(), crate::store::sha256_hex(&std::fs::read(p).map_err(|e| Error::Output(format!("{}: cannot read back: {e}", p.display())))?))),
+            Some(p) => Some((p.display().to_string(), super::output_digest(p)?)),
             None => None,
         };
         let run = GeometryRun {

@@ -41,7 +41,7 @@ pub fn main() -> ExitCode {
 
 /// Runs one command; returns the exit code for a command that ran.
 pub fn run(cli: Cli) -> Result<u8, Error> {
-    forget_input_digests();
+    forget_digests();
     let json = cli.json;
     match cli.command {
         Command::Init => {
@@ -310,10 +310,28 @@ pub(super) fn read_input(path: &Path) -> Result<Vec<u8>, Error> {
     Ok(bytes)
 }
 
+/// Each output file's SHA-256 as read back after the command wrote it: its
+/// JSON `run` record and its `--record` graph pin the same hash from one
+/// read.
+static OUTPUT_DIGESTS: std::sync::Mutex<std::collections::BTreeMap<PathBuf, String>> = std::sync::Mutex::new(std::collections::BTreeMap::new());
+
 /// Starts a command afresh: what an earlier command in this process read
-/// is not this one's input (the library can run several commands).
-fn forget_input_digests() {
+/// or wrote is not this one's (the library can run several commands).
+fn forget_digests() {
     INPUT_DIGESTS.lock().unwrap_or_else(|p| p.into_inner()).clear();
+    OUTPUT_DIGESTS.lock().unwrap_or_else(|p| p.into_inner()).clear();
+}
+
+/// The SHA-256 of a file this command wrote, read back once: call it only
+/// once the file is complete.
+pub(super) fn output_digest(path: &Path) -> Result<String, Error> {
+    if let Some(sha) = OUTPUT_DIGESTS.lock().unwrap_or_else(|p| p.into_inner()).get(path) {
+        return Ok(sha.clone());
+    }
+    let bytes = std::fs::read(path).map_err(|e| Error::Output(format!("{}: cannot read back: {e}", path.display())))?;
+    let sha = store::sha256_hex(&bytes);
+    OUTPUT_DIGESTS.lock().unwrap_or_else(|p| p.into_inner()).insert(path.to_owned(), sha.clone());
+    Ok(sha)
 }
 
 /// The SHA-256 of an input as this run read it (read now if it was not).
@@ -331,7 +349,7 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T, Error> {
 
 /// `metrograph product import`, as a function for tests.
 pub fn import_product(features: &Path, faces: &Path, overlay: &Path, cad: Option<&Path>) -> Result<String, Error> {
-    forget_input_digests();
+    forget_digests();
     let feature_list: crate::product::FeatureList = read_json(features)?;
     let face_list: crate::product::FaceList = read_json(faces)?;
     let overlay_data: crate::product::Overlay = read_json(overlay)?;

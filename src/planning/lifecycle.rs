@@ -270,7 +270,7 @@ fn change_status(store: &Store, plan: &str, to: Status, activity: &Activity) -> 
     }
     text.push_str(&format!("<{plan}> <{status_p}> <{}> .\n", vocab::mg(to.local_name())));
     let a = format!("{plan}/activity/{}", n_act + 1);
-    let esc = crate::product::turtle::esc;
+    let esc = crate::turtle_text::esc;
     text.push_str(&format!(
         "<{a}> <{rdf}> <{cls}> .\n<{a}> <{label}> \"{}\" .\n<{a}> <{prov}used> <{plan}> .\n<{a}> <{prov}wasAssociatedWith> _:agent{k} .\n_:agent{k} <{rdf}> <{prov}Agent> .\n_:agent{k} <{label}> \"{}\" .\n<{a}> <{prov}endedAtTime> \"{}\"^^<{xsd}dateTime> .\n<{a}> <{vr}> \"{}\" .\n",
         esc(&activity.label), esc(&activity.agent), activity.time, esc(&activity.result),

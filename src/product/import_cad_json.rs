@@ -12,7 +12,7 @@ use std::fmt::Write as _;
 
 use serde::Deserialize;
 
-use super::turtle::{esc, num, slug, TurtleWriter};
+use crate::turtle_text::{esc, num, slug, TurtleWriter};
 
 /// `<part>.features.json`.
 #[derive(Debug, Deserialize)]

@@ -4,7 +4,6 @@
 
 mod import_cad_json;
 mod synthetic_product;
-pub mod turtle;
 
 pub use import_cad_json::{product_model_turtle, CadReference, FaceList, FeatureList, Overlay};
 pub use synthetic_product::synthetic_product_turtle;

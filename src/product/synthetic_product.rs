@@ -4,7 +4,7 @@
 
 use std::fmt::Write as _;
 
-use super::turtle::num;
+use crate::turtle_text::num;
 
 /// A product model with `n_features` features under workpiece `iri`.
 pub fn synthetic_product_turtle(iri: &str, n_features: usize) -> String {

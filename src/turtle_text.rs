@@ -1,5 +1,8 @@
 //! Writing Turtle text by hand, for generated models that people read and
-//! diff: stable order, one block per subject.
+//! diff: stable order, one block per subject; and the lexical forms every
+//! writer of RDF terms shares (an escaped string, an `xsd:double`, an IRI
+//! path segment). Knows no vocabulary and no model: the product models, the
+//! plan lifecycle and `graph_emitter` all write through it.
 
 /// Accumulates prefixes, comments and subject blocks.
 pub struct TurtleWriter {
