@@ -19,8 +19,10 @@ nearest scene point (`mdens`: the paired model point's), so the sum
 approximates a surface integral in which sparse grazing walls weigh more;
 gicp is generalised ICP (Segal, Haehnel and Thrun 2009): each point a sample
 of its k-NN tangent plane, covariance I - (1 - EPS) n n^T, each pair's full
-offset weighed by the inverse of its two covariances' sum.
-Environment: K (normal neighbours, 16), KC, RHO, H, KI, TAU, DP (2), EPS
+offset weighed by the inverse of its two covariances' sum; a mode with
+`agree` in its name (e.g. plane-agree) keeps only the pairs whose scene and
+model normals agree within AG degrees (10).
+Environment: K (normal neighbours, 16), KC, RHO, H, KI, TAU, DP (2), AG, EPS
 (0.01), IT (iterations, 60), OFFSET (start offset from the true pose in the
 part frame, mm, e.g. OFFSET=0,0.05,0: a method whose fixed points are not
 unique shows it as a result that depends on where it starts).
@@ -61,7 +63,7 @@ def area_weights(Pts):
     d8,_=cKDTree(Pts).query(Pts,9); w=d8[:,8]**DP; return w/w.mean()
 WS=area_weights(S) if 'dens' in mode and 'mdens' not in mode else np.ones(len(S))
 WM=area_weights(M) if 'mdens' in mode else np.ones(len(M))
-if 'compat' in mode or 'sym' in mode or 'two' in mode or 'gicp' in mode: _,Ns,_,_=shape(S)
+if 'agree' in mode or 'compat' in mode or 'sym' in mode or 'two' in mode or 'gicp' in mode: _,Ns,_,_=shape(S)
 EPS=float(os.environ.get('EPS','0.01'))
 def plane_covariances(normals):
     return np.eye(3)[None]-(1-EPS)*np.einsum('ni,nj->nij',normals,normals)
@@ -76,6 +78,9 @@ for it in range(int(os.environ.get('IT','60'))):
     else:
         dist,j=T.query(P)
     keep=~border[j]
+    if 'agree' in mode:
+        # Only pairs whose two k-NN normals agree within AG degrees.
+        keep&=np.abs(np.einsum('ni,ni->n',Ns@R.T,N[j]))>np.cos(np.radians(float(os.environ.get('AG','10'))))
     reach=max(3*np.sqrt(np.mean(dist[keep]**2)),0.6); keep&=dist<reach
     n=N[j]
     if 'sym' in mode:
