@@ -609,6 +609,31 @@ fn issue_4_three_views_register_into_one_frame() {
     assert!(d23 <= 0.02 && m23 <= 0.05, "2 -> 3: {d23}° {m23} mm");
 }
 
+/// The pump cover's three views with up to 16 refinement rounds: the rounds
+/// stop once one no longer lowers the views' residual (`stalled`), since
+/// from there on views 2 and 3 only slide together along the plate's weakly
+/// held direction (0.025 mm in 16 rounds before this stop, with each view's
+/// rmse unchanged to 1e-5 mm; session 33 in docs/registration-log.md).
+#[test]
+fn issue_4_refinement_rounds_stop_where_the_residual_stops_falling() {
+    use metrograph::geom::registration::multi_view::register_views;
+    let names = ["scan_view1.ply", "scan_view2.ply", "scan_view3.ply"];
+    let clouds: Vec<PointCloud> = names.iter().map(|n| cloud(n)).collect();
+    let r = register_views(&clouds, &Options::default(), 16).unwrap();
+    eprintln!("{} rounds, stalled {}, settled {:?}, last change {:?}", r.rounds, r.stalled, r.settled, r.last_change);
+    assert!(r.stalled, "the rounds ran to {} without stalling", r.rounds);
+    assert!(r.rounds <= 3, "{} rounds", r.rounds);
+    // Stalled is not settled: a view still moved.
+    assert_eq!(r.settled, Some(false));
+    for k in 1..3 {
+        let truth = to_part(names[0]).inverse().after(&to_part(names[k]));
+        let (deg, mm) = errors(&r.views[k].transform, &truth, &clouds[k]);
+        eprintln!("{}: {deg:.4}° {mm:.4} mm", names[k]);
+        // Measured with the stop: 0.0015° / 0.0095 mm and 0.0031° / 0.0077 mm.
+        assert!(deg <= 0.01 && mm <= 0.015, "{}: {deg}° {mm} mm", names[k]);
+    }
+}
+
 /// Half of scan view 2 (x < 0 in the part frame), moved, as a second view
 /// of the whole of it: their only pair fits poorly from the usual starts
 /// (rmse 0.56 mm, 2.6 spacings), so it is retried with the partial-scene

@@ -860,7 +860,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
         role_swap: Option<crate::geom::registration::RoleSwap>,
         extra: serde_json::Value,
     }
-    let (poses, rounds_run, last_change, settled, model_record) = match &read {
+    let (poses, rounds_run, last_change, settled, stalled, model_record) = match &read {
         None => {
             let n = views.len();
             progress.phase(format!("registering {n} views: {} pairs, then the placement and up to {rounds} refinement rounds", n * (n - 1) / 2));
@@ -885,7 +885,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                     extra: serde_json::json!({}),
                 })
                 .collect();
-            (poses, r.rounds, Some(r.last_change), r.settled, serde_json::Value::Null)
+            (poses, r.rounds, Some(r.last_change), r.settled, Some(r.stalled), serde_json::Value::Null)
         }
         Some(m) => {
             let model = m.path;
@@ -899,7 +899,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                 poses.push(ViewPose { transform: r.transform, sequential: None, rmse: r.rmse, pairs: r.pairs, overlap: r.overlap, ambiguity: r.ambiguity, undetermined: r.undetermined, uncertainty: r.uncertainty, role_swap: r.role_swap, extra });
             }
             let record = serde_json::json!({ "file": model.display().to_string(), "points": m.points });
-            (poses, 0, None, None, record)
+            (poses, 0, None, None, None, record)
         }
     };
     let seconds = t0.elapsed().as_secs_f64();
@@ -939,7 +939,7 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
     let mut summary = serde_json::json!({
         "run": run_record("geom register-views", &inputs, &outputs),
         "frame": frame, "model": model_record,
-        "views": per, "rounds": rounds_run, "last_change_deg": last_change.map(|c| c.0), "last_change_length": last_change.map(|c| c.1), "settled": settled,
+        "views": per, "rounds": rounds_run, "last_change_deg": last_change.map(|c| c.0), "last_change_length": last_change.map(|c| c.1), "settled": settled, "stalled": stalled,
         "seconds": seconds, "options": options,
     });
     if let Some(rec) = recording {
@@ -989,8 +989,10 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
             Some(c) => {
                 // Said when the rounds ran out while a view still moved: the
                 // refinement had not reached its fixed point.
-                let unsettled = match settled {
-                    Some(false) => format!(" (not settled: a view still moved {:.0e}° or {:.0e} spacings or more)", crate::geom::registration::multi_view::SETTLED_DEG, crate::geom::registration::multi_view::SETTLED_SPACINGS),
+                // Or when they stopped because the residual no longer fell.
+                let unsettled = match (settled, stalled) {
+                    (Some(false), Some(true)) => format!(" (stopped: that round lowered the views' mean squared residual by less than {:.0e} of it)", crate::geom::registration::multi_view::STALLED_RELATIVE),
+                    (Some(false), _) => format!(" (not settled: a view still moved {:.0e}° or {:.0e} spacings or more)", crate::geom::registration::multi_view::SETTLED_DEG, crate::geom::registration::multi_view::SETTLED_SPACINGS),
                     _ => String::new(),
                 };
                 println!("{rounds_run} refinement rounds, last change {:.2e}° / {:.2e}{unsettled}, {seconds:.3} s", c.0, c.1)

@@ -68,12 +68,27 @@ pub struct MultiView {
     /// about 0.001 mm a round along a weakly held direction, 0.025 mm in 16
     /// rounds (docs/registration-log.md, session 33).
     pub settled: Option<bool>,
+    /// Whether the rounds stopped because the last one lowered the views'
+    /// residual (pair-weighted mean of their rmse², each onto the others)
+    /// by less than `STALLED_RELATIVE` of it: what the views still moved
+    /// then, the data did not resist.
+    pub stalled: bool,
 }
 
 /// The rounds stop once no view moved by more than this (degrees) ...
 pub const SETTLED_DEG: f64 = 1e-4;
 /// ... and this many of the finest view spacing (at the view's centroid).
 pub const SETTLED_SPACINGS: f64 = 1e-3;
+
+/// ... or once a round lowers the views' pair-weighted mean squared
+/// residual by less than this fraction of it (compared from the second
+/// round on: the placement's residuals are onto fewer views). Measured on
+/// the pump cover's three views: rounds 1, 2, 4 and 8 left view 2's rmse at
+/// 0.141777, 0.141781, 0.141784 and 0.141776 mm and view 3's at 0.152191,
+/// 0.152187, 0.152193 and 0.152198 mm, while the two views slid 0.025 mm
+/// in 16 rounds (docs/registration-log.md, session 33): a round that does
+/// not lower the residual only moves the views along what it leaves free.
+pub const STALLED_RELATIVE: f64 = 1e-4;
 
 /// A view that could not be registered.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -261,6 +276,17 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
     let mut done = 0;
     let mut last_change = (0.0, 0.0);
     let mut settled = None;
+    let mut stalled = false;
+    // The pair-weighted mean squared residual after the last round.
+    let residual = |out: &[ViewPose]| {
+        let (sw, s2) = out[1..].iter().fold((0.0, 0.0), |(w, s), v| (w + v.pairs as f64, s + v.pairs as f64 * v.rmse * v.rmse));
+        if sw > 0.0 {
+            s2 / sw
+        } else {
+            f64::NAN
+        }
+    };
+    let mut previous = f64::NAN;
     for _ in 0..rounds {
         done += 1;
         last_change = (0.0f64, 0.0f64);
@@ -283,8 +309,17 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
         if still {
             break;
         }
+        let now = residual(&out);
+        if super::timing_level() >= 1 {
+            eprintln!("[views] round {done}: residual {:.9e} (rms {:.6}), last change {:.2e}° / {:.2e}", now, now.sqrt(), last_change.0, last_change.1);
+        }
+        if previous.is_finite() && !(previous - now > STALLED_RELATIVE * previous) {
+            stalled = true;
+            break;
+        }
+        previous = now;
     }
-    Ok(MultiView { views: out, sequential, rounds: done, last_change, settled })
+    Ok(MultiView { views: out, sequential, rounds: done, last_change, settled, stalled })
 }
 
 #[cfg(test)]
