@@ -57,7 +57,9 @@ pub struct MultiView {
     /// The poses after the placement through the view pairs, before the
     /// global refinement.
     pub sequential: Vec<Rigid>,
-    /// Refinement rounds run (may stop early when no view moves).
+    /// Refinement rounds whose poses are kept (the rounds may stop early:
+    /// `settled`, `stalled`; a round that raised the residual is undone and
+    /// not counted).
     pub rounds: usize,
     /// Largest pose change in the last round: (degrees, length units at the view's centroid).
     pub last_change: (f64, f64),
@@ -89,6 +91,31 @@ pub const SETTLED_SPACINGS: f64 = 1e-3;
 /// in 16 rounds (docs/registration-log.md, session 33): a round that does
 /// not lower the residual only moves the views along what it leaves free.
 pub const STALLED_RELATIVE: f64 = 1e-4;
+
+/// What a refinement round's residual says against the last round's
+/// (`previous` NaN: no round to compare with yet).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum RoundVerdict {
+    /// Lower by more than `STALLED_RELATIVE` of it: go on.
+    Improved,
+    /// Within `STALLED_RELATIVE` of it (or not a number): stop, keep it.
+    Stalled,
+    /// Higher by more than `STALLED_RELATIVE` of it: stop, and undo it,
+    /// since the round before fitted the views better.
+    Worse,
+}
+
+fn round_verdict(previous: f64, now: f64) -> RoundVerdict {
+    if !previous.is_finite() {
+        RoundVerdict::Improved
+    } else if previous - now > STALLED_RELATIVE * previous {
+        RoundVerdict::Improved
+    } else if now - previous > STALLED_RELATIVE * previous {
+        RoundVerdict::Worse
+    } else {
+        RoundVerdict::Stalled
+    }
+}
 
 /// A view that could not be registered.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -287,6 +314,9 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
         }
     };
     let mut previous = f64::NAN;
+    // The last round's records (poses included) and change, for undoing a
+    // worse one.
+    let mut kept: Option<(Vec<ViewPose>, (f64, f64))> = None;
     for _ in 0..rounds {
         done += 1;
         last_change = (0.0f64, 0.0f64);
@@ -313,11 +343,23 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
         if super::timing_level() >= 1 {
             eprintln!("[views] round {done}: residual {:.9e} (rms {:.6}), last change {:.2e}° / {:.2e}", now, now.sqrt(), last_change.0, last_change.1);
         }
-        if previous.is_finite() && !(previous - now > STALLED_RELATIVE * previous) {
-            stalled = true;
-            break;
+        match round_verdict(previous, now) {
+            RoundVerdict::Improved => {}
+            RoundVerdict::Stalled => {
+                stalled = true;
+                break;
+            }
+            RoundVerdict::Worse => {
+                stalled = true;
+                if let Some((o, c)) = kept.take() {
+                    (out, last_change) = (o, c);
+                    done -= 1;
+                }
+                break;
+            }
         }
         previous = now;
+        kept = Some((out.clone(), last_change));
     }
     Ok(MultiView { views: out, sequential, rounds: done, last_change, settled, stalled })
 }
@@ -325,6 +367,21 @@ pub fn register_views(views: &[PointCloud], o: &Options, rounds: usize) -> Resul
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A round goes on while its residual falls by more than
+    /// `STALLED_RELATIVE`, stops within it, and is undone above it.
+    #[test]
+    fn round_verdict_stops_within_the_threshold_and_undoes_a_rise() {
+        let check = |previous: f64, now: f64, expected: RoundVerdict| assert_eq!(round_verdict(previous, now), expected, "{previous} -> {now}");
+        check(f64::NAN, 1.0, RoundVerdict::Improved);
+        check(1.0, 0.99, RoundVerdict::Improved);
+        // The pump cover's rounds 1 and 2 (docs/registration-log.md).
+        check(2.182714742e-2, 2.182695722e-2, RoundVerdict::Stalled);
+        check(1.0, 1.0, RoundVerdict::Stalled);
+        check(1.0, 1.0 + 0.5 * STALLED_RELATIVE, RoundVerdict::Stalled);
+        check(1.0, 1.0 + 2.0 * STALLED_RELATIVE, RoundVerdict::Worse);
+        check(1.0, f64::NAN, RoundVerdict::Stalled);
+    }
 
     fn fit(scene: usize, model: usize, good: bool, pairs: usize) -> FitQuality {
         FitQuality { scene, model, good, pairs }
