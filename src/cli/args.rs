@@ -197,7 +197,9 @@ pub enum GeomCommand {
         onto: ModelOptions,
         #[command(flatten)]
         method: RegisterMethod,
-        /// Global refinement rounds after the placement (0 = none).
+        /// Global refinement rounds after the placement, at most (0 = none): they
+        /// stop early once no view moves (`settled`) or a round no longer lowers
+        /// the views' residual (`stalled`; a round that raises it is undone).
         #[arg(long, default_value_t = 2)]
         rounds: usize,
         /// Write all views, merged in the first view's frame (PLY with a per-point int `view`).
