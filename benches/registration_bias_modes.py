@@ -21,7 +21,8 @@ gicp is generalised ICP (Segal, Haehnel and Thrun 2009): each point a sample
 of its k-NN tangent plane, covariance I - (1 - EPS) n n^T, each pair's full
 offset weighed by the inverse of its two covariances' sum; a mode with
 `agree` in its name (e.g. plane-agree) keeps only the pairs whose scene and
-model normals agree within AG degrees (10).
+model normals agree within AG degrees (10); `tonly` (e.g. plane-tonly) holds
+the rotation at the true one and solves for the translation alone.
 Environment: K (normal neighbours, 16), KC, RHO, H, KI, TAU, DP (2), AG, EPS
 (0.01), IT (iterations, 60), OFFSET (start offset from the true pose in the
 part frame, mm, e.g. OFFSET=0,0.05,0: a method whose fixed points are not
@@ -106,7 +107,11 @@ for it in range(int(os.environ.get('IT','60'))):
         A=np.einsum('nai,nab,nbj->ij',Jp,W,Jp); J=np.hstack([np.cross(P-cS,N[j]),N[j]])[keep]
         x6=np.linalg.solve(A,-np.einsum('nai,nab,nb->i',Jp,W,e))
     else:
-        x6=np.linalg.solve(J.T@J,-J.T@rr)
+        if 'tonly' in mode:
+            # The rotation held at the true one: a translation-only step.
+            Jt=J[:,3:]; x6=np.concatenate([np.zeros(3),np.linalg.solve(Jt.T@Jt,-Jt.T@rr)])
+        else:
+            x6=np.linalg.solve(J.T@J,-J.T@rr)
     R,t=compose_small_motion(x6,cS,R,t)
     if np.linalg.norm(x6)<1e-10: break
 ev=np.linalg.eigvalsh(J.T@J)
