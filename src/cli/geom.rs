@@ -698,7 +698,7 @@ pub fn register(scene: &Path, model: &Path, onto: &ModelOptions, method: &Regist
 }
 
 /// The store a run is recorded in, and the coordinates' unit (`--record`).
-pub type Recording<'a> = Option<(&'a crate::store::Store, LengthUnit)>;
+pub type Recording<'a> = Option<&'a (crate::store::Store, LengthUnit)>;
 
 /// The `mg:Algorithm` a registration followed: its fine step, or the fit
 /// onto the nominal surfaces that decided the pose.
@@ -730,7 +730,7 @@ fn registration_parameters(summary: &serde_json::Value) -> Vec<(String, ParamVal
 /// that the store cannot trace.
 #[allow(clippy::too_many_arguments)]
 fn record_run(
-    rec: (&crate::store::Store, LengthUnit),
+    rec: &(crate::store::Store, LengthUnit),
     command: &str,
     label: String,
     algorithm: &'static str,
@@ -740,7 +740,7 @@ fn record_run(
     parameters: Vec<(String, ParamValue)>,
     result: RunResult,
 ) -> Result<crate::analysis::Recorded, Error> {
-    let (store, unit) = rec;
+    let (store, unit) = (&rec.0, rec.1);
     let recorded = (|| -> Result<crate::analysis::Recorded, Error> {
         let mut files = Vec::with_capacity(inputs.len());
         for p in inputs {
@@ -1223,15 +1223,15 @@ mod tests {
     /// `mg:Algorithm` and the shapes refuse its graph.
     #[test]
     fn an_unrecorded_run_removes_its_output() {
-        let store = crate::store::Store::memory().unwrap();
+        let rec = (crate::store::Store::memory().unwrap(), LengthUnit::Mm);
+        let store = &rec.0;
         store.init().unwrap();
         store.update(&format!("DROP GRAPH <{}>", crate::vocab::GRAPH_CATALOGUE)).unwrap();
         let dir = tempfile::tempdir().unwrap();
         let (input, out) = (dir.path().join("in.xyz"), dir.path().join("out.ply"));
         std::fs::write(&input, "0 0 0\n").unwrap();
         std::fs::write(&out, "ply\n").unwrap();
-        let err = record_run((&store, LengthUnit::Mm), "geom curvature", "test".into(), "algorithm-curvature-zhao", crate::util::now_rfc3339(), &[input.as_path()], &[out.as_path()], Vec::new(), RunResult::DifferentialProperties { vertices: 1 })
-            .unwrap_err();
+        let err = record_run(&rec, "geom curvature", "test".into(), "algorithm-curvature-zhao", crate::util::now_rfc3339(), &[input.as_path()], &[out.as_path()], Vec::new(), RunResult::DifferentialProperties { vertices: 1 }).unwrap_err();
         assert!(err.to_string().contains("mg:Algorithm"), "{err}");
         assert!(!out.exists(), "the output of an unrecorded run is still there");
         assert!(input.exists());

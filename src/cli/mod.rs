@@ -185,21 +185,21 @@ pub fn run(cli: Cli) -> Result<u8, Error> {
             Ok(exit::OK)
         }
         Command::Geom(args::GeomCommand::Register { scene, model, onto, method, out, record }) => {
-            let store = recording_store(&cli.store, record)?;
-            geom::register(&scene, &model, &onto, &method, out.as_deref(), store.as_ref().map(|s| (s, record.unit)), json)
+            let rec = recording_store(&cli.store, record)?;
+            geom::register(&scene, &model, &onto, &method, out.as_deref(), rec.as_ref(), json)
         }
         Command::Geom(args::GeomCommand::RegisterViews { views, model, onto, method, rounds, out, record }) => {
-            let store = recording_store(&cli.store, record)?;
-            geom::register_views(&views, model.as_deref(), &onto, &method, rounds, out.as_deref(), store.as_ref().map(|s| (s, record.unit)), json)
+            let rec = recording_store(&cli.store, record)?;
+            geom::register_views(&views, model.as_deref(), &onto, &method, rounds, out.as_deref(), rec.as_ref(), json)
         }
         Command::Geom(args::GeomCommand::Segment { input, out, regions, threshold, nominal, fit_tolerance, no_fit_guard, no_refine, crease_angle, edge_delta, record }) => {
             let options = geom::SegmentOptions { regions, threshold, fit_tolerance, fit_guard: !no_fit_guard, refine: !no_refine, crease_angle, edge_delta };
-            let store = recording_store(&cli.store, record)?;
-            geom::segment(&input, out.as_deref(), nominal.as_deref(), &options, store.as_ref().map(|s| (s, record.unit)), json)
+            let rec = recording_store(&cli.store, record)?;
+            geom::segment(&input, out.as_deref(), nominal.as_deref(), &options, rec.as_ref(), json)
         }
         Command::Geom(args::GeomCommand::Curvature { input, method, out, rings, plane_curvedness, record }) => {
-            let store = recording_store(&cli.store, record)?;
-            geom::curvature(&input, method, out.as_deref(), rings, plane_curvedness, store.as_ref().map(|s| (s, record.unit)), json)
+            let rec = recording_store(&cli.store, record)?;
+            geom::curvature(&input, method, out.as_deref(), rings, plane_curvedness, rec.as_ref(), json)
         }
         Command::Plan(pc) => {
             let store = open_store(&cli.store, false)?;
@@ -227,15 +227,16 @@ fn open_store(args: &args::StoreArgs, create: bool) -> Result<Store, Error> {
     Ok(Store::open(&dir, create)?)
 }
 
-/// The store a `geom … --record` run goes into, opened (and checked to
-/// hold the ontology) before the run, so a missing store fails at once.
-fn recording_store(args: &args::StoreArgs, record: args::RecordArgs) -> Result<Option<Store>, Error> {
+/// The store a `geom … --record` run goes into, with the coordinates'
+/// unit, opened (and checked to hold the ontology) before the run, so a
+/// missing store fails at once.
+fn recording_store(args: &args::StoreArgs, record: args::RecordArgs) -> Result<Option<(Store, args::LengthUnit)>, Error> {
     if !record.record {
         return Ok(None);
     }
     let store = open_store(args, false)?;
     require_initialised(&store)?;
-    Ok(Some(store))
+    Ok(Some((store, record.unit)))
 }
 
 fn require_initialised(store: &Store) -> Result<(), Error> {

@@ -106,9 +106,7 @@ enum RoundVerdict {
 }
 
 fn round_verdict(previous: f64, now: f64) -> RoundVerdict {
-    if !previous.is_finite() {
-        RoundVerdict::Improved
-    } else if previous - now > STALLED_RELATIVE * previous {
+    if !previous.is_finite() || previous - now > STALLED_RELATIVE * previous {
         RoundVerdict::Improved
     } else if now - previous > STALLED_RELATIVE * previous {
         RoundVerdict::Worse
