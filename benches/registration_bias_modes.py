@@ -22,9 +22,12 @@ of its k-NN tangent plane, covariance I - (1 - EPS) n n^T, each pair's full
 offset weighed by the inverse of its two covariances' sum; a mode with
 `agree` in its name (e.g. plane-agree) keeps only the pairs whose scene and
 model normals agree within AG degrees (10); `tonly` (e.g. plane-tonly) holds
-the rotation at the true one and solves for the translation alone.
+the rotation at the true one and solves for the translation alone; a mode
+with huber, cauchy or tukey in its name (e.g. plane-cauchy) weighs each pair
+by that M-estimator on its residual (iteratively reweighted, scale C times
+the estimator's usual constant times the residuals' MAD as a sigma).
 Environment: K (normal neighbours, 16), KC, RHO, H, KI, TAU, DP (2), AG, EPS
-(0.01), IT (iterations, 60), OFFSET (start offset from the true pose in the
+(0.01), C (1), IT (iterations, 60), OFFSET (start offset from the true pose in the
 part frame, mm, e.g. OFFSET=0,0.05,0: a method whose fixed points are not
 unique shows it as a result that depends on where it starts).
 Prints the rotation (deg) and translation (mm, t0) of the fixed point, and
@@ -97,7 +100,14 @@ for it in range(int(os.environ.get('IT','60'))):
         n2=(Ns@R.T); r2=np.einsum('ni,ni->n',P-M[j],n2)
         J=np.vstack([J,np.hstack([np.cross(P-cS,n2),n2])[keep]]); rr=np.concatenate([rr,r2[keep]])
     if 'two' not in mode:
-        sw=np.sqrt((WS*WM[j])[keep]); J=J*sw[:,None]; rr=rr*sw
+        w=(WS*WM[j])[keep]
+        for est,c0 in (('huber',1.345),('cauchy',2.385),('tukey',4.685)):
+            if est in mode:
+                # IRLS weights of an M-estimator on the residuals, scaled
+                # by their MAD (sigma-consistent), C x the usual constant.
+                u=np.abs(rr)/(float(os.environ.get('C','1'))*c0*1.4826*np.median(np.abs(rr)))
+                w=w*(np.minimum(1,1/np.maximum(u,1e-300)) if est=='huber' else 1/(1+u*u) if est=='cauchy' else np.where(u<1,(1-u*u)**2,0))
+        sw=np.sqrt(w); J=J*sw[:,None]; rr=rr*sw
     if 'gicp' in mode:
         # The pair's offset e and the motion's Jacobian Jp (3 x 6) at each
         # moved scene point, weighed by W = (C_model + R C_scene R^T)^-1.

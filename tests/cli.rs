@@ -289,13 +289,6 @@ const PC: &str = "https://w3id.org/metrograph/example/pump-cover/";
 const PROBE: &str = "tests/data/multisensor/pump_cover/probe.ply";
 const CAD_MESH: &str = "tests/data/cad/pump_cover_20k.ply";
 
-/// Equal to within what serde_json's default float parser may miss by
-/// (it is not correctly rounded: one unit in the last place, measured); the
-/// store's literals are Rust's shortest round-trip form.
-fn same_double(a: f64, b: f64) -> bool {
-    a == b || (a - b).abs() <= 4.0 * f64::EPSILON * a.abs().max(b.abs())
-}
-
 fn graph_count(store: &Path) -> usize {
     let out = check(store, &["--json", "graphs"], 0, &[], &[]);
     serde_json::from_str::<serde_json::Value>(&out).unwrap().as_array().unwrap().len()
@@ -348,7 +341,10 @@ fn issue_4_a_recorded_registration_traces_back_to_its_acquisition() {
     let q: serde_json::Value = serde_json::from_str(&out).unwrap();
     let stored: Vec<f64> = q["results"]["bindings"][0]["m"]["value"].as_str().unwrap().split(' ').map(|x| x.parse().unwrap()).collect();
     let printed: Vec<f64> = v["matrix"].as_array().unwrap().iter().flat_map(|row| row.as_array().unwrap().iter().map(|x| x.as_f64().unwrap())).collect();
-    assert!(stored.len() == 16 && stored.iter().zip(&printed).all(|(a, b)| same_double(*a, *b)), "{stored:?} against {printed:?}");
+    // Bit for bit: the store's literals are Rust's shortest round-trip form
+    // and the JSON is parsed correctly rounded (serde_json's `float_roundtrip`).
+    assert_eq!(stored.len(), 16);
+    assert_eq!(stored, printed);
     assert_eq!(q["results"]["bindings"][0]["pairs"]["value"], v["pairs"].to_string());
 
     // The execution's registrations list it beside the fixture's two.
@@ -358,9 +354,9 @@ fn issue_4_a_recorded_registration_traces_back_to_its_acquisition() {
     assert_eq!(ours["data"], format!("{PC}raw/probe"));
     assert_eq!(ours["pairs"], v["pairs"].to_string());
     assert_eq!(ours["unit"], "http://qudt.org/vocab/unit/MilliM");
-    assert!(same_double(ours["translationStd"].parse().unwrap(), v["uncertainty"]["translation_std"].as_f64().unwrap()), "{ours:?}");
-    assert!(same_double(ours["rotationStdDeg"].parse().unwrap(), v["uncertainty"]["rotation_std_deg"].as_f64().unwrap()), "{ours:?}");
-    assert!(same_double(ours["residualSigma"].parse().unwrap(), v["uncertainty"]["residual_sigma"].as_f64().unwrap()), "{ours:?}");
+    assert_eq!(ours["translationStd"].parse::<f64>().unwrap(), v["uncertainty"]["translation_std"].as_f64().unwrap(), "{ours:?}");
+    assert_eq!(ours["rotationStdDeg"].parse::<f64>().unwrap(), v["uncertainty"]["rotation_std_deg"].as_f64().unwrap(), "{ours:?}");
+    assert_eq!(ours["residualSigma"].parse::<f64>().unwrap(), v["uncertainty"]["residual_sigma"].as_f64().unwrap(), "{ours:?}");
 
     // The moved file is the registered shape, by its hash.
     let sha = metrograph::store::sha256_hex(&std::fs::read(&moved).unwrap());
@@ -450,7 +446,7 @@ fn geom_segment_and_curvature_record_their_results() {
         assert_eq!(row["index"]["value"], r["id"].to_string());
         assert_eq!(row["kind"]["value"], r["primitive"]);
         assert_eq!(row["nominal"]["value"], r["matches"], "every region of the block matches a face");
-        assert!(same_double(row["rms"]["value"].as_str().unwrap().parse::<f64>().unwrap(), r["rms"].as_f64().unwrap()), "{row} against {r}");
+        assert_eq!(row["rms"]["value"].as_str().unwrap().parse::<f64>().unwrap(), r["rms"].as_f64().unwrap(), "{row} against {r}");
     }
 
     let out = check(&store, &["--json", "geom", "curvature", seg.to_str().unwrap(), "--method", "zhao", "--record"], 0, &[], &[]);
