@@ -82,6 +82,10 @@ for it in range(int(os.environ.get('IT','60'))):
     else:
         dist,j=T.query(P)
     keep=~border[j]
+    if 'mutual' in mode:
+        # Reciprocal pairs only: the model point's nearest scene point is
+        # the one paired with it.
+        _,back=cKDTree(P).query(M[j]); keep&=back==np.arange(len(P))
     if 'agree' in mode:
         # Only pairs whose two k-NN normals agree within AG degrees.
         keep&=np.abs(np.einsum('ni,ni->n',Ns@R.T,N[j]))>np.cos(np.radians(float(os.environ.get('AG','10'))))

@@ -178,15 +178,5 @@ pub fn curvature_implicit_quadric(mesh: &Mesh, rings: usize) -> Curvatures {
     // The adjacency is built in one sequential scan: overlap it with the
     // (parallel) normals.
     let (normals0, adj) = rayon::join(|| vertex_normals(mesh, NormalWeighting::Area), || VertexAdjacency::of(mesh));
-    let n = mesh.n_vertices();
-    let mut out = Curvatures { k1: vec![0.0; n], k2: vec![0.0; n], d1: vec![[0.0; 3]; n], d2: vec![[0.0; 3]; n], normals: vec![[0.0; 3]; n] };
-    (&mut out.k1[..], &mut out.k2[..], &mut out.d1[..], &mut out.d2[..], &mut out.normals[..])
-        .into_par_iter()
-        .enumerate()
-        // Few, large tasks: each holds a #V mark array for its k-rings.
-        .with_min_len(n / (8 * rayon::current_num_threads()).max(1) + 1)
-        .for_each_init(Scratch::default, |s, (v, (k1, k2, d1, d2, nv))| {
-            (*k1, *k2, *d1, *d2, *nv) = fit_vertex(mesh, &adj, v as u32, rings, normals0[v], s);
-        });
-    out
+    Curvatures::per_vertex_in_large_tasks(mesh.n_vertices(), Scratch::default, |s, v| fit_vertex(mesh, &adj, v as u32, rings, normals0[v], s))
 }

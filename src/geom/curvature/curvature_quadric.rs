@@ -37,39 +37,31 @@ fn fit(p: &[V3], pv: V3, nb: &[u32], t1: V3, t2: V3, n: V3, xyz: &mut Vec<[f64; 
 pub fn curvature_quadric(mesh: &Mesh, rings: usize) -> Curvatures {
     let p = mesh.positions();
     let (normals0, adj) = rayon::join(|| vertex_normals(mesh, NormalWeighting::AreaOverDistanceSquared), || VertexAdjacency::of(mesh));
-    let n = mesh.n_vertices();
-    let mut out = Curvatures { k1: vec![0.0; n], k2: vec![0.0; n], d1: vec![[0.0; 3]; n], d2: vec![[0.0; 3]; n], normals: vec![[0.0; 3]; n] };
-    (&mut out.k1[..], &mut out.k2[..], &mut out.d1[..], &mut out.d2[..], &mut out.normals[..])
-        .into_par_iter()
-        .enumerate()
-        // Few, large tasks: each holds a #V mark array for its k-rings.
-        .with_min_len(n / (8 * rayon::current_num_threads()).max(1) + 1)
-        .for_each_init(
-            || (KRingScratch::default(), Vec::new(), Vec::new()),
-            |(scratch, nb, xyz): &mut (KRingScratch, Vec<u32>, Vec<[f64; 3]>), (v, (k1, k2, d1, d2, nv))| {
-                let pv = p[v];
-                k_ring(&adj, v as u32, rings, 5, scratch, nb);
-                let mut nrm = normals0[v];
-                let (mut t1, mut t2) = tangent_frame(nrm);
-                let Some((mut q, mut s)) = fit(p, pv, nb, t1, t2, nrm, xyz) else {
-                    (*k1, *k2, *d1, *d2, *nv) = (f64::NAN, f64::NAN, t1, t2, nrm);
-                    return;
-                };
-                // Tilt to the fitted normal, refit.
-                let tilted = normalize(sub(nrm, add(scale(t1, q[3]), scale(t2, q[4]))));
-                if dot(tilted, nrm) > 0.5 {
-                    let (u1, u2) = tangent_frame(tilted);
-                    if let Some(refit) = fit(p, pv, nb, u1, u2, tilted, xyz) {
-                        (q, s) = refit;
-                        (nrm, t1, t2) = (tilted, u1, u2);
-                    }
+    Curvatures::per_vertex_in_large_tasks(
+        mesh.n_vertices(),
+        || (KRingScratch::default(), Vec::new(), Vec::new()),
+        |(scratch, nb, xyz): &mut (KRingScratch, Vec<u32>, Vec<[f64; 3]>), v| {
+            let pv = p[v];
+            k_ring(&adj, v as u32, rings, 5, scratch, nb);
+            let mut nrm = normals0[v];
+            let (mut t1, mut t2) = tangent_frame(nrm);
+            let Some((mut q, mut s)) = fit(p, pv, nb, t1, t2, nrm, xyz) else {
+                return (f64::NAN, f64::NAN, t1, t2, nrm);
+            };
+            // Tilt to the fitted normal, refit.
+            let tilted = normalize(sub(nrm, add(scale(t1, q[3]), scale(t2, q[4]))));
+            if dot(tilted, nrm) > 0.5 {
+                let (u1, u2) = tangent_frame(tilted);
+                if let Some(refit) = fit(p, pv, nb, u1, u2, tilted, xyz) {
+                    (q, s) = refit;
+                    (nrm, t1, t2) = (tilted, u1, u2);
                 }
-                let (c1, c2, e1, nl) = curvature_at_origin(&q);
-                let to_world = |u: V3| add(add(scale(t1, u[0]), scale(t2, u[1])), scale(nrm, u[2]));
-                let nw = normalize(to_world(nl));
-                let dir = normalize(to_world(e1));
-                (*k1, *k2, *d1, *d2, *nv) = (c1 / s, c2 / s, dir, cross(nw, dir), nw);
-            },
-        );
-    out
+            }
+            let (c1, c2, e1, nl) = curvature_at_origin(&q);
+            let to_world = |u: V3| add(add(scale(t1, u[0]), scale(t2, u[1])), scale(nrm, u[2]));
+            let nw = normalize(to_world(nl));
+            let dir = normalize(to_world(e1));
+            (c1 / s, c2 / s, dir, cross(nw, dir), nw)
+        },
+    )
 }

@@ -49,6 +49,19 @@ impl Curvatures {
         }
         out
     }
+
+    /// Every vertex's (κ1, κ2, d1, d2, normal) from `fit(scratch, v)`, for
+    /// `n` vertices, in parallel in few, large tasks: each task's scratch
+    /// (from `init`) holds a #V mark array for its k-rings, so many small
+    /// tasks would each allocate and clear one.
+    pub(crate) fn per_vertex_in_large_tasks<S>(n: usize, init: impl Fn() -> S + Sync + Send, fit: impl Fn(&mut S, usize) -> (f64, f64, V3, V3, V3) + Sync + Send) -> Self {
+        use rayon::prelude::*;
+        let mut out = Curvatures { k1: vec![0.0; n], k2: vec![0.0; n], d1: vec![[0.0; 3]; n], d2: vec![[0.0; 3]; n], normals: vec![[0.0; 3]; n] };
+        (&mut out.k1[..], &mut out.k2[..], &mut out.d1[..], &mut out.d2[..], &mut out.normals[..]).into_par_iter().enumerate().with_min_len(n / (8 * rayon::current_num_threads()).max(1) + 1).for_each_init(init, |s, (v, (k1, k2, d1, d2, nv))| {
+            (*k1, *k2, *d1, *d2, *nv) = fit(s, v);
+        });
+        out
+    }
 }
 
 /// The estimators `geom curvature --method` accepts.
