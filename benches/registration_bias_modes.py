@@ -25,7 +25,9 @@ model normals agree within AG degrees (10); `tonly` (e.g. plane-tonly) holds
 the rotation at the true one and solves for the translation alone; a mode
 with huber, cauchy or tukey in its name (e.g. plane-cauchy) weighs each pair
 by that M-estimator on its residual (iteratively reweighted, scale C times
-the estimator's usual constant times the residuals' MAD as a sigma).
+the estimator's usual constant times the residuals' MAD as a sigma); a
+mode with `mutual` in its name (e.g. plane-mutual) keeps only reciprocal
+pairs (the model point's nearest scene point is the one paired with it).
 Environment: K (normal neighbours, 16), KC, RHO, H, KI, TAU, DP (2), AG, EPS
 (0.01), C (1), IT (iterations, 60), OFFSET (start offset from the true pose in the
 part frame, mm, e.g. OFFSET=0,0.05,0: a method whose fixed points are not
