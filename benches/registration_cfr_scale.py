@@ -17,16 +17,21 @@ neighbours; rejections as built (model border, 3 x rmse reach). SCALE chooses d_
           difference at the noise level weighs as one point spacing.
 
     python3 benches/registration_cfr_scale.py A B [LAMBDA]
+    python3 benches/registration_cfr_scale.py kappa
+
+`kappa` prints, per view and per CAD face type (ground-truth labels), the
+median magnitudes of the two curvatures and the 90th percentile of the
+larger: how far the noise lets a radius be told from flat.
 
 A, B: view indices 0..2 (scene, model). Prints the rotation (deg) and
 translation at the scene centroid (mm) of the fixed point, the kept pairs'
 rmse, and point-to-point's (LAMBDA 1) for comparison. Needs numpy, scipy.
 """
-import os, sys
+import json, os, sys
 import numpy as np
 from scipy.spatial import cKDTree
 
-from pump_cover_views import ground_truth, rotation_angle_deg, view_in_part_frame
+from pump_cover_views import DATA, ground_truth, rotation_angle_deg, view_in_part_frame
 from registration_bias_segmented import tangent_planes
 
 KC = int(os.environ.get('KC', '16'))
@@ -90,7 +95,23 @@ def run(s, m, ks, km, lam, spacing, size):
     return rotation_angle_deg(rot), np.linalg.norm(rot @ c + t - c), err, it + 1, k
 
 
+def kappa_by_face_type():
+    gt = ground_truth()
+    faces = json.load(open(os.path.join(DATA, 'cad', 'pump_cover.faces.json')))
+    kind = {f['id']: f['type'] for f in (faces['faces'] if isinstance(faces, dict) else faces)}
+    for v in range(3):
+        p, f, _, _ = view_in_part_frame(gt, v)
+        large, small, _ = curvatures(p)
+        types = np.array([kind.get(int(x), '?') for x in f])
+        for t in sorted(set(types)):
+            s = types == t
+            print(f'view {v + 1} {t}: {s.sum()} points, median |kappa| {np.median(np.abs(large[s])):.4f} / {np.median(np.abs(small[s])):.4f} per mm, '
+                  f'90th percentile of the larger {np.percentile(np.abs(large[s]), 90):.4f}')
+
+
 def main():
+    if sys.argv[1] == 'kappa':
+        return kappa_by_face_type()
     a, b = int(sys.argv[1]), int(sys.argv[2])
     lam = float(sys.argv[3]) if len(sys.argv) > 3 else 0.8
     gt = ground_truth()
