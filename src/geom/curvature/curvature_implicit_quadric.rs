@@ -35,7 +35,6 @@
 //! two circles) the height quadric is kept; with fewer than 5 neighbours the
 //! vertex gets NaN.
 
-
 use super::local_fit::{curvature_at_origin, local_coordinates, monomials};
 use super::{tangent_frame, Curvatures};
 use crate::geom::mesh::{k_ring, KRingScratch, Mesh, VertexAdjacency};

@@ -9,7 +9,6 @@
 //! vertex. Biased by the surface's higher-order terms (on a sphere, by
 //! about (ring radius / R)²); `curvature_implicit_quadric` removes that.
 
-
 use super::local_fit::{curvature_at_origin, local_coordinates, monomials};
 use super::{tangent_frame, Curvatures};
 use crate::geom::mesh::{k_ring, KRingScratch, Mesh, VertexAdjacency};
