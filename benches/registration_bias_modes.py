@@ -27,9 +27,12 @@ with huber, cauchy or tukey in its name (e.g. plane-cauchy) weighs each pair
 by that M-estimator on its residual (iteratively reweighted, scale C times
 the estimator's usual constant times the residuals' MAD as a sigma); a
 mode with `mutual` in its name (e.g. plane-mutual) keeps only reciprocal
-pairs (the model point's nearest scene point is the one paired with it).
+pairs (the model point's nearest scene point is the one paired with it);
+with `wpca` (e.g. plane-wpca) the normals come from a Gaussian-weighted
+covariance of the K neighbours, width WH times the median distance to the
+8th.
 Environment: K (normal neighbours, 16), KC, RHO, H, KI, TAU, DP (2), AG, EPS
-(0.01), C (1), IT (iterations, 60), OFFSET (start offset from the true pose in the
+(0.01), C (1), WH (1), IT (iterations, 60), OFFSET (start offset from the true pose in the
 part frame, mm, e.g. OFFSET=0,0.05,0: a method whose fixed points are not
 unique shows it as a result that depends on where it starts).
 Prints the rotation (deg) and translation (mm, t0) of the fixed point, and
@@ -47,7 +50,12 @@ clean='clean' in sys.argv; k=int(os.environ.get('K','16')); KC=int(os.environ.ge
 S,fs,rs,ds=view(a); M,fm,rm,dm=view(b)
 if clean: S=S-rs[:,None]*ds; M=M-rm[:,None]*dm
 def shape(Pts):
-    T=cKDTree(Pts); _,nn=T.query(Pts,k+1); nb=Pts[nn[:,1:]]; X=nb-nb.mean(1)[:,None,:]
+    T=cKDTree(Pts); dd,nn=T.query(Pts,k+1); nb=Pts[nn[:,1:]]; X=nb-nb.mean(1)[:,None,:]
+    if 'wpca' in mode:
+        # Gaussian-weighted covariance about the point's own weighted
+        # centroid, width WH x the median 8th-neighbour distance.
+        h=float(os.environ.get('WH','1'))*np.median(dd[:,min(8,k)]); wt=np.exp(-(dd[:,1:]/h)**2)
+        cw=(wt[:,:,None]*nb).sum(1)/wt.sum(1)[:,None]; X=(nb-cw[:,None,:])*np.sqrt(wt)[:,:,None]
     w,V=np.linalg.eigh(np.einsum('nki,nkj->nij',X,X)); N=V[:,:,0]; var=w[:,0]/w.sum(1)
     t1=np.cross(N,[0.3,0.5,0.8]); t1/=np.linalg.norm(t1,axis=1)[:,None]; t2=np.cross(N,t1)
     L=nb-Pts[:,None,:]; x=np.einsum('nki,ni->nk',L,t1); y=np.einsum('nki,ni->nk',L,t2)
