@@ -1218,6 +1218,28 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
 mod tests {
     use super::*;
 
+    /// A nominal's coordinates read back as the doubles that were written
+    /// (Rust's shortest round-trip form), bit for bit: serde_json's default
+    /// float parser may miss by an ulp, and `float_roundtrip` (Cargo.toml)
+    /// is what makes it exact. 3,000 coordinates over 24 decades.
+    #[test]
+    fn read_nominals_keeps_every_bit_of_a_coordinate() {
+        let mut rng = crate::geom::mesh::generate::SplitMix(7);
+        let points: Vec<[f64; 3]> = (0..1000).map(|_| [0; 3].map(|_| rng.symmetric() * 10f64.powi((24.0 * (0.5 + 0.5 * rng.symmetric())) as i32 - 12))).collect();
+        let text: Vec<String> = points.iter().enumerate().map(|(i, p)| format!(r#"{{"id": {i}, "type": "plane", "point": [{}, {}, {}], "normal": [0, 0, 1]}}"#, p[0], p[1], p[2])).collect();
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("nominals.json");
+        std::fs::write(&path, format!("[{}]", text.join(",\n"))).unwrap();
+        let read = read_nominals(&path).unwrap();
+        assert_eq!(read.len(), points.len());
+        for (n, p) in read.iter().zip(&points) {
+            match n.primitive {
+                crate::geom::fit::Primitive::Plane { point, .. } => assert_eq!(point.map(f64::to_bits), p.map(f64::to_bits), "{} read as {point:?}, written {p:?}", n.id),
+                ref other => panic!("{other:?}"),
+            }
+        }
+    }
+
     /// A run that cannot be recorded leaves no output behind: here the
     /// store lacks the catalogue, so the run's algorithm is no
     /// `mg:Algorithm` and the shapes refuse its graph.
