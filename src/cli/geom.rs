@@ -991,7 +991,9 @@ pub fn register_views(views: &[std::path::PathBuf], model: Option<&Path>, onto: 
                 // refinement had not reached its fixed point.
                 // Or when they stopped because the residual no longer fell.
                 let unsettled = match (settled, stalled) {
-                    (Some(false), Some(true)) => format!(" (stopped: that round lowered the views' mean squared residual by less than {:.0e} of it)", crate::geom::registration::multi_view::STALLED_RELATIVE),
+                    (Some(false), Some(true)) => {
+                        format!(" (stopped: the last round did not lower the views' mean squared residual by more than {:.0e} of it; a round that raised it is undone)", crate::geom::registration::multi_view::STALLED_RELATIVE)
+                    }
                     (Some(false), _) => format!(" (not settled: a view still moved {:.0e}° or {:.0e} spacings or more)", crate::geom::registration::multi_view::SETTLED_DEG, crate::geom::registration::multi_view::SETTLED_SPACINGS),
                     _ => String::new(),
                 };

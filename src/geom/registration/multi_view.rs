@@ -70,10 +70,11 @@ pub struct MultiView {
     /// about 0.001 mm a round along a weakly held direction, 0.025 mm in 16
     /// rounds (docs/registration-log.md, session 33).
     pub settled: Option<bool>,
-    /// Whether the rounds stopped because the last one lowered the views'
-    /// residual (pair-weighted mean of their rmse², each onto the others)
-    /// by less than `STALLED_RELATIVE` of it: what the views still moved
-    /// then, the data did not resist.
+    /// Whether the rounds stopped because a round no longer lowered the
+    /// views' residual (pair-weighted mean of their rmse², each onto the
+    /// others) by more than `STALLED_RELATIVE` of it: what the views still
+    /// moved then, the data did not resist. Also true when that round
+    /// raised it by more, and was undone.
     pub stalled: bool,
 }
 
