@@ -1463,7 +1463,7 @@ fn issue_4_imls_fine_step_registers_the_pump_cover_views() {
 #[test]
 fn imls_fine_step_recovers_a_motion_of_a_sampled_cube() {
     let face = |f: usize, u: f64, v: f64| {
-        let (axis, side) = (f / 2, if f % 2 == 0 { -10.0 } else { 10.0 });
+        let (axis, side) = (f / 2, if f.is_multiple_of(2) { -10.0 } else { 10.0 });
         let mut p = [0.0; 3];
         p[axis] = side;
         p[(axis + 1) % 3] = 10.0 * u;

@@ -221,7 +221,7 @@ const PART_OF_CLOUD: f64 = 0.73;
 const MAX_MODEL_SAMPLES: usize = 20_000_000;
 
 /// Fixed, so that a run is reproducible from its record.
-const MODEL_SAMPLE_SEED: u64 = 0x5eed_4d0d_e1;
+const MODEL_SAMPLE_SEED: u64 = 0x005e_ed4d_0de1;
 
 /// What [`model_points`] makes of a model file.
 struct ModelPoints {
@@ -1098,7 +1098,7 @@ pub fn segment(input: &Path, out: Option<&Path>, nominal: Option<&Path>, o: &Seg
     let mut inputs = vec![input];
     inputs.extend(nominal);
     super::refuse_output_over_input(out, &inputs)?;
-    if !(o.crease_angle.is_finite() && (0.0..180.0).contains(&o.crease_angle)) || !o.edge_delta.is_none_or(|d| d.is_finite() && d >= 0.0) {
+    if !(o.crease_angle.is_finite() && (0.0..180.0).contains(&o.crease_angle) && o.edge_delta.is_none_or(|d| d.is_finite() && d >= 0.0)) {
         return Err(Error::Usage("--crease-angle must be in [0, 180) degrees and --edge-delta ≥ 0".into()));
     }
     let nominals = nominal.map(read_nominals).transpose()?;

@@ -32,7 +32,7 @@ impl AreaTable {
             let (Some(a), Some(b), Some(c)) = (corner(0), corner(1), corner(2)) else { continue };
             let nrm = cross(sub(b, a), sub(c, a));
             let area2 = norm(nrm);
-            if !(area2 > 0.0 && area2.is_finite()) || !keep(nrm, area2) {
+            if !(area2 > 0.0 && area2.is_finite() && keep(nrm, area2)) {
                 continue;
             }
             total += area2;

@@ -341,12 +341,16 @@ fn parse_sparql_constraint(view: &dyn View, node: &Term) -> Result<Constraint, S
     Ok(Constraint::Sparql { query: format!("{prologue}{select}"), message })
 }
 
+/// A SPARQL constraint's selected `?value`s, by `$this` (a `$this` with
+/// no `?value` column selects `None`).
+type ValuesByThis = HashMap<Term, Vec<Option<Term>>>;
+
 struct Ctx<'a> {
     view: &'a dyn View,
     shapes: &'a Shapes,
     superclasses: RefCell<HashMap<Term, Rc<HashSet<Term>>>>,
     /// Per SPARQL constraint (by query text): the `?value`s selected for each `$this`.
-    sparql_results: RefCell<HashMap<String, Rc<HashMap<Term, Vec<Option<Term>>>>>>,
+    sparql_results: RefCell<HashMap<String, Rc<ValuesByThis>>>,
 }
 
 impl Ctx<'_> {
@@ -455,11 +459,11 @@ impl Ctx<'_> {
     /// focus node with `$this` pre-bound) and indexes its solutions by `$this`.
     /// Equivalent for constraints whose `$this` occurs in the top-level
     /// pattern, as SHACL's pre-binding requires in practice; ours do.
-    fn sparql_selected(&self, query: &str) -> Result<Rc<HashMap<Term, Vec<Option<Term>>>>, StoreError> {
+    fn sparql_selected(&self, query: &str) -> Result<Rc<ValuesByThis>, StoreError> {
         if let Some(r) = self.sparql_results.borrow().get(query) {
             return Ok(Rc::clone(r));
         }
-        let mut by_this: HashMap<Term, Vec<Option<Term>>> = HashMap::default();
+        let mut by_this: ValuesByThis = HashMap::default();
         if let QueryOutcome::Solutions { variables, rows } = self.view.select_all(query)? {
             let this_idx = variables.iter().position(|x| x.as_str() == "this");
             let value_idx = variables.iter().position(|x| x.as_str() == "value");

@@ -89,16 +89,7 @@ pub struct MergeReport {
 /// both big enough to stand (the caller's geometric test, e.g. that the
 /// union still fits one primitive); a vetoed pair is not offered again
 /// until one of them changes.
-pub fn region_merge(
-    mesh: &Mesh,
-    labels: &mut [u32],
-    types: &[RegionType],
-    face_area: &[f64],
-    stop: Stop,
-    absorb_edges: bool,
-    min_faces: usize,
-    accept: Option<&(dyn Fn(&[u32], RegionType, &[u32], RegionType) -> bool + Sync)>,
-) -> (Vec<RegionType>, MergeReport) {
+pub fn region_merge(mesh: &Mesh, labels: &mut [u32], types: &[RegionType], face_area: &[f64], stop: Stop, absorb_edges: bool, min_faces: usize, accept: Option<super::MergeTest>) -> (Vec<RegionType>, MergeReport) {
     let n = types.len();
     let p = mesh.positions();
     let mut area = vec![0.0; n];
