@@ -117,7 +117,7 @@ fn issue_4_fine_step_stops_on_a_repeated_pair_set() {
 /// 0.0068 mm in-plane; 0.0041 and 0.0050 mm even with the model's surface
 /// known exactly), so this test can only pass on a lucky noise draw.
 #[test]
-#[ignore = "open (issue 4): fails today, see docs/registration.md"]
+#[ignore = "a known limit left when issue 4 closed: fails today by the figure docs/registration.md gives"]
 fn issue_4_pump_cover_views_register_within_metrology_tolerance_from_a_rough_start() {
     let pairs = [("scan_view1.ply", "scan_view2.ply"), ("scan_view2.ply", "scan_view3.ply"), ("scan_view3.ply", "scan_view1.ply")];
     let errs: Vec<(f64, f64)> = pairs.iter().map(|(s, m)| fine_errors(s, m, Fine::PointToPlane, 10.0, 3.0)).collect();
@@ -132,7 +132,7 @@ fn issue_4_pump_cover_views_register_within_metrology_tolerance_from_a_rough_sta
 /// it, as onto its own view below. (After the coarse step point-to-point
 /// converges to 0.18° off, its sampling bias.)
 #[test]
-#[ignore = "open (issue 4): fails today, see docs/registration.md"]
+#[ignore = "a known limit left when issue 4 closed: fails today by the figure docs/registration.md gives"]
 fn cfr_and_point_to_point_converge_from_a_rough_start() {
     // Both measured (and printed) before either is judged.
     let errs = [Fine::Cfr { lambda: 0.8 }, Fine::PointToPoint].map(|f| (f, fine_errors("scan_view1.ply", "scan_view2.ply", f, 5.0, 1.0)));
@@ -439,7 +439,7 @@ fn a_view_registers_onto_itself_from_a_rough_start() {
 /// matches and the 3 × rmse reach drops the holes' pairs that would turn it
 /// (0.34° off with the reach off in a scratch build).
 #[test]
-#[ignore = "open (issue 4): fails today, see docs/registration.md"]
+#[ignore = "a known limit left when issue 4 closed: fails today by the figure docs/registration.md gives"]
 fn point_to_point_registers_a_view_onto_itself_from_a_rough_start() {
     check_onto_itself_from_a_rough_start(&[Fine::PointToPoint]);
 }
