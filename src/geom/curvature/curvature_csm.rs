@@ -9,8 +9,6 @@
 //! the thesis' factor 1.5 comes from (full edge lengths over the one-ring's
 //! area, which is three Voronoi cells: (1/2)/(1/3) = 1.5 short).
 
-use rayon::prelude::*;
-
 use super::{lift, sym2_eigen, tangent_frame, Curvatures};
 use crate::geom::mesh::{next, prev, Mesh, NONE};
 use crate::geom::normals::face_normals;
@@ -65,12 +63,10 @@ pub fn curvature_csm_with_region(mesh: &Mesh, region: Region) -> Curvatures {
 fn tensor_curvatures_in(mesh: &Mesh, weighted: bool, region: Region) -> Curvatures {
     let p = mesh.positions();
     let fnormals = face_normals(mesh);
-    let n_v = mesh.n_vertices();
-    let mut out = Curvatures { k1: vec![0.0; n_v], k2: vec![0.0; n_v], d1: vec![[0.0; 3]; n_v], d2: vec![[0.0; 3]; n_v], normals: vec![[0.0; 3]; n_v] };
     // One fan walk per vertex gathers everything: the A/d² normal, the
     // region's area and the edge tensor, accumulated in 3D (Σ w ê êᵀ) and
     // projected onto the tangent plane once the normal is known.
-    (&mut out.k1[..], &mut out.k2[..], &mut out.d1[..], &mut out.d2[..], &mut out.normals[..]).into_par_iter().enumerate().for_each_init(Vec::new, |edges: &mut Vec<(V3, f64, V3)>, (v, (k1, k2, d1, d2, nv))| {
+    Curvatures::per_vertex_in_tasks(mesh.n_vertices(), 1, Vec::new, |edges: &mut Vec<(V3, f64, V3)>, v| {
         let v = v as u32;
         let pv = p[v as usize];
         let (mut acc_n, mut area) = ([0.0; 3], 0.0);
@@ -103,7 +99,6 @@ fn tensor_curvatures_in(mesh: &Mesh, weighted: bool, region: Region) -> Curvatur
         });
         let n = normalize(acc_n);
         let (t1, t2) = tangent_frame(n);
-        *nv = n;
         if weighted {
             // λ_e = θ_e / Σθ (eq. 3-34), θ_e the angle between the vertex
             // normal and the edge normal, scaled by the edge count so the
@@ -117,16 +112,14 @@ fn tensor_curvatures_in(mesh: &Mesh, weighted: bool, region: Region) -> Curvatur
         }
         let count = mesh.corners_around(v).next().is_some();
         if !count || area <= 0.0 {
-            (*k1, *k2, *d1, *d2) = (f64::NAN, f64::NAN, t1, t2);
-            return;
+            return (f64::NAN, f64::NAN, t1, t2, n);
         }
         let (ta, tb, tc) = (quad_form(&t3, t1, t1), quad_form(&t3, t1, t2), quad_form(&t3, t2, t2));
         let (l1, l2, e1) = sym2_eigen(ta / area, tb / area, tc / area);
         let (dir_l1, dir_l2) = lift(t1, t2, e1);
         // Swapped: the largest eigenvalue's eigenvector is the least-curved direction.
-        (*k1, *k2, *d1, *d2) = (l1, l2, dir_l2, dir_l1);
-    });
-    out
+        (l1, l2, dir_l2, dir_l1, n)
+    })
 }
 
 /// t3 += w e eᵀ (upper triangle: xx, xy, xz, yy, yz, zz).

@@ -55,9 +55,15 @@ impl Curvatures {
     /// (from `init`) holds a #V mark array for its k-rings, so many small
     /// tasks would each allocate and clear one.
     pub(crate) fn per_vertex_in_large_tasks<S>(n: usize, init: impl Fn() -> S + Sync + Send, fit: impl Fn(&mut S, usize) -> (f64, f64, V3, V3, V3) + Sync + Send) -> Self {
+        Self::per_vertex_in_tasks(n, n / (8 * rayon::current_num_threads()).max(1) + 1, init, fit)
+    }
+
+    /// As [`Self::per_vertex_in_large_tasks`], with tasks of at least
+    /// `min_len` vertices (1: rayon's own split, for a small scratch).
+    pub(crate) fn per_vertex_in_tasks<S>(n: usize, min_len: usize, init: impl Fn() -> S + Sync + Send, fit: impl Fn(&mut S, usize) -> (f64, f64, V3, V3, V3) + Sync + Send) -> Self {
         use rayon::prelude::*;
         let mut out = Curvatures { k1: vec![0.0; n], k2: vec![0.0; n], d1: vec![[0.0; 3]; n], d2: vec![[0.0; 3]; n], normals: vec![[0.0; 3]; n] };
-        (&mut out.k1[..], &mut out.k2[..], &mut out.d1[..], &mut out.d2[..], &mut out.normals[..]).into_par_iter().enumerate().with_min_len(n / (8 * rayon::current_num_threads()).max(1) + 1).for_each_init(init, |s, (v, (k1, k2, d1, d2, nv))| {
+        (&mut out.k1[..], &mut out.k2[..], &mut out.d1[..], &mut out.d2[..], &mut out.normals[..]).into_par_iter().enumerate().with_min_len(min_len).for_each_init(init, |s, (v, (k1, k2, d1, d2, nv))| {
             (*k1, *k2, *d1, *d2, *nv) = fit(s, v);
         });
         out
